@@ -1,0 +1,400 @@
+"""The compiled time-stepping kernel: scale element, bending kinematics, forces and metrics.
+
+Private. :mod:`scalejam_core.simulate` packs a :class:`~scalejam_core.parameters.Design` into a
+coefficient row (the ``C_*`` indices below), checks every input, and calls :func:`run_serial`
+or :func:`run_parallel`. The plain-Python baseline of the benchmark is ``run_design.py_func``:
+the same per-step loop, interpreted.
+
+The scale element (MODEL.md section 5) is a Jenkins element in the generalized coordinate q
+(tension: q = dl [m], force Q [N]; bending: q = dtheta [rad], Q [N m]): an elastic rate k_e in
+series with a jagged slider. Its state is the slider's offset s from the seat and the direction m
+of its last slip. Each step, with the trial force Q_tr = k_e (q - s) on the worked flank
+d = sgn(s) (or sgn(Q_tr) when seated) and the flank force F = d Q_tr:
+
+* ride up when F exceeds the static limit K f_j(mu_s) (the kinetic limit K f_j(|C|) while
+  already riding up that flank), carrying the kinetic limit;
+* slide down, only off the seat, when F drops below the return limit;
+* otherwise stick; the teeth cannot pass below their seat, so a slide that would carry s across
+  zero reseats (s = 0) and the step is resolved again on the seat.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .friction import _flank_ratio, _indicator, _stribeck
+
+# Coefficient row layout --------------------------------------------------------------------------
+C_CASE = 0  # 0 tension, 1 bending
+C_LEVER = 1  # K: face force -> generalized force
+C_K_E = 2  # element elastic rate
+C_K_SPRING = 3  # spring rate in the generalized coordinate
+C_SIN_A = 4
+C_COS_A = 5
+C_MU_S = 6
+C_MU_C = 7
+C_V0 = 8  # Stribeck velocity [m/s]
+C_SIGMA_S = 9
+C_V_SCALE = 10  # slip speed per unit dq/dt
+C_CB = 11  # base Coulomb force per newton of wire tension, generalized (f_Cb / f_t)
+C_RETURN = 12  # 0 backlash, 1 cone
+C_LAW = 13  # 0 seated, 1 literal
+C_L = 14  # l_s0 [m]
+C_THETA0 = 15
+C_KIN = 16  # 0 paper, 1 arc-tip, 2 lever
+C_R_E = 17
+C_ARM = 18  # 0 work-conjugate, 1 r, 2 r_e
+C_K_B = 19  # module stiffness (pressure applied) [N/m]
+C_SIGMA_B = 20  # module viscosity (sign per option, pressure applied) [N m s/rad]
+C_THETA_MAX = 21  # |theta| bound of the kinematics
+N_COEF = 22
+
+TENSION, BENDING = 0, 1
+KIN_PAPER, KIN_ARC_TIP, KIN_LEVER = 0, 1, 2
+ARM_WORK, ARM_R, ARM_R_E = 0, 1, 2
+RETURN_BACKLASH, RETURN_CONE = 0, 1
+LAW_SEATED, LAW_LITERAL = 0, 1
+
+# Scale state codes (public as scalejam_core.results.ScaleState).
+STICK, RIDE_UP, SLIDE_DOWN, FREE = 0, 1, -1, 2
+
+# Metric slots; NaN marks "does not exist" inside the kernel and is turned into None outside.
+M_PEAK_F, M_PEAK_X, M_BREAK_F, M_BREAK_X, M_K_EL, M_K_PL, M_K_SEC, M_LOOP, M_END_F, M_START_F = range(10)
+M_BREAK_INDEX = 10
+N_METRICS = 11
+
+# Below this |theta| [rad] the kinematic ratios use their series limits: the truncated terms are
+# O(theta^2) < 1e-16 relative, so the closed forms and the limits agree to machine precision.
+_SMALL_ANGLE = 1e-8
+# Newton on the kinematics accepts its iterate once a step is below this (relative): the error
+# left is then about the step squared times |X''/2X'| (< 10 for |theta| <= 3.13), under 1e-15.
+_NEWTON_STEP_TOL = 1e-8
+_NEWTON_MAXITER = 80
+# A loading branch whose displacement variance is below this fraction of its mean square has
+# (to rounding) one x value: it defines no least-squares slope.
+_DEGENERATE_SPREAD = 1e-12
+# Arc-tip kinematics: the transverse tip offset l (1 - cos t)/t peaks where tan(t/2) = t.
+ARC_TIP_THETA_MAX = 2.331122370414423
+
+# Taylor coefficients of the sine integral Si(t) = sum (-1)^n t^(2n+1) / ((2n+1) (2n+1)!),
+# enough terms for |t| <= pi to round-off (the first term left out is 1e-18 at t = pi).
+_SI_COEF = np.array(
+    [(-1.0) ** n / ((2 * n + 1) * math.factorial(2 * n + 1)) for n in range(14)]
+)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def sine_integral(t: float) -> float:
+    """Si(t) for |t| <= pi (Abramowitz & Stegun 5.2.14), by Horner's rule in t^2."""
+    t2 = t * t
+    acc = 0.0
+    for n in range(_SI_COEF.size - 1, -1, -1):
+        acc = acc * t2 + _SI_COEF[n]
+    return acc * t
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def tip_path(theta: float, kin: int, length: float, r_e: float) -> float:
+    """X(theta) [m]: the tip coordinate whose increments are the protocol's x_e."""
+    if kin == KIN_PAPER:
+        # Eq. (10): dtheta/dx_e = 1/(r sin theta), r = l/theta  =>  x_e = l Si(theta) + const.
+        return length * sine_integral(theta)
+    if kin == KIN_ARC_TIP:
+        if abs(theta) < _SMALL_ANGLE:
+            return length * 0.5 * theta
+        h = math.sin(0.5 * theta)
+        return length * 2.0 * h * h / theta  # l (1 - cos theta) / theta
+    return r_e * theta
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def tip_rate(theta: float, kin: int, length: float, r_e: float) -> float:
+    """dX/dtheta [m/rad]: r sin(theta) for the paper's kinematics."""
+    if kin == KIN_PAPER:
+        if abs(theta) < _SMALL_ANGLE:
+            return length
+        return length * math.sin(theta) / theta  # Eq. (10): r sin(theta), r = l/theta
+    if kin == KIN_ARC_TIP:
+        if abs(theta) < _SMALL_ANGLE:
+            return length * 0.5
+        h = math.sin(0.5 * theta)
+        return length * (theta * math.sin(theta) - 2.0 * h * h) / (theta * theta)
+    return r_e
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def solve_angle(target: float, guess: float, kin: int, length: float, r_e: float,
+                theta_max: float) -> float:
+    """theta with X(theta) = target, by Newton's method safeguarded with bisection."""
+    if kin == KIN_LEVER:
+        return target / r_e
+    lo, hi = -theta_max, theta_max
+    th = min(max(guess, lo), hi)
+    for _ in range(_NEWTON_MAXITER):
+        f = tip_path(th, kin, length, r_e) - target
+        if f == 0.0:
+            return th
+        if f > 0.0:
+            hi = th
+        else:
+            lo = th
+        new = th - f / tip_rate(th, kin, length, r_e)
+        if not (lo <= new <= hi):
+            new = 0.5 * (lo + hi)
+        if abs(new - th) <= _NEWTON_STEP_TOL * (1.0 + abs(th)):
+            return new
+        th = new
+    return th
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def seated_step(q: float, s: float, m: float, k_e: float, l_kin: float, l_static: float,
+                l_return: float):
+    """One step of the seated scale element. Returns (Q, s, m, state, flank)."""
+    q_tr = k_e * (q - s)
+    d = _sign(s) if s != 0.0 else _sign(q_tr)
+    if d == 0.0:
+        return 0.0, s, 0.0, STICK, 0.0
+    f = d * q_tr
+    up = l_kin if m == d else l_static
+    if f > up and not math.isinf(l_kin):  # ride up the flank (Eq. 4: i > 0)
+        big_q = d * l_kin
+        return big_q, q - big_q / k_e, d, RIDE_UP, d
+    if s != 0.0 and f < l_return:  # slide back toward the seat
+        big_q = d * l_return
+        s_new = q - big_q / k_e
+        if s_new * d > 0.0:
+            return big_q, s_new, -d, SLIDE_DOWN, d
+        # The teeth cannot pass below their seat: reseat, then resolve the step on the seat,
+        # still moving in -d (so the opposite flank, if it is loaded, is already slipping).
+        m = -d
+        q_tr = k_e * q
+        d = _sign(q_tr)
+        if d == 0.0:
+            return 0.0, 0.0, 0.0, STICK, 0.0
+        f = d * q_tr
+        up = l_kin if m == d else l_static
+        if f > up and not math.isinf(l_kin):
+            big_q = d * l_kin
+            return big_q, q - big_q / k_e, d, RIDE_UP, d
+        return q_tr, 0.0, 0.0, STICK, d
+    return q_tr, s, 0.0, STICK, d
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bending_kinematics(c, x, theta, rate):
+    """theta(x_e) [rad] and dx_e/dtheta [m/rad] over the protocol (Eq. 10, exact inverse).
+
+    A pass of its own: each step's Newton solve starts from the last ones, a serial chain that
+    depends only on the geometry and the protocol, so callers can cache it across wire
+    tensions, friction and stiffness changes.
+    """
+    kin, length, r_e = int(c[C_KIN]), c[C_L], c[C_R_E]
+    theta_0, theta_max = c[C_THETA0], c[C_THETA_MAX]
+    x0_path = tip_path(theta_0, kin, length, r_e)
+    th = theta_0
+    th_1 = theta_0  # theta one to three steps back, for the Newton starting guess
+    th_2 = theta_0
+    th_3 = theta_0
+    for n in range(x.size):
+        # Cubic extrapolation of theta: on a smooth protocol Newton then needs one step.
+        guess = 4.0 * (th + th_2) - 6.0 * th_1 - th_3 if n >= 4 else th
+        th_3 = th_2
+        th_2 = th_1
+        th_1 = th
+        th = solve_angle(x0_path + x[n], guess, kin, length, r_e, theta_max)
+        theta[n] = th
+    for n in range(x.size):
+        rate[n] = tip_rate(theta[n], kin, length, r_e)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, out_state,
+               out_ind, out_spring, out_module, metrics):
+    """Integrate one design over the protocol for each wire tension in ``tensions``.
+
+    ``c``: coefficient row; ``tensions[r]``: effective wire tension of run r [N];
+    ``x``, ``xdot``: protocol displacement [m] and rate [m/s]; ``theta_arr``, ``rate_arr``: the
+    bending kinematics from :func:`bending_kinematics` (unused in tension); ``turn``: last index
+    of the first loading branch. With ``store`` the per-step outputs are written (scale force
+    [N], state, Eq. (4) indicator [N] per run; spring and module force [N] shared);
+    ``metrics[r, :]`` is always written.
+    """
+    n_steps = x.size
+    n_runs = tensions.size
+    case = int(c[C_CASE])
+    lever, k_e, k_spring = c[C_LEVER], c[C_K_E], c[C_K_SPRING]
+    sin_a, cos_a = c[C_SIN_A], c[C_COS_A]
+    mu_s, mu_c, v_0, sigma_s = c[C_MU_S], c[C_MU_C], c[C_V0], c[C_SIGMA_S]
+    v_scale, cb = c[C_V_SCALE], c[C_CB]
+    ret_mode, law = int(c[C_RETURN]), int(c[C_LAW])
+    length, theta_0 = c[C_L], c[C_THETA0]
+    r_e, arm_mode, k_b, sigma_b = c[C_R_E], int(c[C_ARM]), c[C_K_B], c[C_SIGMA_B]
+
+    g_static = _flank_ratio(mu_s, sin_a, cos_a)  # Eq. (7) at C = mu_s
+
+    s = np.zeros(n_runs)
+    m = np.zeros(n_runs)
+    prev_state = np.zeros(n_runs)
+    broke = np.zeros(n_runs, dtype=np.bool_)
+    # running sums per run: loading-branch least squares before (e) and after (p) the break
+    sums = np.zeros((n_runs, 10))
+    for r in range(n_runs):
+        for j in range(N_METRICS):
+            metrics[r, j] = math.nan
+        metrics[r, M_LOOP] = 0.0
+    f_prev = np.zeros(n_runs)
+    peak_abs = np.full(n_runs, -1.0)
+
+    for n in range(n_steps):
+        xn, vn = x[n], xdot[n]
+        # --- kinematics -------------------------------------------------------------------------
+        if case == TENSION:
+            q, qd, arm_inv = xn, vn, 1.0
+        else:
+            theta = theta_arr[n]
+            rate = rate_arr[n]  # dx_e/dtheta
+            qd = vn / rate  # Eq. (10): dtheta/dt = (dx_e/dt) / (r sin theta)
+            q = theta - theta_0
+            if arm_mode == ARM_WORK:
+                arm_inv = 1.0 / rate
+            elif arm_mode == ARM_R:
+                arm_inv = theta / length  # Eq. (18) as printed: f_e = tau_e / r, r = l/theta
+            else:
+                arm_inv = 1.0 / r_e
+        # --- friction (shared by the runs) ---------------------------------------------------------
+        c_mag = _stribeck(abs(v_scale * qd), mu_s, mu_c, v_0, sigma_s)  # Eq. (6)/(15)
+        g_kin = _flank_ratio(c_mag, sin_a, cos_a)  # Eq. (7), riding up
+        g_cone = _flank_ratio(-c_mag, sin_a, cos_a)  # Eq. (7) with C reversed
+        # --- spring and module ---------------------------------------------------------------------
+        tau_spring = k_spring * q  # Eq. (9) f_s = k_s dl, or Eq. (17) tau_s = k dtheta
+        f_spring = tau_spring * arm_inv
+        if case == TENSION:
+            f_module = 0.0
+            tau_module = 0.0
+        else:
+            # Eq. (20): tau_B = arm k_B x_e + sigma_B dtheta/dt, so f_B = k_B x_e + sigma_B qd/arm
+            f_module = k_b * xn + sigma_b * qd * arm_inv
+            tau_module = f_module / arm_inv if arm_inv != 0.0 else 0.0
+        if store:
+            out_spring[n] = f_spring
+            out_module[n] = f_module
+        loading = n <= turn
+        for r in range(n_runs):
+            f_t = tensions[r]
+            if f_t <= 0.0:  # unjammed: the element carries nothing, s follows q
+                big_q, state, ind = 0.0, FREE, 0.0
+                s[r] = q
+                m[r] = 0.0
+            elif law == LAW_SEATED:
+                l_kin = lever * f_t * g_kin
+                l_static = lever * f_t * g_static
+                if ret_mode == RETURN_BACKLASH:
+                    l_return = l_kin - 2.0 * cb * f_t  # kinetic limit minus 2 f_Cb
+                else:
+                    l_return = lever * f_t * g_cone
+                q_tr = k_e * (q - s[r])  # trial force before the step, for Eq. (4)
+                big_q, s_new, m_new, state, _flank = seated_step(
+                    q, s[r], m[r], k_e, l_kin, l_static, l_return)
+                s[r] = s_new
+                m[r] = m_new
+                ind = _indicator(abs(q_tr) / lever, f_t, 1.0, mu_s, sin_a, cos_a)
+            else:  # LAW_LITERAL: Eqs. (4), (5), (8)/(14), (16) as printed
+                q_tr = k_e * (q - s[r])
+                d = _sign(qd)
+                ind = _indicator(q_tr / lever, f_t, d, mu_s, sin_a, cos_a)  # Eq. (4)
+                f_e_trial = q_tr + tau_spring + tau_module
+                f_s_limit = lever * f_t * mu_s  # f_s = 2 r_eff f_t mu_s / d_s; tau_s = r_eff f_t mu_s
+                stick = d * ind <= 0.0 or abs(f_e_trial) <= f_s_limit - 2.0 * cb * f_t
+                g = g_kin if d > 0.0 else g_cone  # Eq. (7) with C = sgn(dq/dt) |C|
+                if stick or math.isinf(g):
+                    big_q, state = q_tr, STICK
+                else:
+                    big_q = lever * f_t * g  # Eq. (8): f_sc = 2 f_j r_eff / d_s
+                    s[r] = q - big_q / k_e  # Eq. (5): l_c0 = l_s - f_sc / k
+                    state = RIDE_UP if d * big_q > 0.0 else SLIDE_DOWN
+            f_sc = big_q * arm_inv
+            f_total = f_sc + f_spring + f_module
+            if store:
+                out_sc[r, n] = f_sc
+                out_state[r, n] = state
+                out_ind[r, n] = ind
+            # --- metrics (MODEL.md section 8) --------------------------------------------------
+            a = abs(f_total)
+            if a > peak_abs[r]:
+                peak_abs[r] = a
+                metrics[r, M_PEAK_F] = f_total
+                metrics[r, M_PEAK_X] = xn
+            if n == 0:
+                metrics[r, M_START_F] = f_total
+            else:
+                metrics[r, M_LOOP] += 0.5 * (f_total + f_prev[r]) * (xn - x[n - 1])
+            if loading:
+                slipping = state == RIDE_UP or state == SLIDE_DOWN
+                was_slipping = prev_state[r] == RIDE_UP or prev_state[r] == SLIDE_DOWN
+                if slipping and not was_slipping and not broke[r] and n > 0:
+                    broke[r] = True
+                    metrics[r, M_BREAK_F] = f_total
+                    metrics[r, M_BREAK_X] = xn
+                    metrics[r, M_BREAK_INDEX] = n
+                off = 5 if broke[r] else 0
+                dx = xn - x[0]
+                df = f_total - metrics[r, M_START_F]
+                sums[r, off] += 1.0
+                sums[r, off + 1] += dx
+                sums[r, off + 2] += df
+                sums[r, off + 3] += dx * dx
+                sums[r, off + 4] += dx * df
+            prev_state[r] = state
+            f_prev[r] = f_total
+    for r in range(n_runs):
+        metrics[r, M_END_F] = f_prev[r]
+        metrics[r, M_K_EL] = _slope(sums[r, 0], sums[r, 1], sums[r, 2], sums[r, 3], sums[r, 4])
+        metrics[r, M_K_PL] = _slope(sums[r, 5], sums[r, 6], sums[r, 7], sums[r, 8], sums[r, 9])
+        dx_peak = metrics[r, M_PEAK_X] - x[0]
+        if dx_peak != 0.0:
+            metrics[r, M_K_SEC] = (metrics[r, M_PEAK_F] - metrics[r, M_START_F]) / dx_peak
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _slope(n, sx, sy, sxx, sxy):
+    """Least-squares slope from running sums; NaN with fewer than 2 distinct points."""
+    if n < 2.0:
+        return math.nan
+    den = n * sxx - sx * sx
+    if not den > _DEGENERATE_SPREAD * n * sxx:  # all x (nearly) equal: no slope exists
+        return math.nan
+    return (n * sxy - sx * sy) / den
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_serial(coef, tensions, x, xdot, theta, rate, turn, store, out_sc, out_state, out_ind,
+               out_spring, out_module, metrics):
+    """All designs, one after another; ``theta``/``rate`` rows are the designs' kinematics."""
+    for i in range(coef.shape[0]):
+        run_design(coef[i], tensions[i], x, xdot, theta[i], rate[i], turn, store, out_sc[i],
+                   out_state[i], out_ind[i], out_spring[i], out_module[i], metrics[i])
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def run_parallel(coef, tensions, x, xdot, turn, metrics):
+    """Metrics only, designs spread over the cores; kinematics computed per design."""
+    n_runs = tensions.shape[1]
+    for i in prange(coef.shape[0]):
+        theta = np.empty(x.size)
+        rate = np.empty(x.size)
+        if coef[i, C_CASE] == BENDING:
+            bending_kinematics(coef[i], x, theta, rate)
+        e2 = np.empty((n_runs, 0))
+        e2i = np.empty((n_runs, 0), dtype=np.int8)
+        e1 = np.empty(0)
+        run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2, e1,
+                   e1, metrics[i])

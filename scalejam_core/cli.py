@@ -1,0 +1,286 @@
+"""The ``scalejam`` command line: presets, simulate, validate.
+
+Bad input exits with status 2 and one line on stderr naming the parameter, its value and the
+valid range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .options import READINGS, ModelOptions
+from .parameters import parameter_index
+from .presets import PRESET_NAMES, get_preset, list_presets
+from .protocols import PROTOCOL_QUANTITIES
+from .results import Comparison, Metrics
+from .simulate import compare
+
+__all__ = ["build_parser", "main"]
+
+_PROTOCOL_SETTABLE = ("amplitude", "period", "cycles")
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def _settable_help() -> str:
+    lines = ["parameters for --set NAME=VALUE (values in the unit shown):"]
+    for name, (group, q) in parameter_index().items():
+        unit = f" [{q.display_unit}]" if q.display_unit else ""
+        lines.append(f"  {name:<13}{q.description}{unit}, {q.range_text(display=True)} ({group})")
+    for name in _PROTOCOL_SETTABLE:
+        q = PROTOCOL_QUANTITIES[name]
+        unit = f" [{q.display_unit}]" if q.display_unit else ""
+        lines.append(f"  {name:<13}{q.description}{unit}, {q.range_text(display=True)} (protocol)")
+    lines.append("")
+    lines.append("options for --option NAME=VALUE (first value is the default):")
+    for name, enum in ModelOptions.names().items():
+        lines.append(f"  {name:<23}{' | '.join(m.value for m in enum)}")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="scalejam",
+        description="Scale-jamming model of a STIFF-FLOP module's scaled helical sheath: "
+                    "jammed against unjammed force-displacement cycles.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    sub.add_parser("presets", help="list the presets and their sources",
+                   description="List the presets, each with the source it comes from.")
+
+    sim = sub.add_parser(
+        "simulate", help="run one preset, jammed and unjammed",
+        description="Run a preset at its jammed and unjammed wire tension and report the "
+                    "metrics (peak, break, stiffnesses, loop energy) and their ratios.",
+        epilog=_settable_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    sim.add_argument("preset", choices=PRESET_NAMES, metavar="PRESET",
+                     help=f"one of: {', '.join(PRESET_NAMES)}")
+    sim.add_argument("--reading", choices=READINGS, default="as-published",
+                     help="which reading of the paper's equations (default: as-published)")
+    sim.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                     help="change a parameter, in the unit listed below (repeatable)")
+    sim.add_argument("--option", dest="options", action="append", default=[],
+                     metavar="NAME=VALUE", help="choose a reading of one equation (repeatable)")
+    sim.add_argument("--steps", type=int, default=None, metavar="N",
+                     help="time steps per cycle (default 2000)")
+    sim.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    sim.add_argument("--csv", type=Path, default=None, metavar="FILE",
+                     help="write the time series of both runs to FILE")
+
+    val = sub.add_parser(
+        "validate", help="the paper's claims beside the model's figures",
+        description="Print each quantitative claim of the paper beside the model's figure for "
+                    "the same case, with a verdict: reproduced, partly, or not.")
+    val.add_argument("--steps", type=int, default=2000, metavar="N",
+                     help="time steps per cycle (default 2000)")
+    return parser
+
+
+def _split(item: str, flag: str) -> tuple[str, str]:
+    name, sep, value = item.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise CliError(f"{flag} {item!r}: expected NAME=VALUE")
+    return name.strip(), value.strip()
+
+
+def _parse_number(name: str, text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise CliError(f"--set {name}={text}: {text!r} is not a number") from None
+    return v
+
+
+def _apply(args: argparse.Namespace) -> tuple[Any, Any, str]:
+    preset = get_preset(args.preset, args.reading)
+    design, protocol = preset.design, preset.protocol
+    index = parameter_index()
+    changes: dict[str, float] = {}
+    proto_changes: dict[str, Any] = {}
+    for item in args.sets:
+        name, text = _split(item, "--set")
+        if name in index:
+            q = index[name][1]
+            v = _parse_number(name, text)
+            changes[name] = v * q.scale if math.isfinite(v) else v
+        elif name in _PROTOCOL_SETTABLE:
+            q = PROTOCOL_QUANTITIES[name]
+            v = _parse_number(name, text)
+            proto_changes[name] = v * q.scale if name != "cycles" else v
+        else:
+            known = ", ".join([*index, *_PROTOCOL_SETTABLE])
+            raise CliError(f"--set {item}: unknown parameter {name!r}; known: {known}")
+    opt_changes: dict[str, str] = {}
+    names = ModelOptions.names()
+    for item in args.options:
+        name, text = _split(item, "--option")
+        if name not in names:
+            raise CliError(f"--option {item}: unknown option {name!r}; known: {', '.join(names)}")
+        opt_changes[name] = text
+    if args.steps is not None:
+        proto_changes["steps_per_cycle"] = args.steps
+    try:
+        if opt_changes:
+            design = dataclasses.replace(
+                design, options=dataclasses.replace(design.options, **opt_changes))
+        if changes:
+            design = design.replace(**changes)
+        if proto_changes:
+            protocol = dataclasses.replace(protocol, **proto_changes)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    return design, protocol, preset.name
+
+
+def _fmt(v: float | None, scale: float = 1.0, spec: str = ".4g") -> str:
+    return "-" if v is None else format(v * scale, spec)
+
+
+def _table(name: str, reading: str, cmp: Comparison) -> str:
+    j, u, r = cmp.jammed.metrics, cmp.unjammed.metrics, cmp.ratios
+    rows = [
+        ("wire tension [N]", _fmt(j.wire_tension_N), _fmt(u.wire_tension_N), ""),
+        ("peak force [mN]", _fmt(j.peak_force_N, 1e3), _fmt(u.peak_force_N, 1e3),
+         _fmt(r.peak_force)),
+        ("break force [mN]", _fmt(j.break_force_N, 1e3), _fmt(u.break_force_N, 1e3), ""),
+        ("break displacement [mm]", _fmt(j.break_displacement_m, 1e3),
+         _fmt(u.break_displacement_m, 1e3), ""),
+        ("elastic stiffness [N/m]", _fmt(j.elastic_stiffness_N_per_m),
+         _fmt(u.elastic_stiffness_N_per_m), _fmt(r.elastic_stiffness)),
+        ("plastic stiffness [N/m]", _fmt(j.plastic_stiffness_N_per_m),
+         _fmt(u.plastic_stiffness_N_per_m), _fmt(r.plastic_stiffness)),
+        ("secant stiffness [N/m]", _fmt(j.secant_stiffness_N_per_m),
+         _fmt(u.secant_stiffness_N_per_m), _fmt(r.secant_stiffness)),
+        ("loop energy [mJ]", _fmt(j.loop_energy_J, 1e3), _fmt(u.loop_energy_J, 1e3), ""),
+        ("end force [mN]", _fmt(j.end_force_N, 1e3, ".3g"), _fmt(u.end_force_N, 1e3, ".3g"), ""),
+        ("self-locking faces", str(j.self_locking).lower(), str(u.self_locking).lower(), ""),
+    ]
+    head = f"{name} ({reading} reading, {cmp.jammed.load_case})"
+    w = max(len(x[0]) for x in rows)
+    lines = [head, f"{'':<{w}}  {'jammed':>12}  {'unjammed':>12}  {'ratio':>8}"]
+    lines += [f"{a:<{w}}  {b:>12}  {c:>12}  {d:>8}" for a, b, c, d in rows]
+    return "\n".join(lines)
+
+
+def _json(name: str, reading: str, cmp: Comparison) -> dict[str, Any]:
+    r = cmp.ratios
+    return {
+        "preset": name,
+        "reading": reading,
+        "load_case": cmp.jammed.load_case,
+        "jammed": cmp.jammed.metrics.as_json(),
+        "unjammed": cmp.unjammed.metrics.as_json(),
+        "ratios": {"peak_force": r.peak_force, "elastic_stiffness": r.elastic_stiffness,
+                   "plastic_stiffness": r.plastic_stiffness,
+                   "secant_stiffness": r.secant_stiffness},
+    }
+
+
+def write_csv(path: Path, cmp: Comparison) -> None:
+    """The time series of both runs, written atomically (temp file, fsync, rename)."""
+    path = Path(path)
+    runs = (("jammed", cmp.jammed), ("unjammed", cmp.unjammed))
+    bending = cmp.jammed.bending_angle is not None
+    header = ["t_s", "displacement_m"] + (["bending_angle_rad"] if bending else [])
+    for tag, _ in runs:
+        header += [f"{tag}_force_N", f"{tag}_force_spring_N", f"{tag}_force_scales_N",
+                   f"{tag}_force_module_N", f"{tag}_state", f"{tag}_slip_indicator_N"]
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise CliError(f"--csv {path}: directory {str(directory)!r} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=directory)
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            res = cmp.jammed
+            for n in range(res.t.size):
+                row: list[Any] = [repr(float(res.t[n])), repr(float(res.displacement[n]))]
+                if bending:
+                    row.append(repr(float(res.bending_angle[n])))  # type: ignore[index]
+                for _, rr in runs:
+                    row += [repr(float(rr.force[n])), repr(float(rr.force_spring[n])),
+                            repr(float(rr.force_scales[n])), repr(float(rr.force_module[n])),
+                            int(rr.state[n]), repr(float(rr.slip_indicator[n]))]
+                w.writerow(row)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _cmd_presets() -> int:
+    for p in list_presets():
+        print(f"{p.name}\n  {p.description}\n  source: {p.source}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    design, protocol, name = _apply(args)
+    try:
+        cmp = compare(design, protocol)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    if args.csv is not None:
+        write_csv(args.csv, cmp)
+    if args.json:
+        print(json.dumps(_json(name, args.reading, cmp), indent=2, allow_nan=False))
+    else:
+        print(_table(name, args.reading, cmp))
+        if args.csv is not None:
+            print(f"time series written to {args.csv}")
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .validate import validate_claims
+
+    if args.steps < 8:
+        raise CliError(f"--steps {args.steps}: must be at least 8")
+    claims = validate_claims(steps_per_cycle=args.steps)
+    print("The paper's claims against the model, as-published reading "
+          "(verdicts: reproduced / partly / not)\n")
+    for c in claims:
+        print(f"{c.number}. {c.claim} [{c.source}]")
+        print(f"   paper: {c.paper}")
+        print(f"   model: {c.model}")
+        print(f"   verdict: {c.verdict.upper()} - {c.note}\n")
+    counts = {v: sum(c.verdict == v for c in claims) for v in ("reproduced", "partly", "not")}
+    print(f"{counts['reproduced']} reproduced, {counts['partly']} partly, {counts['not']} not.")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "presets":
+            return _cmd_presets()
+        if args.command == "simulate":
+            if args.steps is not None and args.steps < 8:
+                raise CliError(f"--steps {args.steps}: must be at least 8 (valid [8, 1000000])")
+            return _cmd_simulate(args)
+        return _cmd_validate(args)
+    except CliError as e:
+        print(f"scalejam: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,195 @@
+"""Named readings of the paper's ambiguous equations.
+
+Every ambiguity listed in the project's reading of the paper (``shared/MODEL.md`` sections 3-7,
+restated in ``docs/model.md``) is one enum here. The first member of each enum is the default
+reading; ``ModelOptions()`` is the "as published" reading and :data:`PHYSICS_CORRECTED` the
+textbook-mechanics reading of MODEL.md section 9.
+
+The enums are ``str`` enums so that a CLI or a JSON file can name them by value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from enum import Enum
+from typing import Literal
+
+__all__ = [
+    "PHYSICS_CORRECTED",
+    "READINGS",
+    "CoulombBase",
+    "ForceArm",
+    "Kinematics",
+    "ModelOptions",
+    "ModuleDamping",
+    "PressureCoupling",
+    "Reading",
+    "ReturnLimit",
+    "ScaleLaw",
+    "ScaleSection",
+    "SlipSpeed",
+    "SpringBendingRate",
+    "StribeckVelocityUnit",
+    "WireTorsion",
+    "EffectiveRadius",
+    "options_for_reading",
+]
+
+
+class EffectiveRadius(str, Enum):
+    """Eq. (1): effective friction radius r_eff of a scale's end face."""
+
+    AS_PUBLISHED = "as-published"  # r_i + j_sc/a_sc with lengths in mm (2.341 mm for Table 1)
+    SI_LITERAL = "si-literal"  # the same expression in metres: r_i + j_sc/a_sc (0.80 mm)
+    UNIFORM_PRESSURE = "uniform-pressure"  # 2/3 (r_o^3 - r_i^3)/(r_o^2 - r_i^2)
+    UNIFORM_WEAR = "uniform-wear"  # (r_o + r_i)/2
+    GYRATION = "gyration"  # sqrt(j_polar / a_sc) = sqrt((r_o^2 + r_i^2)/2)
+
+
+class WireTorsion(str, Enum):
+    """Torsion constant j_s of the rectangular spring wire (w x h)."""
+
+    AS_PUBLISHED = "as-published"  # w h (w^2 + h^2)/3: a polar moment about a corner
+    CENTROIDAL = "centroidal"  # w h (w^2 + h^2)/12: centroidal polar moment
+    SAINT_VENANT = "saint-venant"  # beta b t^3: the textbook torsion constant
+
+
+class ScaleSection(str, Enum):
+    """Annulus moments of a scale: j_sc (polar) and I_sc (bending)."""
+
+    AS_PUBLISHED = "as-published"  # j_sc = pi(r_o^4-r_i^4)/4, I_sc = pi(...)/2 (fitted moduli)
+    CORRECTED = "corrected"  # j_sc = pi(...)/2, I_sc = pi(...)/4
+
+
+class SpringBendingRate(str, Enum):
+    """Eq. (17): bending rate of the bare spring about its axis [N m/rad]."""
+
+    AS_PRINTED = "as-printed"  # k_t(j_s,G_s) + k_b(I_s,E_s) + k_b(I_s,E_s): one term repeated
+    DEDUPLICATED = "deduplicated"  # k_t + k_b
+    SERIES = "series"  # 1/(1/k_t + 1/k_b): coil torsion and bending compliances add
+    WITH_SCALE_BENDING = "with-scale-bending"  # as printed, plus the scales' k_b(I_sc, E_sc)
+
+
+class CoulombBase(str, Enum):
+    """The base Coulomb force f_Cb of the backlash correction (tension)."""
+
+    DOUBLED = "doubled"  # 2 r_eff f_t mu_c / d_s, consistent with f_s and with tau_Cb
+    AS_PRINTED = "as-printed"  # r_eff f_t mu_c / d_s
+
+
+class SlipSpeed(str, Enum):
+    """Eq. (1)/(10): the slip speed fed to the Stribeck curve."""
+
+    SPRING = "spring"  # tension 2 r_eff dl/dt / (n_c d_s); bending r_eff dtheta/dt
+    PER_CONTACT = "per-contact"  # the same divided by the scales per turn, 2 pi / phi_sc
+
+
+class StribeckVelocityUnit(str, Enum):
+    """The unit in which Table 1's v_0 is read."""
+
+    M_PER_S = "m/s"
+    MM_PER_S = "mm/s"
+
+
+class ReturnLimit(str, Enum):
+    """The flank force below which a ridden-up scale slides back toward its seat."""
+
+    BACKLASH = "backlash"  # kinetic ride-up limit minus 2 f_Cb: the paper's correction
+    CONE = "cone"  # K f_j(-|C|): Eq. (4) with the sign of the motion reversed
+
+
+class ScaleLaw(str, Enum):
+    """How the scale element is integrated."""
+
+    SEATED = "seated"  # Jenkins element with a seat: teeth cannot pass below it; loops close
+    LITERAL = "literal"  # Eqs. (4), (5), (8) as printed: no seat; a residual force remains
+
+
+class Kinematics(str, Enum):
+    """Eq. (10): how the tip displacement x_e maps to the bending angle theta."""
+
+    PAPER = "paper"  # dtheta/dx_e = 1/(r sin theta), r = l_s0/theta, integrated exactly
+    ARC_TIP = "arc-tip"  # x_e is the transverse tip offset of the arc, l_s0 (1 - cos theta)/theta
+    LEVER = "lever"  # x_e = r_e dtheta
+
+
+class ForceArm(str, Enum):
+    """Eq. (18): the arm that turns the bending torque into the tip force, f_e = tau_e / arm."""
+
+    WORK_CONJUGATE = "work-conjugate"  # dx_e/dtheta: f_e dx_e = tau_e dtheta
+    R = "r"  # r = l_s0/theta, as printed in Eq. (18)
+    R_E = "r_e"  # the external force radius r_e of Eq. (11)
+
+
+class ModuleDamping(str, Enum):
+    """Eq. (20): the sign of the STIFF-FLOP module's viscous term sigma_B."""
+
+    DISSIPATIVE = "dissipative"  # |sigma_B|: the module dissipates
+    AS_PRINTED = "as-printed"  # sigma_B as given (-2e-2 makes the module generate energy)
+
+
+class PressureCoupling(str, Enum):
+    """Section 7 (extension, not in the paper): how chamber pressure raises the scales' load."""
+
+    ADDITIVE = "additive"  # f_t,eff = f_t + c_int p_hat, for any wire tension
+    JAMMED_ONLY = "jammed-only"  # as additive, but only while the wire is tensioned (f_t > 0)
+
+
+Reading = Literal["as-published", "physics-corrected"]
+READINGS: tuple[Reading, ...] = ("as-published", "physics-corrected")
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """One choice per ambiguous equation. The defaults are the "as published" reading."""
+
+    r_eff: EffectiveRadius = EffectiveRadius.AS_PUBLISHED
+    wire_torsion: WireTorsion = WireTorsion.AS_PUBLISHED
+    scale_section: ScaleSection = ScaleSection.AS_PUBLISHED
+    spring_bending_rate: SpringBendingRate = SpringBendingRate.AS_PRINTED
+    coulomb_base: CoulombBase = CoulombBase.DOUBLED
+    slip_speed: SlipSpeed = SlipSpeed.SPRING
+    stribeck_velocity_unit: StribeckVelocityUnit = StribeckVelocityUnit.M_PER_S
+    return_limit: ReturnLimit = ReturnLimit.BACKLASH
+    scale_law: ScaleLaw = ScaleLaw.SEATED
+    kinematics: Kinematics = Kinematics.PAPER
+    force_arm: ForceArm = ForceArm.WORK_CONJUGATE
+    module_damping: ModuleDamping = ModuleDamping.DISSIPATIVE
+    pressure_coupling: PressureCoupling = PressureCoupling.ADDITIVE
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            enum_type = type(ModelOptions.__dataclass_fields__[f.name].default)
+            if isinstance(value, enum_type):
+                continue
+            try:  # accept the enum's value, e.g. "saint-venant"
+                object.__setattr__(self, f.name, enum_type(value))
+            except ValueError:
+                allowed = ", ".join(m.value for m in enum_type)
+                raise ValueError(
+                    f"option {f.name} = {value!r} is not one of: {allowed}"
+                ) from None
+
+    @classmethod
+    def names(cls) -> dict[str, type[Enum]]:
+        """Each option's name and its enum type."""
+        return {f.name: type(f.default) for f in dataclasses.fields(cls)}
+
+
+PHYSICS_CORRECTED = ModelOptions(
+    r_eff=EffectiveRadius.UNIFORM_PRESSURE,
+    wire_torsion=WireTorsion.SAINT_VENANT,
+    scale_section=ScaleSection.CORRECTED,
+    spring_bending_rate=SpringBendingRate.SERIES,
+)
+
+
+def options_for_reading(reading: Reading) -> ModelOptions:
+    """The options of a named reading (MODEL.md section 9)."""
+    if reading == "as-published":
+        return ModelOptions()
+    if reading == "physics-corrected":
+        return PHYSICS_CORRECTED
+    raise ValueError(f"reading = {reading!r} is not one of: {', '.join(READINGS)}")

@@ -1,0 +1,360 @@
+"""Parameter groups of the scale-jamming model, in SI, each field with its unit and source.
+
+Every field carries a :class:`Quantity` in its dataclass metadata: symbol, SI unit, the unit it is
+shown in (and the factor to get there), the valid range and its provenance (a Table 1 row of the
+paper, or "assumption" with the reason). Building a group with an invalid value raises
+``ValueError`` naming the field, the value and the valid range. The app builds its controls and
+the CLI its ``--set`` names from the same metadata.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from .options import ModelOptions
+
+__all__ = [
+    "Design",
+    "FrictionParams",
+    "LoadCase",
+    "LoadCaseKind",
+    "ModuleParams",
+    "Quantity",
+    "ScaleParams",
+    "SpringParams",
+    "iter_quantities",
+]
+
+LoadCaseKind = Literal["tension", "bending"]
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """Metadata of one physical parameter.
+
+    ``lo``/``hi`` bound the SI value; ``lo_open``/``hi_open`` make a bound exclusive.
+    ``scale`` converts a display value to SI: ``si = display * scale``.
+    """
+
+    symbol: str
+    description: str
+    unit: str
+    source: str
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+    display_unit: str = ""
+    scale: float = 1.0
+    step: float = 0.0  # a sensible UI step, in display units (0: let the UI choose)
+    allow_inf: bool = False  # +inf is a meaningful value (a straight module, r_0 = inf)
+
+    def __post_init__(self) -> None:
+        if not self.display_unit:
+            object.__setattr__(self, "display_unit", self.unit)
+
+    def range_text(self, display: bool = False) -> str:
+        s = self.scale if display else 1.0
+        unit = self.display_unit if display else self.unit
+        lo = f"{self.lo / s:g}"
+        hi = "inf" if math.isinf(self.hi) else f"{self.hi / s:g}"
+        left = "(" if self.lo_open else "["
+        right = ")" if self.hi_open or (math.isinf(self.hi) and not self.allow_inf) else "]"
+        return f"{left}{lo}, {hi}{right} {unit}".rstrip()
+
+    def check(self, where: str, value: Any) -> float:
+        """Return ``value`` as a float, or raise ``ValueError`` naming ``where``."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"{where} = {value!r} is not a number; valid range {self.range_text()}"
+                ) from None
+        v = float(value)
+        if math.isnan(v) or (math.isinf(v) and not (self.allow_inf and v > 0)):
+            raise ValueError(f"{where} = {v} is not finite; valid range {self.range_text()}")
+        below = v < self.lo or (self.lo_open and v == self.lo)
+        above = v > self.hi or (self.hi_open and v == self.hi)
+        if below or above:
+            shown = f"{v:g} {self.unit}".rstrip()
+            allowed = self.range_text()
+            if self.display_unit != self.unit:
+                shown += f" ({v / self.scale:g} {self.display_unit})"
+                allowed += f" ({self.range_text(display=True)})"
+            raise ValueError(
+                f"{where} = {shown} is out of range; "
+                f"{self.symbol} ({self.description}) must be in {allowed}"
+            )
+        return v
+
+
+def _q(default: Any = dataclasses.MISSING, **kw: Any) -> Any:
+    return field(default=default, metadata={"q": Quantity(**kw)})
+
+
+T1 = "Table 1"
+MM = {"display_unit": "mm", "scale": 1e-3}
+GPA = {"display_unit": "GPa", "scale": 1e9}
+DEG = {"display_unit": "deg", "scale": math.pi / 180.0}
+KPA = {"display_unit": "kPa", "scale": 1e3}
+
+
+class _Group:
+    """Validation shared by the parameter groups: every field against its Quantity."""
+
+    def __post_init__(self) -> None:
+        prefix = type(self).GROUP  # type: ignore[attr-defined]
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            q: Quantity | None = f.metadata.get("q")
+            if q is None:
+                continue
+            v = q.check(f"{prefix}.{f.name}", getattr(self, f.name))
+            object.__setattr__(self, f.name, v)
+        self._check_relations()
+
+    def _check_relations(self) -> None:
+        """Cross-field checks; overridden where a group has them."""
+
+
+@dataclass(frozen=True)
+class SpringParams(_Group):
+    """The soft helical backbone spring: flat wire w x h, mean diameter d_s, n_c turns."""
+
+    GROUP = "spring"
+    E_s: float = _q(
+        symbol="E_s", description="spring wire Young modulus", unit="Pa",
+        source=f"{T1}: 'Es: Spring wire Young modulus, 60.7 [GPa]'",
+        lo=0.0, hi=1e12, lo_open=True, step=0.1, **GPA)
+    G_s: float = _q(
+        symbol="G_s", description="spring wire shear modulus", unit="Pa",
+        source=f"{T1}: 'Gs: Spring wire Shear modulus, 23.8 [GPa]'",
+        lo=0.0, hi=1e12, lo_open=True, step=0.1, **GPA)
+    w: float = _q(
+        symbol="w", description="wire cross-section width", unit="m",
+        source=f"{T1}: 'w: Cross section width, 1.2 [mm]'",
+        lo=0.0, hi=0.05, lo_open=True, step=0.01, **MM)
+    h: float = _q(
+        symbol="h", description="wire cross-section height", unit="m",
+        source=f"{T1}: 'h: Cross section height, 0.2 [mm]'",
+        lo=0.0, hi=0.05, lo_open=True, step=0.01, **MM)
+    d_s: float = _q(
+        symbol="d_s", description="mean coil diameter", unit="m",
+        source=f"{T1}: 'd_so: initial mean diameter, 38.2 [mm]'",
+        lo=0.0, hi=1.0, lo_open=True, step=0.1, **MM)
+    n_c: float = _q(
+        symbol="n_c", description="coil turns", unit="",
+        source=f"{T1}: 'n_c: Coil turns, tension: 3, bending: 5'",
+        lo=0.0, hi=100.0, lo_open=True, step=0.5)
+    l_s0: float = _q(
+        symbol="l_s0", description="spring initial length", unit="m",
+        source=f"{T1}: 'ls0: Spring initial length in tension, 17.1 [mm]; in torsion, 35 [mm]'",
+        lo=0.0, hi=1.0, lo_open=True, step=0.1, **MM)
+
+
+@dataclass(frozen=True)
+class ScaleParams(_Group):
+    """The rigid jagged scales threaded on the spring wire."""
+
+    GROUP = "scales"
+    E_sc: float = _q(
+        symbol="E_sc", description="scale Young modulus", unit="Pa",
+        source=f"{T1}: 'Esc: for simulation, tension: 5.39, bending: 0.15x5.39; experiments 1.28'",
+        lo=0.0, hi=1e12, lo_open=True, step=0.01, **GPA)
+    G_sc: float = _q(
+        symbol="G_sc", description="scale shear modulus", unit="Pa",
+        source=f"{T1}: 'Gsc: for simulation, tension: 1.33, bending: 0.15x1.33; experiments 0.32'",
+        lo=0.0, hi=1e12, lo_open=True, step=0.01, **GPA)
+    r_o: float = _q(
+        symbol="r_o", description="scale end-face outer radius", unit="m",
+        source=f"{T1}: 'ro: Scale end surface outer radius, 2.35 [mm]'",
+        lo=0.0, hi=0.05, lo_open=True, step=0.05, **MM)
+    r_i: float = _q(
+        symbol="r_i", description="scale end-face inner radius", unit="m",
+        source=f"{T1}: 'ri: Scale end surface inner radius, 0.8 [mm]'",
+        lo=0.0, hi=0.05, hi_open=True, step=0.05, **MM)
+    phi_sc: float = _q(
+        symbol="phi_sc", description="helix angle spanned by one scale", unit="rad",
+        source=f"{T1}: 'phi_sc: Scale curvature angle, 30 [deg]'",
+        lo=0.0, hi=2.0 * math.pi, lo_open=True, step=1.0, **DEG)
+    alpha: float = _q(
+        symbol="alpha", description="jagged face flank slope", unit="rad",
+        source=f"{T1}: 'alpha: Jagged surface slope angle, 50 [deg]'",
+        lo=0.0, hi=math.pi / 2.0, lo_open=True, step=0.5, **DEG)
+
+    def _check_relations(self) -> None:
+        if self.r_i >= self.r_o:
+            raise ValueError(
+                f"scales.r_i = {self.r_i:g} m must be smaller than scales.r_o = {self.r_o:g} m "
+                f"(valid range [0, {self.r_o:g}) m)"
+            )
+
+
+@dataclass(frozen=True)
+class FrictionParams(_Group):
+    """Stribeck/LuGre steady-state friction of the scale faces (Eq. 6/15)."""
+
+    GROUP = "friction"
+    mu_s: float = _q(
+        symbol="mu_s", description="static friction coefficient", unit="",
+        source=f"{T1}: 'mu_s: Static friction coefficient, 0.03'",
+        lo=0.0, hi=2.0, step=0.001)
+    mu_c: float = _q(
+        symbol="mu_c", description="Coulomb friction coefficient", unit="",
+        source=f"{T1}: 'mu_c: Coulomb friction coefficient, 0.01'",
+        lo=0.0, hi=2.0, step=0.001)
+    v_0: float = _q(
+        symbol="v_0", description="Stribeck velocity", unit="m/s",
+        source=f"{T1}: 'v_0: Stribeck velocity, 1e-4' (no unit given; read as m/s)",
+        lo=0.0, hi=10.0, lo_open=True, step=1e-5)
+    sigma_s: float = _q(
+        symbol="sigma_s", description="viscous friction coefficient", unit="s/m",
+        source=f"{T1}: 'sigma_s: Viscosity coefficient, -2e-3'",
+        lo=-100.0, hi=100.0, step=1e-4)
+
+    def _check_relations(self) -> None:
+        if self.mu_c > self.mu_s:
+            raise ValueError(
+                f"friction.mu_c = {self.mu_c:g} must not exceed friction.mu_s = {self.mu_s:g} "
+                f"(valid range [0, {self.mu_s:g}])"
+            )
+
+
+@dataclass(frozen=True)
+class ModuleParams(_Group):
+    """The STIFF-FLOP module (Eq. 20) and the illustrative pressure extension (section 7)."""
+
+    GROUP = "module"
+    k_B: float = _q(
+        symbol="k_B", description="STIFF-FLOP module stiffness", unit="N/m",
+        source=f"{T1}: 'k_B: STIFF-FLOP module stiffness constant, 33.8 [N/m]'",
+        lo=0.0, hi=1e4, step=0.1)
+    sigma_B: float = _q(
+        symbol="sigma_B", description="STIFF-FLOP module viscosity", unit="N m s/rad",
+        source=f"{T1}: 'sigma_B: STIFF-FLOP module viscosity coefficient, -2e-2'",
+        lo=-10.0, hi=10.0, step=1e-3)
+    r_0: float = _q(
+        symbol="r_0", description="initial bend radius of the module (inf: straight)", unit="m",
+        source=f"{T1}: 'r_0: for initially straight 1000, initially bent 30 [mm]'",
+        lo=0.0, hi=math.inf, lo_open=True, allow_inf=True, step=1.0, **MM)
+    r_e: float = _q(
+        symbol="r_e", description="external force action radius in bending", unit="m",
+        source=f"{T1}: 'r_e: External force action radius in bending, 50 [mm]'",
+        lo=0.0, hi=1.0, lo_open=True, step=1.0, **MM)
+    p_max: float = _q(
+        symbol="p_max", description="chamber pressure that normalises p_hat", unit="Pa",
+        source="assumption: illustrative extension (MODEL.md section 7); the paper gives none",
+        lo=0.0, hi=1e6, lo_open=True, step=1.0, **KPA)
+    a_k: float = _q(
+        symbol="a_k", description="module stiffness gain at p_max (extension)", unit="",
+        source="assumption: illustrative extension (MODEL.md section 7); 0 = the paper",
+        lo=0.0, hi=100.0, step=0.1)
+    a_s: float = _q(
+        symbol="a_s", description="module viscosity gain at p_max (extension)", unit="",
+        source="assumption: illustrative extension (MODEL.md section 7); 0 = the paper",
+        lo=0.0, hi=100.0, step=0.1)
+    c_int: float = _q(
+        symbol="c_int", description="scale normal force added at p_max (extension)", unit="N",
+        source="assumption: illustrative extension (MODEL.md section 7); 0 = the paper",
+        lo=0.0, hi=1000.0, step=0.1)
+
+
+@dataclass(frozen=True)
+class LoadCase(_Group):
+    """What is applied: the load case, the wire tensions and the chamber pressure."""
+
+    GROUP = "load"
+    kind: LoadCaseKind = "tension"
+    f_t: float = _q(
+        default=0.0, symbol="f_t", description="jammed wire tension", unit="N",
+        source=f"{T1}/Figs. 4-7: 10 N in tension, 1.5 N in bending",
+        lo=0.0, hi=1000.0, step=0.1)
+    f_t_unjammed: float = _q(
+        default=0.0, symbol="f_t,u", description="unjammed wire tension", unit="N",
+        source="MODEL.md section 8: 'unjammed' means 0 N by default",
+        lo=0.0, hi=1000.0, step=0.1)
+    pressure: float = _q(
+        default=0.0, symbol="p", description="chamber pressure (illustrative extension)",
+        unit="Pa", source="assumption: illustrative extension (MODEL.md section 7)",
+        lo=0.0, hi=1e6, step=1.0, **KPA)
+
+    def _check_relations(self) -> None:
+        if self.kind not in ("tension", "bending"):
+            raise ValueError(f"load.kind = {self.kind!r} is not one of: tension, bending")
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything that defines one simulated device, apart from the displacement protocol."""
+
+    spring: SpringParams
+    scales: ScaleParams
+    friction: FrictionParams
+    module: ModuleParams
+    load: LoadCase
+    options: ModelOptions = field(default_factory=ModelOptions)
+
+    def __post_init__(self) -> None:
+        if self.scales.r_o >= self.spring.d_s / 2.0:
+            raise ValueError(
+                f"scales.r_o = {self.scales.r_o:g} m must be smaller than the coil radius "
+                f"spring.d_s/2 = {self.spring.d_s / 2.0:g} m (valid range (0, {self.spring.d_s / 2:g}) m)"
+            )
+        if self.load.kind == "bending":
+            theta_0 = self.spring.l_s0 / self.module.r_0
+            if theta_0 >= math.pi:
+                raise ValueError(
+                    f"module.r_0 = {self.module.r_0:g} m bends the spring past pi: "
+                    f"theta_0 = l_s0/r_0 = {theta_0:.4g} rad; r_0 must exceed l_s0/pi = "
+                    f"{self.spring.l_s0 / math.pi:.4g} m"
+                )
+        elif self.load.pressure > 0.0:
+            raise ValueError(
+                f"load.pressure = {self.load.pressure:g} Pa applies only to the bending case "
+                "(it pressurises the STIFF-FLOP module, which the tension case has not); "
+                "valid range [0, 0] Pa in tension"
+            )
+        if self.load.pressure > self.module.p_max:
+            raise ValueError(
+                f"load.pressure = {self.load.pressure:g} Pa exceeds module.p_max = "
+                f"{self.module.p_max:g} Pa (valid range [0, {self.module.p_max:g}] Pa)"
+            )
+
+    def replace(self, **changes: Any) -> Design:
+        """A copy with flat parameter names changed (``d_s=0.04``, ``f_t=5``), in SI."""
+        groups: dict[str, dict[str, Any]] = {}
+        index = parameter_index()
+        for name, value in changes.items():
+            if name not in index:
+                raise ValueError(f"unknown parameter {name!r}; known: {', '.join(index)}")
+            group, _ = index[name]
+            groups.setdefault(group, {})[name] = value
+        new = {g: dataclasses.replace(getattr(self, g), **kv) for g, kv in groups.items()}
+        return dataclasses.replace(self, **new)
+
+
+_GROUPS: dict[str, type] = {
+    "spring": SpringParams,
+    "scales": ScaleParams,
+    "friction": FrictionParams,
+    "module": ModuleParams,
+    "load": LoadCase,
+}
+
+
+def iter_quantities() -> Iterator[tuple[str, str, Quantity]]:
+    """Every (group, field, Quantity) of a Design, in declaration order."""
+    for group, cls in _GROUPS.items():
+        for f in dataclasses.fields(cls):
+            q = f.metadata.get("q")
+            if q is not None:
+                yield group, f.name, q
+
+
+def parameter_index() -> dict[str, tuple[str, Quantity]]:
+    """Flat parameter name -> (group, Quantity). Names are unique across groups."""
+    return {name: (group, q) for group, name, q in iter_quantities()}

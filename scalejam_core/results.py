@@ -1,0 +1,192 @@
+"""Result values: one run's time series and metrics, a jammed/unjammed comparison, a batch.
+
+Every array is read-only and has one sample per protocol sample. Nothing here holds inf or NaN:
+a metric that does not exist for a run (no break, say) is ``None``; in a batch it is masked.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+from . import _kernel as K
+from .parameters import LoadCaseKind
+
+__all__ = ["BatchMetrics", "Comparison", "Metrics", "Ratios", "ScaleState", "SimulationResult"]
+
+
+class ScaleState(IntEnum):
+    """What the scale chain is doing at a sample."""
+
+    SLIDE_DOWN = K.SLIDE_DOWN  # sliding back toward the seat
+    STICK = K.STICK  # jammed: elastic
+    RIDE_UP = K.RIDE_UP  # slipping up a flank: the plastic plateau
+    FREE = K.FREE  # unjammed: no wire tension, the scales carry nothing
+
+
+def _opt(v: float) -> float | None:
+    return None if math.isnan(v) else float(v)
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """What one cycle reports (MODEL.md section 8). SI units, named in each field."""
+
+    wire_tension_N: float  # effective wire tension of the run (pressure coupling included)
+    peak_force_N: float  # signed force of largest magnitude
+    peak_displacement_m: float  # displacement at the peak force
+    break_force_N: float | None  # force at the first stick-to-slip transition while loading
+    break_displacement_m: float | None
+    elastic_stiffness_N_per_m: float | None  # least squares, loading branch before the break
+    plastic_stiffness_N_per_m: float | None  # least squares, loading branch after the break
+    secant_stiffness_N_per_m: float | None  # (peak force - start force) / peak displacement
+    loop_energy_J: float  # closed integral of F dx over the protocol; positive = dissipated
+    end_force_N: float  # force at the last sample
+    start_force_N: float  # force at the first sample
+    self_locking: bool  # tan(alpha) <= mu_s: the faces can never slip
+
+    @classmethod
+    def from_row(cls, row: np.ndarray, wire_tension: float, self_locking: bool) -> Metrics:
+        return cls(
+            wire_tension_N=float(wire_tension),
+            peak_force_N=float(row[K.M_PEAK_F]),
+            peak_displacement_m=float(row[K.M_PEAK_X]),
+            break_force_N=_opt(row[K.M_BREAK_F]),
+            break_displacement_m=_opt(row[K.M_BREAK_X]),
+            elastic_stiffness_N_per_m=_opt(row[K.M_K_EL]),
+            plastic_stiffness_N_per_m=_opt(row[K.M_K_PL]),
+            secant_stiffness_N_per_m=_opt(row[K.M_K_SEC]),
+            loop_energy_J=float(row[K.M_LOOP]),
+            end_force_N=float(row[K.M_END_F]),
+            start_force_N=float(row[K.M_START_F]),
+            self_locking=bool(self_locking),
+        )
+
+    JSON_KEYS = (
+        "wire_tension_N", "peak_force_N", "break_force_N", "break_displacement_m",
+        "elastic_stiffness_N_per_m", "plastic_stiffness_N_per_m", "secant_stiffness_N_per_m",
+        "loop_energy_J", "end_force_N", "self_locking",
+    )
+
+    def as_json(self) -> dict[str, float | bool | None]:
+        """The CLI's JSON shape for one run."""
+        d = asdict(self)
+        return {k: d[k] for k in self.JSON_KEYS}
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    if a is None or b is None or b == 0.0:
+        return None
+    return a / b
+
+
+@dataclass(frozen=True)
+class Ratios:
+    """Jammed over unjammed; ``None`` where either side does not exist or the divisor is 0."""
+
+    peak_force: float | None
+    elastic_stiffness: float | None
+    plastic_stiffness: float | None
+    secant_stiffness: float | None
+
+    @classmethod
+    def of(cls, jammed: Metrics, unjammed: Metrics) -> Ratios:
+        return cls(
+            peak_force=_ratio(jammed.peak_force_N, unjammed.peak_force_N),
+            elastic_stiffness=_ratio(jammed.elastic_stiffness_N_per_m,
+                                     unjammed.elastic_stiffness_N_per_m),
+            plastic_stiffness=_ratio(jammed.plastic_stiffness_N_per_m,
+                                     unjammed.plastic_stiffness_N_per_m),
+            secant_stiffness=_ratio(jammed.secant_stiffness_N_per_m,
+                                    unjammed.secant_stiffness_N_per_m),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """One run over a protocol. Forces in N, displacement in m, time in s.
+
+    ``force = force_spring + force_scales + force_module``. ``bending_angle`` [rad] is ``None``
+    in tension, where it does not exist. ``slip_indicator`` is Eq. (4) [N] on the worked flank
+    for the trial force of the step: positive means the faces slip.
+    """
+
+    load_case: LoadCaseKind
+    t: np.ndarray = field(repr=False)
+    displacement: np.ndarray = field(repr=False)
+    force: np.ndarray = field(repr=False)
+    force_spring: np.ndarray = field(repr=False)
+    force_scales: np.ndarray = field(repr=False)
+    force_module: np.ndarray = field(repr=False)
+    state: np.ndarray = field(repr=False)  # int8 ScaleState codes
+    slip_indicator: np.ndarray = field(repr=False)
+    bending_angle: np.ndarray | None = field(repr=False)
+    metrics: Metrics
+
+    @property
+    def wire_tension_N(self) -> float:
+        return self.metrics.wire_tension_N
+
+    @property
+    def slipping(self) -> np.ndarray:
+        """Boolean mask of the samples where the scales slip."""
+        return (self.state == ScaleState.RIDE_UP) | (self.state == ScaleState.SLIDE_DOWN)
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """The same design run at the jammed and at the unjammed wire tension."""
+
+    jammed: SimulationResult
+    unjammed: SimulationResult
+    ratios: Ratios
+
+
+@dataclass(frozen=True, eq=False)
+class BatchMetrics:
+    """Metrics of many designs: each field has shape (n_designs, n_runs).
+
+    Run 0 is jammed, run 1 unjammed. Metrics that do not exist for a run are masked
+    (``numpy.ma``; the hidden data is 0, never NaN).
+    """
+
+    wire_tension_N: np.ndarray
+    peak_force_N: np.ndarray
+    peak_displacement_m: np.ndarray
+    break_force_N: np.ma.MaskedArray
+    break_displacement_m: np.ma.MaskedArray
+    elastic_stiffness_N_per_m: np.ma.MaskedArray
+    plastic_stiffness_N_per_m: np.ma.MaskedArray
+    secant_stiffness_N_per_m: np.ma.MaskedArray
+    loop_energy_J: np.ndarray
+    end_force_N: np.ndarray
+    self_locking: np.ndarray  # shape (n_designs,)
+
+    @property
+    def n_designs(self) -> int:
+        return int(self.peak_force_N.shape[0])
+
+    @classmethod
+    def from_array(cls, m: np.ndarray, tensions: np.ndarray, self_locking: np.ndarray
+                   ) -> BatchMetrics:
+        def masked(j: int) -> np.ma.MaskedArray:
+            col = m[:, :, j]
+            bad = np.isnan(col)
+            return np.ma.MaskedArray(np.where(bad, 0.0, col), mask=bad)
+
+        return cls(
+            wire_tension_N=tensions.copy(),
+            peak_force_N=m[:, :, K.M_PEAK_F].copy(),
+            peak_displacement_m=m[:, :, K.M_PEAK_X].copy(),
+            break_force_N=masked(K.M_BREAK_F),
+            break_displacement_m=masked(K.M_BREAK_X),
+            elastic_stiffness_N_per_m=masked(K.M_K_EL),
+            plastic_stiffness_N_per_m=masked(K.M_K_PL),
+            secant_stiffness_N_per_m=masked(K.M_K_SEC),
+            loop_energy_J=m[:, :, K.M_LOOP].copy(),
+            end_force_N=m[:, :, K.M_END_F].copy(),
+            self_locking=self_locking.copy(),
+        )
