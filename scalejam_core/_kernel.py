@@ -62,7 +62,8 @@ LAW_SEATED, LAW_LITERAL = 0, 1
 STICK, RIDE_UP, SLIDE_DOWN, FREE = 0, 1, -1, 2
 
 # Metric slots; NaN marks "does not exist" inside the kernel and is turned into None outside.
-M_PEAK_F, M_PEAK_X, M_BREAK_F, M_BREAK_X, M_K_EL, M_K_PL, M_K_SEC, M_LOOP, M_END_F, M_START_F = range(10)
+(M_PEAK_F, M_PEAK_X, M_BREAK_F, M_BREAK_X, M_K_EL, M_K_PL, M_K_SEC, M_LOOP, M_END_F,
+ M_START_F) = range(10)
 M_BREAK_INDEX = 10
 N_METRICS = 11
 
@@ -270,11 +271,11 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                 arm_inv = theta / length  # Eq. (18) as printed: f_e = tau_e / r, r = l/theta
             else:
                 arm_inv = 1.0 / r_e
-        # --- friction (shared by the runs) ---------------------------------------------------------
+        # --- friction (shared by the runs) -----------------------------------------------------
         c_mag = _stribeck(abs(v_scale * qd), mu_s, mu_c, v_0, sigma_s)  # Eq. (6)/(15)
         g_kin = _flank_ratio(c_mag, sin_a, cos_a)  # Eq. (7), riding up
         g_cone = _flank_ratio(-c_mag, sin_a, cos_a)  # Eq. (7) with C reversed
-        # --- spring and module ---------------------------------------------------------------------
+        # --- spring and module -----------------------------------------------------------------
         tau_spring = k_spring * q  # Eq. (9) f_s = k_s dl, or Eq. (17) tau_s = k dtheta
         f_spring = tau_spring * arm_inv
         if case == TENSION:
@@ -312,7 +313,8 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                 d = _sign(qd)
                 ind = _indicator(q_tr / lever, f_t, d, mu_s, sin_a, cos_a)  # Eq. (4)
                 f_e_trial = q_tr + tau_spring + tau_module
-                f_s_limit = lever * f_t * mu_s  # f_s = 2 r_eff f_t mu_s / d_s; tau_s = r_eff f_t mu_s
+                # the static limit: f_s = 2 r_eff f_t mu_s / d_s; tau_s = r_eff f_t mu_s
+                f_s_limit = lever * f_t * mu_s
                 stick = d * ind <= 0.0 or abs(f_e_trial) <= f_s_limit - 2.0 * cb * f_t
                 g = g_kin if d > 0.0 else g_cone  # Eq. (7) with C = sgn(dq/dt) |C|
                 if stick or math.isinf(g):
@@ -338,8 +340,8 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
             else:
                 metrics[r, M_LOOP] += 0.5 * (f_total + f_prev[r]) * (xn - x[n - 1])
             if loading:
-                slipping = state == RIDE_UP or state == SLIDE_DOWN
-                was_slipping = prev_state[r] == RIDE_UP or prev_state[r] == SLIDE_DOWN
+                slipping = state not in (STICK, FREE)
+                was_slipping = prev_state[r] not in (STICK, FREE)
                 if slipping and not was_slipping and not broke[r] and n > 0:
                     broke[r] = True
                     metrics[r, M_BREAK_F] = f_total

@@ -22,8 +22,9 @@ from .options import READINGS, ModelOptions
 from .parameters import parameter_index
 from .presets import PRESET_NAMES, get_preset, list_presets
 from .protocols import PROTOCOL_QUANTITIES
-from .results import Comparison, Metrics
+from .results import Comparison
 from .simulate import compare
+from .validate import validate_claims
 
 __all__ = ["build_parser", "main"]
 
@@ -249,8 +250,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from .validate import validate_claims
-
     if args.steps < 8:
         raise CliError(f"--steps {args.steps}: must be at least 8")
     claims = validate_claims(steps_per_cycle=args.steps)

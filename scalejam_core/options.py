@@ -19,6 +19,7 @@ __all__ = [
     "PHYSICS_CORRECTED",
     "READINGS",
     "CoulombBase",
+    "EffectiveRadius",
     "ForceArm",
     "Kinematics",
     "ModelOptions",
@@ -32,7 +33,6 @@ __all__ = [
     "SpringBendingRate",
     "StribeckVelocityUnit",
     "WireTorsion",
-    "EffectiveRadius",
     "options_for_reading",
 ]
 

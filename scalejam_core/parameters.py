@@ -129,31 +129,31 @@ class SpringParams(_Group):
     E_s: float = _q(
         symbol="E_s", description="spring wire Young modulus", unit="Pa",
         source=f"{T1}: 'Es: Spring wire Young modulus, 60.7 [GPa]'",
-        lo=0.0, hi=1e12, lo_open=True, step=0.1, **GPA)
+        lo=1e3, hi=1e12, step=0.1, **GPA)
     G_s: float = _q(
         symbol="G_s", description="spring wire shear modulus", unit="Pa",
         source=f"{T1}: 'Gs: Spring wire Shear modulus, 23.8 [GPa]'",
-        lo=0.0, hi=1e12, lo_open=True, step=0.1, **GPA)
+        lo=1e3, hi=1e12, step=0.1, **GPA)
     w: float = _q(
         symbol="w", description="wire cross-section width", unit="m",
         source=f"{T1}: 'w: Cross section width, 1.2 [mm]'",
-        lo=0.0, hi=0.05, lo_open=True, step=0.01, **MM)
+        lo=1e-6, hi=0.05, step=0.01, **MM)
     h: float = _q(
         symbol="h", description="wire cross-section height", unit="m",
         source=f"{T1}: 'h: Cross section height, 0.2 [mm]'",
-        lo=0.0, hi=0.05, lo_open=True, step=0.01, **MM)
+        lo=1e-6, hi=0.05, step=0.01, **MM)
     d_s: float = _q(
         symbol="d_s", description="mean coil diameter", unit="m",
         source=f"{T1}: 'd_so: initial mean diameter, 38.2 [mm]'",
-        lo=0.0, hi=1.0, lo_open=True, step=0.1, **MM)
+        lo=1e-4, hi=1.0, step=0.1, **MM)
     n_c: float = _q(
         symbol="n_c", description="coil turns", unit="",
         source=f"{T1}: 'n_c: Coil turns, tension: 3, bending: 5'",
-        lo=0.0, hi=100.0, lo_open=True, step=0.5)
+        lo=0.1, hi=100.0, step=0.5)
     l_s0: float = _q(
         symbol="l_s0", description="spring initial length", unit="m",
         source=f"{T1}: 'ls0: Spring initial length in tension, 17.1 [mm]; in torsion, 35 [mm]'",
-        lo=0.0, hi=1.0, lo_open=True, step=0.1, **MM)
+        lo=1e-4, hi=1.0, step=0.1, **MM)
 
 
 @dataclass(frozen=True)
@@ -164,15 +164,15 @@ class ScaleParams(_Group):
     E_sc: float = _q(
         symbol="E_sc", description="scale Young modulus", unit="Pa",
         source=f"{T1}: 'Esc: for simulation, tension: 5.39, bending: 0.15x5.39; experiments 1.28'",
-        lo=0.0, hi=1e12, lo_open=True, step=0.01, **GPA)
+        lo=1e3, hi=1e12, step=0.01, **GPA)
     G_sc: float = _q(
         symbol="G_sc", description="scale shear modulus", unit="Pa",
         source=f"{T1}: 'Gsc: for simulation, tension: 1.33, bending: 0.15x1.33; experiments 0.32'",
-        lo=0.0, hi=1e12, lo_open=True, step=0.01, **GPA)
+        lo=1e3, hi=1e12, step=0.01, **GPA)
     r_o: float = _q(
         symbol="r_o", description="scale end-face outer radius", unit="m",
         source=f"{T1}: 'ro: Scale end surface outer radius, 2.35 [mm]'",
-        lo=0.0, hi=0.05, lo_open=True, step=0.05, **MM)
+        lo=1e-6, hi=0.05, step=0.05, **MM)
     r_i: float = _q(
         symbol="r_i", description="scale end-face inner radius", unit="m",
         source=f"{T1}: 'ri: Scale end surface inner radius, 0.8 [mm]'",
@@ -180,11 +180,11 @@ class ScaleParams(_Group):
     phi_sc: float = _q(
         symbol="phi_sc", description="helix angle spanned by one scale", unit="rad",
         source=f"{T1}: 'phi_sc: Scale curvature angle, 30 [deg]'",
-        lo=0.0, hi=2.0 * math.pi, lo_open=True, step=1.0, **DEG)
+        lo=math.pi / 180.0, hi=2.0 * math.pi, step=1.0, **DEG)
     alpha: float = _q(
         symbol="alpha", description="jagged face flank slope", unit="rad",
         source=f"{T1}: 'alpha: Jagged surface slope angle, 50 [deg]'",
-        lo=0.0, hi=math.pi / 2.0, lo_open=True, step=0.5, **DEG)
+        lo=0.1 * math.pi / 180.0, hi=math.pi / 2.0, step=0.5, **DEG)
 
     def _check_relations(self) -> None:
         if self.r_i >= self.r_o:
@@ -210,7 +210,7 @@ class FrictionParams(_Group):
     v_0: float = _q(
         symbol="v_0", description="Stribeck velocity", unit="m/s",
         source=f"{T1}: 'v_0: Stribeck velocity, 1e-4' (no unit given; read as m/s)",
-        lo=0.0, hi=10.0, lo_open=True, step=1e-5)
+        lo=1e-9, hi=10.0, step=1e-5)
     sigma_s: float = _q(
         symbol="sigma_s", description="viscous friction coefficient", unit="s/m",
         source=f"{T1}: 'sigma_s: Viscosity coefficient, -2e-3'",
@@ -244,11 +244,11 @@ class ModuleParams(_Group):
     r_e: float = _q(
         symbol="r_e", description="external force action radius in bending", unit="m",
         source=f"{T1}: 'r_e: External force action radius in bending, 50 [mm]'",
-        lo=0.0, hi=1.0, lo_open=True, step=1.0, **MM)
+        lo=1e-4, hi=1.0, step=1.0, **MM)
     p_max: float = _q(
         symbol="p_max", description="chamber pressure that normalises p_hat", unit="Pa",
         source="assumption: illustrative extension (MODEL.md section 7); the paper gives none",
-        lo=0.0, hi=1e6, lo_open=True, step=1.0, **KPA)
+        lo=1.0, hi=1e6, step=1.0, **KPA)
     a_k: float = _q(
         symbol="a_k", description="module stiffness gain at p_max (extension)", unit="",
         source="assumption: illustrative extension (MODEL.md section 7); 0 = the paper",
@@ -302,7 +302,8 @@ class Design:
         if self.scales.r_o >= self.spring.d_s / 2.0:
             raise ValueError(
                 f"scales.r_o = {self.scales.r_o:g} m must be smaller than the coil radius "
-                f"spring.d_s/2 = {self.spring.d_s / 2.0:g} m (valid range (0, {self.spring.d_s / 2:g}) m)"
+                f"spring.d_s/2 = {self.spring.d_s / 2.0:g} m "
+                f"(valid range (0, {self.spring.d_s / 2:g}) m)"
             )
         if self.load.kind == "bending":
             theta_0 = self.spring.l_s0 / self.module.r_0

@@ -56,7 +56,8 @@ def wire_tensions(design: Design) -> tuple[float, float]:
 def pack(design: Design) -> tuple[np.ndarray, Derived]:
     """The kernel's coefficient row for ``design`` and its derived constants."""
     d = derive(design)
-    opt, sp, sc, fr, mod = design.options, design.spring, design.scales, design.friction, design.module
+    opt, sp, sc = design.options, design.spring, design.scales
+    fr, mod = design.friction, design.module
     c = np.zeros(K.N_COEF)
     bending = design.load.kind == "bending"
     c[K.C_CASE] = K.BENDING if bending else K.TENSION

@@ -72,7 +72,8 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
         f"elastic branch {_pct(el[0])} straight, {_pct(el[1])} bent",
         v, "on the elastic (pre-break) branch; the plastic branch is softer"))
 
-    pl, ref = ten.jammed.metrics.plastic_stiffness_N_per_m, ten.unjammed.metrics.elastic_stiffness_N_per_m
+    pl = ten.jammed.metrics.plastic_stiffness_N_per_m
+    ref = ten.unjammed.metrics.elastic_stiffness_N_per_m
     change = None if pl is None or ref is None else pl / ref
     v = "not" if change is None else ("reproduced" if abs(change - 1) <= 0.10 else "partly")
     claims.append(Claim(
@@ -110,7 +111,8 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
     stroke = 2 * straight.protocol.amplitude / l_s0
     claims.append(Claim(
         7, "deformation rate dx/l_s0 = 0.428 in bending", "section 5", "0.428",
-        f"{stroke:.3f} (2 a / l_s0 = {2e3 * straight.protocol.amplitude:g} mm / {l_s0 * 1e3:g} mm)", "reproduced",
+        f"{stroke:.3f} (2 a / l_s0 = {2e3 * straight.protocol.amplitude:g} mm / "
+        f"{l_s0 * 1e3:g} mm)", "reproduced",
         "this is the input stroke of the straight-bending test, not a prediction of the model"))
 
     cap = bs.jammed.metrics.peak_force_N / l_s0

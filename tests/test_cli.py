@@ -1,0 +1,119 @@
+"""The command line: JSON shape, CSV, tables and exit codes for bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from scalejam_core.cli import main
+
+METRIC_KEYS = {"wire_tension_N", "peak_force_N", "break_force_N", "break_displacement_m",
+               "elastic_stiffness_N_per_m", "plastic_stiffness_N_per_m",
+               "secant_stiffness_N_per_m", "loop_energy_J", "end_force_N", "self_locking"}
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_json_has_exactly_the_documented_shape(capsys):
+    code, out, _ = run(capsys, "simulate", "tension", "--json")
+    assert code == 0
+    doc = json.loads(out)
+    assert set(doc) == {"preset", "reading", "load_case", "jammed", "unjammed", "ratios"}
+    assert (doc["preset"], doc["reading"], doc["load_case"]) == ("tension", "as-published",
+                                                                 "tension")
+    assert set(doc["jammed"]) == METRIC_KEYS and set(doc["unjammed"]) == METRIC_KEYS
+    assert set(doc["ratios"]) == {"peak_force", "elastic_stiffness", "plastic_stiffness",
+                                  "secant_stiffness"}
+    assert doc["unjammed"]["break_force_N"] is None  # null where a value does not exist
+    assert doc["ratios"]["plastic_stiffness"] is None
+    assert doc["jammed"]["peak_force_N"] == pytest.approx(1.5216, rel=1e-3)
+
+
+def test_set_option_and_reading_change_the_result(capsys):
+    _, base, _ = run(capsys, "simulate", "bending-bent", "--json")
+    _, out, _ = run(capsys, "simulate", "bending-bent", "--json", "--set", "f_t=3",
+                    "--set", "d_s=40", "--option", "return_limit=cone",
+                    "--reading", "physics-corrected", "--steps", "500")
+    a, b = json.loads(base), json.loads(out)
+    assert b["reading"] == "physics-corrected"
+    assert b["jammed"]["wire_tension_N"] == 3.0
+    assert a["jammed"]["peak_force_N"] != b["jammed"]["peak_force_N"]
+
+
+def test_set_uses_display_units(capsys):
+    # d_s is given in mm: 38.2 mm is the Table 1 value, so the result must not change
+    _, base, _ = run(capsys, "simulate", "tension", "--json")
+    _, same, _ = run(capsys, "simulate", "tension", "--json", "--set", "d_s=38.2",
+                     "--set", "alpha=50")
+    assert json.loads(base) == json.loads(same)
+
+
+def test_csv_writes_both_time_series(capsys, tmp_path):
+    path = tmp_path / "out.csv"
+    code, out, _ = run(capsys, "simulate", "bending-straight", "--csv", str(path), "--steps", "100")
+    assert code == 0 and "peak force" in out
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0][:3] == ["t_s", "displacement_m", "bending_angle_rad"]
+    assert "jammed_force_N" in rows[0] and "unjammed_force_N" in rows[0]
+    assert len(rows) == 1 + 101
+    assert float(rows[-1][1]) == 0.0
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["simulate", "tension", "--set", "d_s=-1"], "spring.d_s"),
+    (["simulate", "tension", "--set", "d_s=abc"], "'abc' is not a number"),
+    (["simulate", "tension", "--set", "bogus=1"], "unknown parameter 'bogus'"),
+    (["simulate", "tension", "--set", "d_s"], "expected NAME=VALUE"),
+    (["simulate", "tension", "--option", "kinematics=bogus"], "option kinematics"),
+    (["simulate", "tension", "--option", "bogus=1"], "unknown option 'bogus'"),
+    (["simulate", "tension", "--steps", "3"], "--steps 3"),
+    (["simulate", "bending-bent", "--set", "amplitude=30"], "amplitude must be in"),
+    (["simulate", "tension", "--set", "mu_c=0.5"], "friction.mu_c"),
+    (["simulate", "tension", "--csv", "/nonexistent/dir/x.csv"], "does not exist"),
+])
+def test_bad_input_exits_2_with_one_line(capsys, argv, needle):
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert needle in err
+    assert err.count("\n") == 1 and err.startswith("scalejam: error:")
+
+
+def test_argparse_errors_exit_nonzero(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "nonsense"])
+    assert e.value.code == 2
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "tension", "--reading", "sloppy"])
+    assert e.value.code == 2
+
+
+def test_presets_lists_sources(capsys):
+    code, out, _ = run(capsys, "presets")
+    assert code == 0
+    for name in ("tension", "bending-straight", "bending-bent", "antagonistic"):
+        assert f"\n{name}\n" in f"\n{out}"
+    assert out.count("source:") == 4
+
+
+def test_validate_prints_each_claim_with_a_verdict(capsys):
+    code, out, _ = run(capsys, "validate", "--steps", "500")
+    assert code == 0
+    assert out.count("verdict:") == 9
+    assert "NOT" in out and "PARTLY" in out and "REPRODUCED" in out
+    assert "cannot be reproduced from the text" in out
+
+
+def test_help_lists_units_for_set():
+    out = subprocess.run([sys.executable, "-m", "scalejam_core", "simulate", "--help"],
+                         capture_output=True, text=True, check=True).stdout
+    assert "d_s" in out and "[mm]" in out and "[GPa]" in out and "[deg]" in out
+    assert "return_limit" in out and "backlash | cone" in out
