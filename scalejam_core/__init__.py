@@ -5,6 +5,7 @@ simulation (``simulate``, ``compare``, ``simulate_batch``) -> results (``Simulat
 ``Comparison``, ``BatchMetrics``). No part of this package imports the viewer.
 """
 
+from .loadcases import compare, simulate, simulate_batch, wire_tensions
 from .options import PHYSICS_CORRECTED, ModelOptions, options_for_reading
 from .parameters import (
     Design,
@@ -18,7 +19,6 @@ from .parameters import (
 from .presets import PRESET_NAMES, Preset, get_preset, list_presets
 from .protocols import SampledProtocol, SinusoidProtocol
 from .results import BatchMetrics, Comparison, Metrics, Ratios, ScaleState, SimulationResult
-from .simulate import compare, simulate, simulate_batch, wire_tensions
 from .spring import Derived, derive
 
 __version__ = "0.1.0"

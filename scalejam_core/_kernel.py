@@ -387,16 +387,31 @@ def run_serial(coef, tensions, x, xdot, theta, rate, turn, store, out_sc, out_st
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def run_parallel(coef, tensions, x, xdot, turn, metrics):
-    """Metrics only, designs spread over the cores; kinematics computed per design."""
+def run_parallel(coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, metrics):
+    """Metrics only, designs spread over the cores.
+
+    A bending design ``i`` reads its kinematics from row ``kin_row[i]`` of the tables, or
+    computes them itself when ``kin_row[i] < 0``.
+    """
     n_runs = tensions.shape[1]
     for i in prange(coef.shape[0]):
-        theta = np.empty(x.size)
-        rate = np.empty(x.size)
-        if coef[i, C_CASE] == BENDING:
-            bending_kinematics(coef[i], x, theta, rate)
         e2 = np.empty((n_runs, 0))
         e2i = np.empty((n_runs, 0), dtype=np.int8)
         e1 = np.empty(0)
-        run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2, e1,
-                   e1, metrics[i])
+        if coef[i, C_CASE] == BENDING and kin_row[i] < 0:
+            theta = np.empty(x.size)
+            rate = np.empty(x.size)
+            bending_kinematics(coef[i], x, theta, rate)
+            run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2,
+                       e1, e1, metrics[i])
+        else:
+            row = max(kin_row[i], 0)
+            run_design(coef[i], tensions[i], x, xdot, theta_table[row], rate_table[row], turn,
+                       False, e2, e2i, e2, e1, e1, metrics[i])
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def kinematics_table(coef, x, theta_table, rate_table):
+    """Row j of the tables: the bending kinematics of coefficient row j, rows in parallel."""
+    for j in prange(coef.shape[0]):
+        bending_kinematics(coef[j], x, theta_table[j], rate_table[j])

@@ -18,12 +18,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .loadcases import compare
 from .options import READINGS, ModelOptions
 from .parameters import parameter_index
 from .presets import PRESET_NAMES, get_preset, list_presets
 from .protocols import PROTOCOL_QUANTITIES
 from .results import Comparison
-from .simulate import compare
 from .validate import validate_claims
 
 __all__ = ["build_parser", "main"]

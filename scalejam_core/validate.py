@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Literal
 
+from .loadcases import compare
 from .presets import get_preset
 from .results import Comparison
-from .simulate import compare
 
 __all__ = ["Claim", "validate_claims"]
 

@@ -56,3 +56,17 @@ def test_batch_refuses_bad_input():
         simulate_batch([], p.protocol)
     with pytest.raises(ValueError, match=r"designs\[1\]"):
         simulate_batch([p.design, "nope"], p.protocol)  # type: ignore[list-item]
+
+
+def test_batch_with_more_geometries_than_the_shared_tables():
+    from scalejam_core.loadcases import _MAX_SHARED_KINEMATICS
+    from scalejam_core.protocols import SinusoidProtocol
+
+    p = get_preset("bending-straight")
+    proto = SinusoidProtocol(amplitude=p.protocol.amplitude, steps_per_cycle=40)
+    n = _MAX_SHARED_KINEMATICS + 10
+    designs = [p.design.replace(l_s0=float(v)) for v in np.linspace(0.030, 0.040, n)]
+    batch = simulate_batch(designs, proto)
+    for i in (0, n // 2, n - 1):
+        m = compare(designs[i], proto).jammed.metrics
+        assert batch.peak_force_N[i, 0] == pytest.approx(m.peak_force_N, rel=1e-12)

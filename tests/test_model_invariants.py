@@ -101,7 +101,7 @@ def test_parts_add_up_to_the_force(preset_name):
 def test_jit_matches_the_interpreted_loop():
     """The compiled kernel and the same source run as Python agree to round-off."""
     from scalejam_core import _kernel as K
-    from scalejam_core.simulate import _kinematics_of, pack
+    from scalejam_core.loadcases import _kinematics_of, pack
 
     for name in ("tension", "bending-bent"):
         p = get_preset(name)

@@ -75,7 +75,7 @@ def stroke_limits(design: Design) -> tuple[float, float]:
     """The amplitude range (lo, hi) [m] that keeps the bending angle inside the kinematics."""
     if design.load.kind == "tension":
         return -0.5, 0.5
-    from scalejam_core.simulate import pack
+    from scalejam_core.loadcases import pack
 
     c, _ = pack(design)
     kin, length, r_e = int(c[K.C_KIN]), c[K.C_L], c[K.C_R_E]

@@ -120,6 +120,10 @@ def _check_stroke(design: Design, coef: np.ndarray, protocol: Protocol) -> None:
         )
 
 
+def _kin_key(c: np.ndarray) -> tuple[float, ...]:
+    return tuple(float(c[i]) for i in (K.C_KIN, K.C_L, K.C_R_E, K.C_THETA0, K.C_THETA_MAX))
+
+
 @functools.lru_cache(maxsize=64)
 def _kinematics(key: tuple[float, ...], protocol: Protocol) -> tuple[np.ndarray, np.ndarray]:
     """theta [rad] and dx_e/dtheta [m/rad] over ``protocol`` for a geometry ``key``.
@@ -139,8 +143,38 @@ def _kinematics_of(coef: np.ndarray, protocol: Protocol) -> tuple[np.ndarray, np
     if coef[K.C_CASE] != K.BENDING:
         empty = _readonly(np.zeros(0))
         return empty, empty
-    key = tuple(float(coef[i]) for i in (K.C_KIN, K.C_L, K.C_R_E, K.C_THETA0, K.C_THETA_MAX))
-    return _kinematics(key, protocol)
+    return _kinematics(_kin_key(coef), protocol)
+
+
+# A batch whose bending designs share at most this many geometries computes each geometry's
+# kinematics once (8 MB of tables at 2,000 steps); beyond it each design computes its own.
+_MAX_SHARED_KINEMATICS = 256
+
+
+def _shared_kinematics(coef: np.ndarray, protocol: Protocol
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kinematics tables for the distinct bending geometries of a batch, and each row's index.
+
+    Index -1 tells the kernel to compute a design's kinematics itself (tension designs, and
+    every design when the batch has more distinct geometries than the tables may hold).
+    """
+    row = np.full(coef.shape[0], -1, dtype=np.int64)
+    table_row: dict[tuple[float, ...], int] = {}
+    firsts: list[int] = []
+    for i in np.flatnonzero(coef[:, K.C_CASE] == K.BENDING):
+        key = _kin_key(coef[i])
+        if key not in table_row:
+            if len(firsts) == _MAX_SHARED_KINEMATICS:
+                return np.zeros((1, 0)), np.zeros((1, 0)), np.full(coef.shape[0], -1)
+            table_row[key] = len(firsts)
+            firsts.append(int(i))
+        row[i] = table_row[key]
+    n = protocol.n_samples if firsts else 0
+    theta = np.empty((max(len(firsts), 1), n))
+    rate = np.empty_like(theta)
+    if firsts:
+        K.kinematics_table(coef[np.array(firsts)], protocol.x, theta, rate)
+    return theta, rate, row
 
 
 def _self_locking(design: Design) -> bool:
@@ -227,7 +261,9 @@ def simulate_batch(designs: Sequence[Design], protocol: Protocol, *, parallel: b
         locking[i] = _self_locking(design)
     metrics = np.empty((len(designs), 2, K.N_METRICS))
     if parallel:
-        K.run_parallel(coef, tensions, protocol.x, protocol.xdot, protocol.turn_index, metrics)
+        theta, rate, row = _shared_kinematics(coef, protocol)
+        K.run_parallel(coef, tensions, protocol.x, protocol.xdot, theta, rate, row,
+                       protocol.turn_index, metrics)
     else:
         e3 = np.empty((len(designs), 2, 0))
         e3i = np.empty((len(designs), 2, 0), dtype=np.int8)

@@ -1,0 +1,179 @@
+"""Speed of the model library, measured against a plain-Python baseline in the same run.
+
+    python benchmarks/bench_model.py            # full run (about a minute)
+    python benchmarks/bench_model.py --quick    # fewer repeats and designs (CI smoke run)
+    python benchmarks/bench_model.py --json out.json
+
+Reports medians (the machines are shared and noisy), and ratios to the baseline:
+
+* pair: one jammed-plus-unjammed ``compare`` per preset at 2,000 steps per cycle, both with the
+  bending kinematics recomputed every call ("cold kin.") and cached ("cached kin.", what a
+  slider change of anything but the geometry costs);
+* baseline: the same source run as plain per-step Python (``NUMBA_DISABLE_JIT=1``), timed in a
+  subprocess of this run;
+* batch: ``simulate_batch`` over 10,000 designs, in element-steps per second (designs x runs x
+  samples / wall time), with and without the Python packing of the designs;
+* cold start: a fresh interpreter importing the library and running its first pair, with the
+  compiled-kernel cache warm, and with an empty cache (the first run after installing).
+
+Targets (issue 2): pair <= 0.2 ms and >= 100x the plain loop; batch >= 5e7 element-steps/s;
+cold start <= 2 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+from scalejam_core import compare, get_preset, simulate_batch
+from scalejam_core import loadcases as sim_module
+
+PRESETS = ("tension", "bending-straight", "bending-bent", "antagonistic")
+
+
+def median_time(fn, repeats: int, setup=None) -> float:
+    fn()
+    times = []
+    for _ in range(repeats):
+        if setup is not None:
+            setup()
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def bench_pairs(repeats: int) -> dict[str, dict[str, float]]:
+    out = {}
+    for name in PRESETS:
+        p = get_preset(name)
+        cached = median_time(lambda p=p: compare(p.design, p.protocol), repeats)
+        cold = median_time(lambda p=p: compare(p.design, p.protocol), repeats,
+                           setup=sim_module._kinematics.cache_clear)
+        out[name] = {"cached_s": cached, "cold_s": cold}
+    return out
+
+
+BASELINE_CODE = textwrap.dedent("""
+    import json, statistics, sys, time
+    from scalejam_core import compare, get_preset
+    res = {}
+    for name in sys.argv[2:]:
+        p = get_preset(name)
+        times = []
+        for _ in range(int(sys.argv[1])):
+            t0 = time.perf_counter()
+            compare(p.design, p.protocol)
+            times.append(time.perf_counter() - t0)
+        res[name] = statistics.median(times)
+    print(json.dumps(res))
+""")
+
+
+def bench_baseline(repeats: int) -> dict[str, float]:
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    r = subprocess.run([sys.executable, "-c", BASELINE_CODE, str(repeats), *PRESETS],
+                       capture_output=True, text=True, env=env, check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def bench_batch(n_designs: int, repeats: int) -> dict[str, dict[str, float]]:
+    out = {}
+    rng = np.random.default_rng(20261213)
+    for name in ("tension", "bending-straight"):
+        p = get_preset(name)
+        f_t = rng.uniform(0.0, 3.0 * p.design.load.f_t, n_designs)
+        designs = [p.design.replace(f_t=float(f)) for f in f_t]
+        element_steps = n_designs * 2 * p.protocol.n_samples
+        total = median_time(lambda d=designs, p=p: simulate_batch(d, p.protocol), repeats)
+        # kernel only: the designs packed once, outside the timing
+        coef = np.stack([sim_module.pack(d)[0] for d in designs])
+        tens = np.array([sim_module.wire_tensions(d) for d in designs])
+        metrics = np.empty((n_designs, 2, sim_module.K.N_METRICS))
+
+        def kernel(coef=coef, tens=tens, metrics=metrics, p=p):
+            theta, rate, row = sim_module._shared_kinematics(coef, p.protocol)
+            sim_module.K.run_parallel(coef, tens, p.protocol.x, p.protocol.xdot, theta, rate,
+                                      row, p.protocol.turn_index, metrics)
+
+        kern = median_time(kernel, repeats)
+        out[name] = {"designs": n_designs, "element_steps": element_steps,
+                     "total_s": total, "kernel_s": kern,
+                     "rate_total": element_steps / total, "rate_kernel": element_steps / kern}
+    return out
+
+
+COLD_CODE = textwrap.dedent("""
+    import time
+    t0 = time.perf_counter()
+    from scalejam_core import compare, get_preset
+    p = get_preset("bending-bent")
+    compare(p.design, p.protocol)
+    print(time.perf_counter() - t0)
+""")
+
+
+def bench_cold(repeats: int) -> dict[str, float]:
+    def once(env: dict[str, str]) -> float:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", COLD_CODE], env=env, check=True,
+                       capture_output=True, text=True)
+        return time.perf_counter() - t0
+
+    warm = statistics.median(once(dict(os.environ)) for _ in range(repeats))
+    empties = []
+    for _ in range(max(1, repeats // 2)):
+        with tempfile.TemporaryDirectory() as d:
+            empties.append(once(dict(os.environ, NUMBA_CACHE_DIR=d)))
+    return {"warm_cache_s": warm, "empty_cache_s": statistics.median(empties)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and designs")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE",
+                    help="also write the figures as JSON")
+    args = ap.parse_args(argv)
+    reps = 30 if args.quick else 300
+    n_designs = 500 if args.quick else 10_000
+
+    print(f"scalejam model benchmark ({'quick' if args.quick else 'full'}), "
+          f"{os.cpu_count()} cores, python {sys.version.split()[0]}")
+    pairs = bench_pairs(reps)
+    base = bench_baseline(2 if args.quick else 5)
+    print("\none jammed + unjammed pair at 2,000 steps per cycle (median)")
+    print(f"{'preset':<18}{'cold kin. [ms]':>15}{'cached kin. [ms]':>18}{'plain Python [ms]':>19}"
+          f"{'speed-up (cold)':>17}")
+    for name in PRESETS:
+        c, w, b = pairs[name]["cold_s"], pairs[name]["cached_s"], base[name]
+        print(f"{name:<18}{c * 1e3:>15.3f}{w * 1e3:>18.3f}{b * 1e3:>19.1f}{b / c:>16.0f}x")
+
+    batch = bench_batch(n_designs, 3 if args.quick else 5)
+    print(f"\nbatch of {n_designs:,} designs (jammed + unjammed, 2,001 samples; median)")
+    for name, r in batch.items():
+        print(f"{name:<18}{r['total_s']:.3f} s total -> {r['rate_total']:.3g} element-steps/s; "
+              f"kernel only {r['kernel_s']:.3f} s -> {r['rate_kernel']:.3g} element-steps/s")
+
+    cold = bench_cold(3 if args.quick else 5)
+    print("\ncold start: new interpreter, import + first bending pair (median)")
+    print(f"  compiled-kernel cache warm : {cold['warm_cache_s']:.2f} s")
+    print(f"  cache empty (first run)    : {cold['empty_cache_s']:.2f} s")
+
+    if args.json is not None:
+        args.json.write_text(json.dumps({"pairs": pairs, "baseline": base, "batch": batch,
+                                         "cold": cold}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
