@@ -363,7 +363,9 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
         metrics[r, M_K_PL] = _slope(sums[r, 5], sums[r, 6], sums[r, 7], sums[r, 8], sums[r, 9])
         dx_peak = metrics[r, M_PEAK_X] - x[0]
         if dx_peak != 0.0:
-            metrics[r, M_K_SEC] = (metrics[r, M_PEAK_F] - metrics[r, M_START_F]) / dx_peak
+            k_sec = (metrics[r, M_PEAK_F] - metrics[r, M_START_F]) / dx_peak
+            # a subnormal stroke can overflow the quotient: then no secant exists
+            metrics[r, M_K_SEC] = k_sec if math.isfinite(k_sec) else math.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -374,7 +376,8 @@ def _slope(n, sx, sy, sxx, sxy):
     den = n * sxx - sx * sx
     if not den > _DEGENERATE_SPREAD * n * sxx:  # all x (nearly) equal: no slope exists
         return math.nan
-    return (n * sxy - sx * sy) / den
+    slope = (n * sxy - sx * sy) / den
+    return slope if math.isfinite(slope) else math.nan  # overflow from a subnormal stroke
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -175,3 +175,10 @@ def test_coulomb_above_static_is_refused(excess):
         assert "friction.mu_c" in str(e)
     else:
         raise AssertionError("mu_c > mu_s accepted")
+
+
+def test_subnormal_stroke_gives_no_infinite_stiffness():
+    # found by hypothesis: a 2e-311 m stroke made the secant stiffness overflow to inf
+    p = get_preset("tension")
+    cmp = compare(p.design, SinusoidProtocol(amplitude=2.225073858507e-311, steps_per_cycle=8))
+    check_finite(cmp)
