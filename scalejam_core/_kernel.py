@@ -219,14 +219,15 @@ def bending_kinematics(c, x, theta, rate):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, out_state,
-               out_ind, out_spring, out_module, metrics):
+               out_ind, out_offset, out_spring, out_module, metrics):
     """Integrate one design over the protocol for each wire tension in ``tensions``.
 
     ``c``: coefficient row; ``tensions[r]``: effective wire tension of run r [N];
     ``x``, ``xdot``: protocol displacement [m] and rate [m/s]; ``theta_arr``, ``rate_arr``: the
     bending kinematics from :func:`bending_kinematics` (unused in tension); ``turn``: last index
     of the first loading branch. With ``store`` the per-step outputs are written (scale force
-    [N], state, Eq. (4) indicator [N] per run; spring and module force [N] shared);
+    [N], state, Eq. (4) indicator [N] and slider offset s per run; spring and module force
+    [N] shared);
     ``metrics[r, :]`` is always written.
     """
     n_steps = x.size
@@ -329,6 +330,7 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                 out_sc[r, n] = f_sc
                 out_state[r, n] = state
                 out_ind[r, n] = ind
+                out_offset[r, n] = s[r]
             # --- metrics (MODEL.md section 8) --------------------------------------------------
             a = abs(f_total)
             if a > peak_abs[r]:
@@ -382,11 +384,12 @@ def _slope(n, sx, sy, sxx, sxy):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_serial(coef, tensions, x, xdot, theta, rate, turn, store, out_sc, out_state, out_ind,
-               out_spring, out_module, metrics):
+               out_offset, out_spring, out_module, metrics):
     """All designs, one after another; ``theta``/``rate`` rows are the designs' kinematics."""
     for i in range(coef.shape[0]):
         run_design(coef[i], tensions[i], x, xdot, theta[i], rate[i], turn, store, out_sc[i],
-                   out_state[i], out_ind[i], out_spring[i], out_module[i], metrics[i])
+                   out_state[i], out_ind[i], out_offset[i], out_spring[i], out_module[i],
+                   metrics[i])
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
@@ -406,11 +409,11 @@ def run_parallel(coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn
             rate = np.empty(x.size)
             bending_kinematics(coef[i], x, theta, rate)
             run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2,
-                       e1, e1, metrics[i])
+                       e2, e1, e1, metrics[i])
         else:
             row = max(kin_row[i], 0)
             run_design(coef[i], tensions[i], x, xdot, theta_table[row], rate_table[row], turn,
-                       False, e2, e2i, e2, e1, e1, metrics[i])
+                       False, e2, e2i, e2, e2, e1, e1, metrics[i])
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)

@@ -195,13 +195,14 @@ def _run(design: Design, protocol: Protocol, tensions: Sequence[float]) -> list[
     sc = np.empty((1, r, n))
     st = np.empty((1, r, n), dtype=np.int8)
     ind = np.empty((1, r, n))
+    offset = np.empty((1, r, n))
     spring = np.empty((1, n))
     module = np.empty((1, n))
     metrics = np.empty((1, r, K.N_METRICS))
     theta, rate = _kinematics_of(coef, protocol)
     K.run_serial(coef.reshape(1, -1), ft, protocol.x, protocol.xdot, theta.reshape(1, -1),
-                 rate.reshape(1, -1), protocol.turn_index, True, sc, st, ind, spring, module,
-                 metrics)
+                 rate.reshape(1, -1), protocol.turn_index, True, sc, st, ind, offset, spring,
+                 module, metrics)
     if not (np.isfinite(sc).all() and np.isfinite(spring).all() and np.isfinite(module).all()):
         raise FloatingPointError("the kernel produced a non-finite force; please report this")
     locking = _self_locking(design)
@@ -215,6 +216,7 @@ def _run(design: Design, protocol: Protocol, tensions: Sequence[float]) -> list[
             load_case=design.load.kind, t=protocol.t, displacement=protocol.x, force=force,
             force_spring=spring_ro, force_scales=_readonly(sc[0, j]), force_module=module_ro,
             state=_readonly(st[0, j]), slip_indicator=_readonly(ind[0, j]),
+            slider_offset=_readonly(offset[0, j]),
             bending_angle=theta_ro,
             metrics=Metrics.from_row(metrics[0, j], tensions[j], locking),
         ))
@@ -273,5 +275,5 @@ def simulate_batch(designs: Sequence[Design], protocol: Protocol, *, parallel: b
         for i in range(len(designs)):
             theta[i], rate[i] = _kinematics_of(coef[i], protocol) if coef[i, K.C_CASE] else (0, 0)
         K.run_serial(coef, tensions, protocol.x, protocol.xdot, theta, rate,
-                     protocol.turn_index, False, e3, e3i, e3, e2, e2, metrics)
+                     protocol.turn_index, False, e3, e3i, e3, e3, e2, e2, metrics)
     return BatchMetrics.from_array(metrics, tensions, locking)

@@ -111,7 +111,8 @@ class SimulationResult:
 
     ``force = force_spring + force_scales + force_module``. ``bending_angle`` [rad] is ``None``
     in tension, where it does not exist. ``slip_indicator`` is Eq. (4) [N] on the worked flank
-    for the trial force of the step: positive means the faces slip.
+    for the trial force of the step: positive means the faces slip. ``slider_offset`` is the
+    scale element's slip s from its seat, in the load case's coordinate (m or rad).
     """
 
     load_case: LoadCaseKind
@@ -123,6 +124,7 @@ class SimulationResult:
     force_module: np.ndarray = field(repr=False)
     state: np.ndarray = field(repr=False)  # int8 ScaleState codes
     slip_indicator: np.ndarray = field(repr=False)
+    slider_offset: np.ndarray = field(repr=False)  # s: m of extension (tension), rad (bending)
     bending_angle: np.ndarray | None = field(repr=False)
     metrics: Metrics
 

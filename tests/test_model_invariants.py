@@ -112,7 +112,7 @@ def test_jit_matches_the_interpreted_loop():
         for fn in (K.run_design, K.run_design.py_func):
             n = proto.n_samples
             bufs = [np.empty((2, n)), np.empty((2, n), dtype=np.int8), np.empty((2, n)),
-                    np.empty(n), np.empty(n), np.empty((2, K.N_METRICS))]
+                    np.empty((2, n)), np.empty(n), np.empty(n), np.empty((2, K.N_METRICS))]
             fn(coef, np.array([p.design.load.f_t, 0.0]), proto.x, proto.xdot, theta, rate,
                proto.turn_index, True, *bufs)
             outs.append(bufs)
