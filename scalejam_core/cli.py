@@ -18,6 +18,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from .geometry import MeshSettings, build_geometry, export_part, pose_at, pose_from_result
+from .geometry.export import FORMATS, PARTS
 from .loadcases import compare
 from .options import READINGS, ModelOptions
 from .parameters import parameter_index
@@ -81,6 +85,23 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print the metrics as JSON")
     sim.add_argument("--csv", type=Path, default=None, metavar="FILE",
                      help="write the time series of both runs to FILE")
+
+    exp = sub.add_parser(
+        "export-mesh", help="write a part's mesh (one scale is ready to print)",
+        description="Export a mesh of a preset's geometry. STL and OBJ are in millimetres "
+                    "(what slicers assume), GLB in metres. The scale is in its own frame; the "
+                    "other parts are posed at rest or at the jammed run's peak force.")
+    exp.add_argument("--part", choices=PARTS, default="scale", help="default: scale")
+    exp.add_argument("--preset", choices=PRESET_NAMES, default="tension", metavar="PRESET",
+                     help=f"one of: {', '.join(PRESET_NAMES)} (default: tension)")
+    exp.add_argument("--reading", choices=READINGS, default="as-published")
+    exp.add_argument("--state", choices=("rest", "peak"), default="rest",
+                     help="pose of the spring, module and assembly (default: rest)")
+    exp.add_argument("--teeth", type=int, default=MeshSettings.teeth,
+                     help=f"teeth per scale face (default {MeshSettings.teeth})")
+    exp.add_argument("--format", choices=FORMATS, default=None,
+                     help="stl, glb or obj (default: from the --out suffix)")
+    exp.add_argument("--out", type=Path, required=True, metavar="FILE", help="file to write")
 
     val = sub.add_parser(
         "validate", help="the paper's claims beside the model's figures",
@@ -249,6 +270,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    preset = get_preset(args.preset, args.reading)
+    fmt = args.format or args.out.suffix.lstrip(".").lower()
+    if fmt not in FORMATS:
+        raise CliError(f"--out {args.out}: give --format ({', '.join(FORMATS)}) or a file "
+                       "ending in one of them")
+    try:
+        geom = build_geometry(preset.design, MeshSettings(teeth=args.teeth))
+        pose = pose_at(geom)
+        if args.state == "peak":
+            res = compare(preset.design, preset.protocol).jammed
+            pose = pose_from_result(geom, res, int(np.argmax(np.abs(res.force))))
+        path = export_part(geom, args.part, args.out, fmt, pose)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    print(f"wrote {args.part} ({args.preset}, {args.state}) to {path}")
+    return 0
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     if args.steps < 8:
         raise CliError(f"--steps {args.steps}: must be at least 8")
@@ -275,6 +315,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.steps is not None and args.steps < 8:
                 raise CliError(f"--steps {args.steps}: must be at least 8 (valid [8, 1000000])")
             return _cmd_simulate(args)
+        if args.command == "export-mesh":
+            return _cmd_export(args)
         return _cmd_validate(args)
     except CliError as e:
         print(f"scalejam: error: {e}", file=sys.stderr)
