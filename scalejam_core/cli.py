@@ -9,17 +9,17 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import io
 import json
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .fileio import atomic_write
 from .geometry import MeshSettings, build_geometry, export_part, pose_at, pose_from_result
 from .geometry.export import FORMATS, PARTS
 from .loadcases import compare
@@ -213,38 +213,32 @@ def _json(name: str, reading: str, cmp: Comparison) -> dict[str, Any]:
 
 
 def write_csv(path: Path, cmp: Comparison) -> None:
-    """The time series of both runs, written atomically (temp file, fsync, rename)."""
+    """The time series of both runs, written atomically."""
     path = Path(path)
+    if not path.parent.is_dir():
+        raise CliError(f"--csv {path}: directory {str(path.parent)!r} does not exist")
+    atomic_write(path, csv_bytes(cmp))
+
+
+def csv_bytes(cmp: Comparison) -> bytes:
+    """Both runs' time series as CSV (every cell a number, except the header)."""
     runs = (("jammed", cmp.jammed), ("unjammed", cmp.unjammed))
     bending = cmp.jammed.bending_angle is not None
     header = ["t_s", "displacement_m"] + (["bending_angle_rad"] if bending else [])
-    for tag, _ in runs:
+    cols: list[Any] = [cmp.jammed.t, cmp.jammed.displacement]
+    if bending:
+        cols.append(cmp.jammed.bending_angle)
+    for tag, r in runs:
         header += [f"{tag}_force_N", f"{tag}_force_spring_N", f"{tag}_force_scales_N",
                    f"{tag}_force_module_N", f"{tag}_state", f"{tag}_slip_indicator_N"]
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise CliError(f"--csv {path}: directory {str(directory)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=directory)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            res = cmp.jammed
-            for n in range(res.t.size):
-                row: list[Any] = [repr(float(res.t[n])), repr(float(res.displacement[n]))]
-                if bending:
-                    row.append(repr(float(res.bending_angle[n])))  # type: ignore[index]
-                for _, rr in runs:
-                    row += [repr(float(rr.force[n])), repr(float(rr.force_spring[n])),
-                            repr(float(rr.force_scales[n])), repr(float(rr.force_module[n])),
-                            int(rr.state[n]), repr(float(rr.slip_indicator[n]))]
-                w.writerow(row)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        cols += [r.force, r.force_spring, r.force_scales, r.force_module, r.state,
+                 r.slip_indicator]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in zip(*(c.tolist() for c in cols), strict=True):
+        w.writerow([repr(v) if isinstance(v, float) else v for v in row])
+    return buf.getvalue().encode()
 
 
 def _cmd_presets() -> int:

@@ -52,6 +52,7 @@ class Quantity:
     scale: float = 1.0
     step: float = 0.0  # a sensible UI step, in display units (0: let the UI choose)
     allow_inf: bool = False  # +inf is a meaningful value (a straight module, r_0 = inf)
+    ui: tuple[float, float] = ()  # slider range for exploration, display units (() = none)
 
     def __post_init__(self) -> None:
         if not self.display_unit:
@@ -137,23 +138,23 @@ class SpringParams(_Group):
     w: float = _q(
         symbol="w", description="wire cross-section width", unit="m",
         source=f"{T1}: 'w: Cross section width, 1.2 [mm]'",
-        lo=1e-6, hi=0.05, step=0.01, **MM)
+        lo=1e-6, hi=0.05, step=0.01, **MM, ui=(0.3, 3.0))
     h: float = _q(
         symbol="h", description="wire cross-section height", unit="m",
         source=f"{T1}: 'h: Cross section height, 0.2 [mm]'",
-        lo=1e-6, hi=0.05, step=0.01, **MM)
+        lo=1e-6, hi=0.05, step=0.01, **MM, ui=(0.05, 1.0))
     d_s: float = _q(
         symbol="d_s", description="mean coil diameter", unit="m",
         source=f"{T1}: 'd_so: initial mean diameter, 38.2 [mm]'",
-        lo=1e-4, hi=1.0, step=0.1, **MM)
+        lo=1e-4, hi=1.0, step=0.1, **MM, ui=(20.0, 60.0))
     n_c: float = _q(
         symbol="n_c", description="coil turns", unit="",
         source=f"{T1}: 'n_c: Coil turns, tension: 3, bending: 5'",
-        lo=0.1, hi=100.0, step=0.5)
+        lo=0.1, hi=100.0, step=0.5, ui=(1.0, 10.0))
     l_s0: float = _q(
         symbol="l_s0", description="spring initial length", unit="m",
         source=f"{T1}: 'ls0: Spring initial length in tension, 17.1 [mm]; in torsion, 35 [mm]'",
-        lo=1e-4, hi=1.0, step=0.1, **MM)
+        lo=1e-4, hi=1.0, step=0.1, **MM, ui=(10.0, 80.0))
 
 
 @dataclass(frozen=True)
@@ -172,19 +173,19 @@ class ScaleParams(_Group):
     r_o: float = _q(
         symbol="r_o", description="scale end-face outer radius", unit="m",
         source=f"{T1}: 'ro: Scale end surface outer radius, 2.35 [mm]'",
-        lo=1e-6, hi=0.05, step=0.05, **MM)
+        lo=1e-6, hi=0.05, step=0.05, **MM, ui=(1.0, 6.0))
     r_i: float = _q(
         symbol="r_i", description="scale end-face inner radius", unit="m",
         source=f"{T1}: 'ri: Scale end surface inner radius, 0.8 [mm]'",
-        lo=0.0, hi=0.05, hi_open=True, step=0.05, **MM)
+        lo=0.0, hi=0.05, hi_open=True, step=0.05, **MM, ui=(0.0, 4.0))
     phi_sc: float = _q(
         symbol="phi_sc", description="helix angle spanned by one scale", unit="rad",
         source=f"{T1}: 'phi_sc: Scale curvature angle, 30 [deg]'",
-        lo=math.pi / 180.0, hi=2.0 * math.pi, step=1.0, **DEG)
+        lo=math.pi / 180.0, hi=2.0 * math.pi, step=1.0, **DEG, ui=(10.0, 90.0))
     alpha: float = _q(
         symbol="alpha", description="jagged face flank slope", unit="rad",
         source=f"{T1}: 'alpha: Jagged surface slope angle, 50 [deg]'",
-        lo=0.1 * math.pi / 180.0, hi=math.pi / 2.0, step=0.5, **DEG)
+        lo=0.1 * math.pi / 180.0, hi=math.pi / 2.0, step=0.5, **DEG, ui=(10.0, 90.0))
 
     def _check_relations(self) -> None:
         if self.r_i >= self.r_o:
@@ -202,19 +203,19 @@ class FrictionParams(_Group):
     mu_s: float = _q(
         symbol="mu_s", description="static friction coefficient", unit="",
         source=f"{T1}: 'mu_s: Static friction coefficient, 0.03'",
-        lo=0.0, hi=2.0, step=0.001)
+        lo=0.0, hi=2.0, step=0.001, ui=(0.0, 0.3))
     mu_c: float = _q(
         symbol="mu_c", description="Coulomb friction coefficient", unit="",
         source=f"{T1}: 'mu_c: Coulomb friction coefficient, 0.01'",
-        lo=0.0, hi=2.0, step=0.001)
+        lo=0.0, hi=2.0, step=0.001, ui=(0.0, 0.3))
     v_0: float = _q(
         symbol="v_0", description="Stribeck velocity", unit="m/s",
         source=f"{T1}: 'v_0: Stribeck velocity, 1e-4' (no unit given; read as m/s)",
-        lo=1e-9, hi=10.0, step=1e-5)
+        lo=1e-9, hi=10.0, step=1e-5, ui=(1e-06, 0.001))
     sigma_s: float = _q(
         symbol="sigma_s", description="viscous friction coefficient", unit="s/m",
         source=f"{T1}: 'sigma_s: Viscosity coefficient, -2e-3'",
-        lo=-100.0, hi=100.0, step=1e-4)
+        lo=-100.0, hi=100.0, step=1e-4, ui=(-0.01, 0.01))
 
     def _check_relations(self) -> None:
         if self.mu_c > self.mu_s:
@@ -240,7 +241,7 @@ class ModuleParams(_Group):
     r_0: float = _q(
         symbol="r_0", description="initial bend radius of the module (inf: straight)", unit="m",
         source=f"{T1}: 'r_0: for initially straight 1000, initially bent 30 [mm]'",
-        lo=0.0, hi=math.inf, lo_open=True, allow_inf=True, step=1.0, **MM)
+        lo=0.0, hi=math.inf, lo_open=True, allow_inf=True, step=1.0, **MM, ui=(10.0, 2000.0))
     r_e: float = _q(
         symbol="r_e", description="external force action radius in bending", unit="m",
         source=f"{T1}: 'r_e: External force action radius in bending, 50 [mm]'",
@@ -272,15 +273,15 @@ class LoadCase(_Group):
     f_t: float = _q(
         default=0.0, symbol="f_t", description="jammed wire tension", unit="N",
         source=f"{T1}/Figs. 4-7: 10 N in tension, 1.5 N in bending",
-        lo=0.0, hi=1000.0, step=0.1)
+        lo=0.0, hi=1000.0, step=0.1, ui=(0.0, 30.0))
     f_t_unjammed: float = _q(
         default=0.0, symbol="f_t,u", description="unjammed wire tension", unit="N",
         source="MODEL.md section 8: 'unjammed' means 0 N by default",
-        lo=0.0, hi=1000.0, step=0.1)
+        lo=0.0, hi=1000.0, step=0.1, ui=(0.0, 30.0))
     pressure: float = _q(
         default=0.0, symbol="p", description="chamber pressure (illustrative extension)",
         unit="Pa", source="assumption: illustrative extension (MODEL.md section 7)",
-        lo=0.0, hi=1e6, step=1.0, **KPA)
+        lo=0.0, hi=1e6, step=1.0, **KPA, ui=(0.0, 100.0))
 
     def _check_relations(self) -> None:
         if self.kind not in ("tension", "bending"):

@@ -1,19 +1,19 @@
 """Mesh export: one scale ready to print, or the posed spring, module or whole assembly.
 
 STL and OBJ are written in millimetres (what slicers assume); GLB in metres (glTF's unit).
-Files are written atomically: a temporary file in the same directory, then a rename.
+Files are written atomically (``scalejam_core.fileio.atomic_write``).
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 import trimesh
 
+from ..fileio import atomic_write
 from .parts import Geometry
 from .pose import Pose, pose_at
 from .sweep import Complex, extrude_faces
@@ -90,22 +90,8 @@ def export_part(geom: Geometry, part: PartName, path: str | os.PathLike, fmt: st
     fmt = (fmt or path.suffix.lstrip(".")).lower()
     if fmt not in FORMATS:
         raise ValueError(f"format = {fmt!r} is not one of: {', '.join(FORMATS)}")
-    if not path.parent.is_dir():
-        raise ValueError(f"out = {str(path)!r}: directory {str(path.parent)!r} does not exist")
     mesh = part_mesh(geom, part, pose).copy()
     if fmt in ("stl", "obj"):
         mesh.apply_scale(1e3)  # millimetres for printing
     data = mesh.export(file_type=fmt)
-    if isinstance(data, str):
-        data = data.encode()
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, data.encode() if isinstance(data, str) else data)
