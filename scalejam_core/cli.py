@@ -7,19 +7,17 @@ valid range.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
-import io
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .fileio import atomic_write
+from .fileio import atomic_write, comparison_csv
 from .geometry import MeshSettings, build_geometry, export_part, pose_at, pose_from_result
 from .geometry.export import FORMATS, PARTS
 from .loadcases import compare
@@ -55,7 +53,11 @@ def _settable_help() -> str:
     return "\n".join(lines)
 
 
-def build_parser() -> argparse.ArgumentParser:
+Command = tuple[Callable[[Any], None], Callable[[argparse.Namespace], int]]
+
+
+def build_parser(extra: dict[str, Command] | None = None) -> argparse.ArgumentParser:
+    """The parser; ``extra`` adds commands from outside the core (the app's ``serve``)."""
     parser = argparse.ArgumentParser(
         prog="scalejam",
         description="Scale-jamming model of a STIFF-FLOP module's scaled helical sheath: "
@@ -109,6 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "the same case, with a verdict: reproduced, partly, or not.")
     val.add_argument("--steps", type=int, default=2000, metavar="N",
                      help="time steps per cycle (default 2000)")
+    for setup, _ in (extra or {}).values():
+        setup(sub)
     return parser
 
 
@@ -217,28 +221,7 @@ def write_csv(path: Path, cmp: Comparison) -> None:
     path = Path(path)
     if not path.parent.is_dir():
         raise CliError(f"--csv {path}: directory {str(path.parent)!r} does not exist")
-    atomic_write(path, csv_bytes(cmp))
-
-
-def csv_bytes(cmp: Comparison) -> bytes:
-    """Both runs' time series as CSV (every cell a number, except the header)."""
-    runs = (("jammed", cmp.jammed), ("unjammed", cmp.unjammed))
-    bending = cmp.jammed.bending_angle is not None
-    header = ["t_s", "displacement_m"] + (["bending_angle_rad"] if bending else [])
-    cols: list[Any] = [cmp.jammed.t, cmp.jammed.displacement]
-    if bending:
-        cols.append(cmp.jammed.bending_angle)
-    for tag, r in runs:
-        header += [f"{tag}_force_N", f"{tag}_force_spring_N", f"{tag}_force_scales_N",
-                   f"{tag}_force_module_N", f"{tag}_state", f"{tag}_slip_indicator_N"]
-        cols += [r.force, r.force_spring, r.force_scales, r.force_module, r.state,
-                 r.slip_indicator]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    for row in zip(*(c.tolist() for c in cols), strict=True):
-        w.writerow([repr(v) if isinstance(v, float) else v for v in row])
-    return buf.getvalue().encode()
+    atomic_write(path, comparison_csv(cmp))
 
 
 def _cmd_presets() -> int:
@@ -299,10 +282,12 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, extra: dict[str, Command] | None = None) -> int:
+    parser = build_parser(extra)
     args = parser.parse_args(argv)
     try:
+        if extra and args.command in extra:
+            return extra[args.command][1](args)
         if args.command == "presets":
             return _cmd_presets()
         if args.command == "simulate":

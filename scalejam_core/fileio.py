@@ -8,7 +8,9 @@ numbers are errors that name the key.
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import io
 import json
 import math
 import os
@@ -20,9 +22,10 @@ from .options import READINGS, ModelOptions
 from .parameters import Design, parameter_index
 from .presets import PRESET_NAMES, get_preset
 from .protocols import SinusoidProtocol
+from .results import Comparison
 
-__all__ = ["MAX_PARAMETER_FILE_BYTES", "SCHEMA_VERSION", "atomic_write", "dump_state",
-           "load_state"]
+__all__ = ["MAX_PARAMETER_FILE_BYTES", "SCHEMA_VERSION", "atomic_write", "comparison_csv",
+           "dump_state", "load_state"]
 
 SCHEMA_VERSION = 1
 MAX_PARAMETER_FILE_BYTES = 1 << 20  # 1 MiB: a parameter set is under 4 KiB
@@ -136,3 +139,24 @@ def load_state(data: bytes | str) -> tuple[str, str, Design, SinusoidProtocol]:
     except (TypeError, ValueError) as e:
         raise ValueError(f"parameter file: {e}") from None
     return preset, reading, design, protocol
+
+
+def comparison_csv(cmp: Comparison) -> bytes:
+    """Both runs' time series as CSV (every cell a number, except the header)."""
+    runs = (("jammed", cmp.jammed), ("unjammed", cmp.unjammed))
+    bending = cmp.jammed.bending_angle is not None
+    header = ["t_s", "displacement_m"] + (["bending_angle_rad"] if bending else [])
+    cols: list[Any] = [cmp.jammed.t, cmp.jammed.displacement]
+    if bending:
+        cols.append(cmp.jammed.bending_angle)
+    for tag, r in runs:
+        header += [f"{tag}_force_N", f"{tag}_force_spring_N", f"{tag}_force_scales_N",
+                   f"{tag}_force_module_N", f"{tag}_state", f"{tag}_slip_indicator_N"]
+        cols += [r.force, r.force_spring, r.force_scales, r.force_module, r.state,
+                 r.slip_indicator]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in zip(*(c.tolist() for c in cols), strict=True):
+        w.writerow([repr(v) if isinstance(v, float) else v for v in row])
+    return buf.getvalue().encode()

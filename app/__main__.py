@@ -1,0 +1,7 @@
+"""``python -m app [serve options]``: start the explorer."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main(["serve", *sys.argv[1:]]))

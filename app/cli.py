@@ -1,0 +1,95 @@
+"""The ``scalejam`` command: the core's commands plus ``serve``, which starts the explorer.
+
+viser is imported only when ``serve`` runs, so the model commands stay light.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+import os
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from scalejam_core.cli import CliError
+from scalejam_core.cli import main as core_main
+from scalejam_core.presets import PRESET_NAMES
+
+__all__ = ["main"]
+
+FAST_RENDER_ENV = "SCALEJAM_FAST_RENDER"
+
+
+def _add_serve(sub: Any) -> None:
+    p = sub.add_parser(
+        "serve", help="start the 3D explorer in the browser",
+        description="Start the explorer: a web page with the scaled spring in 3D, jammed and "
+                    "unjammed side by side, sliders for every parameter and the hysteresis "
+                    "plots. Open the printed URL in a browser.",
+        epilog="examples:\n  scalejam serve\n  scalejam serve --port 0 --preset bending-bent\n"
+               "  scalejam serve --host 0.0.0.0 --shared    # a design review on the lab LAN",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080,
+                   help="port (default 8080; 0 picks a free one; a busy port moves to the next)")
+    p.add_argument("--preset", choices=PRESET_NAMES, default="tension", metavar="PRESET",
+                   help=f"what to open with: {', '.join(PRESET_NAMES)} (default: tension)")
+    p.add_argument("--shared", action="store_true",
+                   help="presenter mode: every viewer sees and drives one shared state")
+    p.add_argument("--fast-render", action="store_true",
+                   default=os.environ.get(FAST_RENDER_ENV, "") not in ("", "0"),
+                   help=f"no environment map or shadows (software GL, tests; or set "
+                        f"{FAST_RENDER_ENV}=1)")
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
+    if not 0 <= args.port <= 65535:
+        raise CliError(f"--port {args.port}: must be in [0, 65535]")
+    from .server import Explorer  # noqa: PLC0415  (viser only when serving)
+
+    try:
+        explorer = Explorer(host=args.host, port=args.port, preset=args.preset,
+                            shared=args.shared, fast_render=args.fast_render)
+    except OSError as e:
+        raise CliError(f"--host {args.host}: cannot serve there ({e.strerror or e})") from None
+    if args.port not in (0, explorer.port):
+        print(f"scalejam: port {args.port} is in use; serving on {explorer.port} instead",
+              file=sys.stderr)
+    if not _is_loopback(args.host):
+        print(f"scalejam: WARNING: serving on {args.host}: anyone who can reach this machine "
+              "on that network can connect and change the model", file=sys.stderr)
+    mode = "shared (presenter) mode" if args.shared else "one session per browser tab"
+    print(f"scalejam explorer: {explorer.url}  ({mode}; Ctrl-C to stop)", flush=True)
+    if not block:
+        return explorer
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print("scalejam: stopping", file=sys.stderr)
+    finally:
+        explorer.stop()
+    return 0
+
+
+COMMANDS = {"serve": (_add_serve, _serve)}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return core_main(argv, extra=COMMANDS)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

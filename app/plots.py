@@ -1,0 +1,147 @@
+"""Plot builders: model results -> plotly figures. Pure functions, no viewer state.
+
+``*_traces`` turn results into plotly trace dicts; ``figure_dict`` wraps them in a figure and
+``figure_json`` serialises it directly: building and validating a ``go.Figure`` per slider
+change costs tens of milliseconds, the JSON about one.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import plotly.graph_objects as go
+
+from scalejam_core import Comparison, SimulationResult
+
+__all__ = ["MAX_POINTS", "Antagonism", "antagonistic_traces", "figure_dict", "figure_json",
+           "force_time_traces", "hysteresis_traces", "make_figure", "plots_html"]
+
+MAX_POINTS = 600  # per curve on screen: enough to draw a loop, small enough to send at 20 Hz
+JAMMED, UNJAMMED = "#d62728", "#1f77b4"
+LAYOUT: dict[str, Any] = {
+    "margin": {"l": 55, "r": 10, "t": 36, "b": 42},
+    "legend": {"orientation": "h", "y": -0.22, "x": 0.0, "font": {"size": 10}},
+    "template": "plotly_white",
+    "font": {"size": 11},
+    "uirevision": "keep",  # keep the user's zoom across updates
+}
+
+
+def _stride(n: int) -> int:
+    return max(1, -(-n // MAX_POINTS))
+
+
+def _pick(a: np.ndarray, n_total: int) -> list[float]:
+    idx = np.unique(np.concatenate([np.arange(0, n_total, _stride(n_total)), [n_total - 1]]))
+    return a[idx].tolist()
+
+
+def _line(x, y, name, color, dash=None) -> dict[str, Any]:
+    return {"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
+            "line": {"color": color, "width": 2, **({"dash": dash} if dash else {})}}
+
+
+def _marker(x, y, name, color, symbol, size=10, show=True) -> dict[str, Any]:
+    return {"type": "scatter", "mode": "markers", "x": x, "y": y, "name": name,
+            "showlegend": show, "marker": {"color": color, "symbol": symbol, "size": size,
+                                            "line": {"width": 1, "color": "black"}}}
+
+
+def _break(r: SimulationResult) -> tuple[list[float], list[float]]:
+    m = r.metrics
+    if m.break_force_N is None or m.break_displacement_m is None:
+        return [], []
+    return [m.break_displacement_m * 1e3], [m.break_force_N * 1e3]
+
+
+def hysteresis_traces(cmp: Comparison, index: int) -> list[dict[str, Any]]:
+    """Force [mN] against displacement [mm], jammed and unjammed, break and current instant."""
+    out = []
+    for r, name, color in ((cmp.jammed, "jammed", JAMMED), (cmp.unjammed, "unjammed", UNJAMMED)):
+        n = r.t.size
+        out.append(_line(_pick(r.displacement * 1e3, n), _pick(r.force * 1e3, n),
+                         f"{name} ({r.wire_tension_N:g} N)", color))
+    bx, by = _break(cmp.jammed)
+    out.append(_marker(bx, by, "break (jammed)", "white", "x-thin-open", 12))
+    ux, uy = _break(cmp.unjammed)
+    out.append(_marker(ux, uy, "break (unjammed)", "white", "x-thin-open", 12, show=False))
+    for r, color in ((cmp.jammed, JAMMED), (cmp.unjammed, UNJAMMED)):
+        out.append(_marker([float(r.displacement[index]) * 1e3], [float(r.force[index]) * 1e3],
+                           "now", color, "circle", 11, show=False))
+    return out
+
+
+def force_time_traces(cmp: Comparison, index: int) -> list[dict[str, Any]]:
+    """Force [mN] against time [s], jammed and unjammed, with the current instant."""
+    out = []
+    for r, name, color in ((cmp.jammed, "jammed", JAMMED), (cmp.unjammed, "unjammed", UNJAMMED)):
+        n = r.t.size
+        out.append(_line(_pick(r.t, n), _pick(r.force * 1e3, n), name, color))
+    for r, color in ((cmp.jammed, JAMMED), (cmp.unjammed, UNJAMMED)):
+        out.append(_marker([float(r.t[index])], [float(r.force[index]) * 1e3], "now", color,
+                           "circle", 10, show=False))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Antagonism:
+    """The four runs of the antagonistic comparison (section 7 extension, illustrative)."""
+
+    neither: SimulationResult  # unjammed, unpressurized
+    jammed_only: SimulationResult  # jammed, unpressurized
+    pressurized_only: SimulationResult  # unjammed, pressurized
+    both: SimulationResult  # jammed and pressurized
+
+
+def antagonistic_traces(a: Antagonism) -> list[dict[str, Any]]:
+    """Jammed only, pressurized only, both, and the linear sum of the two gains [mN]."""
+    n = a.both.t.size
+    x = _pick(a.both.displacement * 1e3, n)
+    f0 = a.neither.force
+    linear = f0 + (a.jammed_only.force - f0) + (a.pressurized_only.force - f0)
+    return [
+        _line(x, _pick(a.neither.force * 1e3, n), "neither", "#7f7f7f", "dot"),
+        _line(x, _pick(a.jammed_only.force * 1e3, n), "jammed only", JAMMED),
+        _line(x, _pick(a.pressurized_only.force * 1e3, n), "pressurized only", UNJAMMED),
+        _line(x, _pick(a.both.force * 1e3, n), "jammed + pressurized", "#2ca02c"),
+        _line(x, _pick(linear * 1e3, n), "linear sum of the gains", "#9467bd", "dash"),
+    ]
+
+
+TITLES = {
+    "hysteresis": ("Force-displacement hysteresis", "displacement [mm]", "force [mN]"),
+    "time": ("Force against time", "time [s]", "force [mN]"),
+    "antagonistic": ("Antagonistic comparison (illustrative extension)", "displacement [mm]",
+                     "force [mN]"),
+}
+
+
+def figure_dict(kind: str, traces: list[dict[str, Any]]) -> dict[str, Any]:
+    """A plotly figure as a plain dict (what plotly.js takes)."""
+    title, xt, yt = TITLES[kind]
+    layout = {**LAYOUT, "title": {"text": title, "font": {"size": 13}},
+              "xaxis": {"title": {"text": xt}}, "yaxis": {"title": {"text": yt}}}
+    return {"data": traces, "layout": layout}
+
+
+def figure_json(kind: str, traces: list[dict[str, Any]]) -> str:
+    """The figure as plotly JSON, without plotly.py's validation (the explorer's hot path)."""
+    return json.dumps(figure_dict(kind, traces), separators=(",", ":"), allow_nan=False)
+
+
+def make_figure(kind: str, traces: list[dict[str, Any]]) -> go.Figure:
+    """A validated ``go.Figure`` (for exports and for a first, empty plot)."""
+    return go.Figure(figure_dict(kind, traces))
+
+
+def plots_html(figures: dict[str, dict[str, Any]]) -> str:
+    """A standalone HTML page of the figures, with plotly.js inlined: it works offline."""
+    parts = []
+    for i, fig in enumerate(figures.values()):
+        parts.append(go.Figure(fig).to_html(full_html=False, include_plotlyjs=(i == 0)))
+    body = "\n".join(f'<div style="max-width:900px">{p}</div>' for p in parts)
+    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>scalejam plots</title>"
+            f"</head><body>{body}</body></html>")

@@ -1,0 +1,94 @@
+"""The explorer server: viser, one session per browser tab (or one shared in presenter mode).
+
+It binds to 127.0.0.1 unless told otherwise, reports the URL it really serves (viser moves to
+the next free port without saying so) and never opens viser's public share tunnel.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import viser
+
+from .session import Session
+
+__all__ = ["Explorer"]
+
+
+class Explorer:
+    """A running explorer. ``port=0`` picks a free port; read it back from :attr:`port`."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, preset: str = "tension",
+                 shared: bool = False, fast_render: bool = False, verbose: bool = False) -> None:
+        self.server = viser.ViserServer(host=host, port=port, label="scalejam", verbose=verbose)
+        # viser's share tunnel relays the app through a public server: never from here.
+        self.server.request_share_url = self._refuse_share  # type: ignore[method-assign]
+        self.server.gui.configure_theme(show_share_button=False, control_width="large",
+                                        dark_mode=False)
+        self.server.initial_camera.position = (0.0, -0.17, 0.07)
+        self.server.initial_camera.look_at = (0.0, 0.0, 0.02)
+        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+        self.host = host
+        self.shared = shared
+        self._preset, self._fast = preset, fast_render
+        self._lock = threading.Lock()
+        self.sessions: dict[int, Session] = {}
+        self.shared_session: Session | None = None
+        if shared:
+            self.shared_session = Session(
+                self.server.gui, self.server.scene, self.server.atomic,
+                notify=self._notify_all, download=self._download, preset=preset,
+                fast_render=fast_render)
+        else:
+            self.server.on_client_connect(self._connect)
+            self.server.on_client_disconnect(self._disconnect)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        host = "localhost" if self.host in ("0.0.0.0", "::") else self.host
+        return f"http://{host}:{self.port}"
+
+    def _refuse_share(self, *args: Any, **kwargs: Any) -> None:
+        return None
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        session = Session(
+            client.gui, client.scene, client.atomic,
+            notify=lambda t, b, c=None: client.add_notification(t, b, color="red",
+                                                                 auto_close_seconds=8.0),
+            download=lambda name, data, c=None: client.send_file_download(name, data),
+            preset=self._preset, fast_render=self._fast)
+        with self._lock:
+            self.sessions[client.client_id] = session
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()
+
+    def _notify_all(self, title: str, body: str, client: Any = None) -> None:
+        targets = [client] if client is not None else list(self.server.get_clients().values())
+        for c in targets:
+            c.add_notification(title, body, color="red", auto_close_seconds=8.0)
+
+    def _download(self, name: str, data: bytes, client: Any = None) -> None:
+        if client is not None:
+            client.send_file_download(name, data)
+        else:
+            self.server.send_file_download(name, data)
+
+    def stop(self) -> None:
+        with self._lock:
+            sessions = list(self.sessions.values())
+            self.sessions.clear()
+        for s in sessions:
+            s.close()
+        if self.shared_session is not None:
+            self.shared_session.close()
+        self.server.stop()
