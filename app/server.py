@@ -26,8 +26,8 @@ class Explorer:
         self.server.request_share_url = self._refuse_share  # type: ignore[method-assign]
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
                                         dark_mode=False)
-        self.server.initial_camera.position = (0.0, -0.17, 0.07)
-        self.server.initial_camera.look_at = (0.0, 0.0, 0.02)
+        self.server.initial_camera.position = (0.0, -0.11, 0.055)
+        self.server.initial_camera.look_at = (0.0, 0.0, 0.012)
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
         self.host = host
         self.shared = shared

@@ -1,0 +1,219 @@
+"""The explorer in-process: controls drive the model, results equal the core's, bad input is
+refused with a notification while the last good result stays, exports and uploads work."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import threading
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import trimesh
+import viser
+
+from app.runner import LatestWins
+from app.session import Session
+from app.state import ExplorerState
+from scalejam_core import compare
+from scalejam_core.fileio import dump_state
+from scalejam_core.geometry import pose_from_result
+
+
+@pytest.fixture
+def server():
+    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield s
+    s.stop()
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.notes: list[tuple[str, str]] = []
+        self.files: dict[str, bytes] = {}
+
+    def notify(self, title, body, client=None):
+        self.notes.append((title, body))
+
+    def download(self, name, data, client=None):
+        self.files[name] = data
+
+
+@pytest.fixture
+def session(server):
+    rec = Recorder()
+    s = Session(server.gui, server.scene, server.atomic, notify=rec.notify,
+                download=rec.download, preset="tension", fast_render=True)
+    assert s.runner.wait_idle(60)
+    s.rec = rec
+    yield s
+    s.close()
+
+
+def _hyst(session) -> dict:
+    return json.loads(session.handles["plot:hysteresis"]._plotly_json_str)
+
+
+def _settle(session) -> None:
+    assert session.runner.wait_idle(30)
+
+
+def test_controls_update_plots_metrics_and_scene_to_the_core_output(session):
+    session.handles["f_t"].value = 4.0
+    session.handles["d_s"].value = 42.0
+    _settle(session)
+    st = session.state
+    assert st.design.load.f_t == 4.0 and st.design.spring.d_s == pytest.approx(0.042)
+    cmp = compare(st.design, st.protocol)
+    fig = _hyst(session)
+    jam = fig["data"][0]
+    assert jam["name"] == "jammed (4 N)"
+    n = cmp.jammed.t.size
+    stride = -(-n // 600)
+    idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+    np.testing.assert_allclose(jam["y"], cmp.jammed.force[idx] * 1e3, rtol=1e-12)
+    np.testing.assert_allclose(jam["x"], cmp.jammed.displacement[idx] * 1e3, rtol=1e-12)
+    assert f"{cmp.jammed.metrics.peak_force_N * 1e3:.3g} mN" in session.handles["metrics"].content \
+        or f"{cmp.jammed.metrics.peak_force_N:.3g} N" in session.handles["metrics"].content
+    # the scene shows the poses of the core's geometry at the current instant
+    session.handles["time"].value = 700
+    c = session.latest
+    expected = pose_from_result(c.geometry, c.comparison.jammed, 700)
+    np.testing.assert_allclose(session.view.scale_handle.batched_positions,
+                               expected.scale_positions, atol=1e-7)
+    assert c.geometry.design.spring.d_s == pytest.approx(0.042)
+
+
+@pytest.mark.parametrize(("name", "bad"), [("d_s", -5.0), ("r_i", 3.9), ("mu_c", 0.25),
+                                           ("f_t", math.nan), ("alpha", math.inf)])
+def test_invalid_value_is_refused_and_the_last_good_result_stays(session, name, bad):
+    before_state = session.state
+    before_fig = session.handles["plot:hysteresis"]._plotly_json_str
+    published = session.runner.published
+    session.handles[name].value = bad
+    _settle(session)
+    assert session.state == before_state
+    assert session.runner.published == published
+    assert session.handles["plot:hysteresis"]._plotly_json_str == before_fig
+    assert session.rec.notes and session.rec.notes[-1][0] == "Invalid input"
+    assert name in session.rec.notes[-1][1]
+    good = before_state.value(name)
+    assert session.handles[name].value == pytest.approx(good)  # the control shows the good value
+
+
+def test_a_state_the_model_refuses_keeps_the_last_good_result(session):
+    session.handles["preset"].value = "bending-bent"
+    _settle(session)
+    last = session.latest
+    session.handles["amplitude"].value = 19.0  # past pi for the bent module
+    _settle(session)
+    assert session.latest is last
+    assert session.rec.notes[-1][0] == "Not computed"
+    assert "amplitude must be in" in session.rec.notes[-1][1]
+    assert "NaN" not in session.handles["plot:hysteresis"]._plotly_json_str
+
+
+def test_presets_options_reset_and_antagonistic_plot(session):
+    session.handles["preset"].value = "antagonistic"
+    _settle(session)
+    assert session.handles["plot:antagonistic"].visible
+    names = [t["name"] for t in json.loads(
+        session.handles["plot:antagonistic"]._plotly_json_str)["data"]]
+    assert names == ["neither", "jammed only", "pressurized only", "jammed + pressurized",
+                     "linear sum of the gains"]
+    session.handles["opt:return_limit"].value = "cone"
+    _settle(session)
+    assert session.state.design.options.return_limit.value == "cone"
+    session.handles["reset"].value = True  # a button press
+    _settle(session)
+    assert session.state == ExplorerState.from_preset("antagonistic")
+    assert session.handles["opt:return_limit"].value == "backlash"
+    session.handles["load_case"].value = "tension"
+    _settle(session)
+    assert session.state.preset == "tension" and not session.handles["plot:antagonistic"].visible
+    assert session.handles["pressure"].disabled
+
+
+def test_straight_checkbox_and_geometry_rebuild_only_on_geometry_change(session):
+    session.handles["preset"].value = "bending-straight"
+    _settle(session)
+    g = session.latest.geometry
+    session.handles["f_t"].value = 2.0
+    _settle(session)
+    assert session.latest.geometry is g  # not a geometry parameter: meshes only move
+    session.handles["straight"].value = True
+    _settle(session)
+    assert math.isinf(session.state.design.module.r_0) and session.handles["r_0"].disabled
+    session.handles["n_c"].value = 4.0
+    _settle(session)
+    assert session.latest.geometry is not g and session.latest.geometry.n_scales == 48
+
+
+def test_exports(session):
+    for key in ("csv", "json", "html", "stl"):
+        session.handles[f"export:{key}"].value = True
+    files = session.rec.files
+    csv_text = files["scalejam-tension.csv"].decode()
+    assert csv_text.startswith("t_s,displacement_m,jammed_force_N")
+    assert len(csv_text.splitlines()) == 1 + session.state.protocol.n_samples
+    assert json.loads(files["scalejam-tension.json"])["schema_version"] == 1
+    html = files["scalejam-tension-plots.html"].decode()
+    assert "jammed (10 N)" in html
+    assert 'src="http' not in html and len(html) > 1_000_000  # plotly.js inlined: offline
+    mesh = trimesh.load(io.BytesIO(files["scalejam-tension-scale.stl"]), file_type="stl")
+    assert mesh.is_watertight
+
+
+def test_upload_applies_a_file_and_refuses_bad_ones(session):
+    st = ExplorerState.from_preset("bending-bent").with_value("f_t", 2.5)
+    good = dump_state(st.preset, st.reading, st.design, st.protocol)
+
+    def upload(name, content):
+        session._on_upload(SimpleNamespace(target=SimpleNamespace(
+            value=SimpleNamespace(name=name, content=content)), client=None))
+
+    upload("p.json", good)
+    _settle(session)
+    assert session.state == st and session.handles["f_t"].value == 2.5
+    assert session.handles["preset"].value == "bending-bent"
+    upload("big.json", b" " * (2 << 20))
+    assert "1 MiB" in session.rec.notes[-1][1]
+    upload("bad.json", good.replace(b'"f_t": 2.5', b'"f_t": -1'))
+    assert "load.f_t" in session.rec.notes[-1][1]
+    assert session.state == st
+
+
+def test_animation_advances_and_wraps(session):
+    session.speed = 4.0
+    session._toggle_play()
+    time.sleep(0.8)
+    session._toggle_play()
+    assert session.index > 0 and session.handles["play"].label == "Play"
+    assert session.handles["time"].value == session.index
+
+
+def test_latest_wins_drops_stale_requests_and_never_shows_them_late():
+    shown: list[int] = []
+    gate, started = threading.Event(), threading.Event()
+
+    def slow(x: int) -> int:
+        if x == 0:
+            started.set()
+            gate.wait(5)
+        time.sleep(0.002)
+        return x
+
+    lw = LatestWins(slow, shown.append, lambda e: None)
+    lw.submit(0)
+    assert started.wait(5)
+    for i in range(1, 50):
+        lw.submit(i)
+    gate.set()
+    assert lw.wait_idle(10)
+    lw.close()
+    # 0 was computing while 1..49 arrived: 0 is dropped, 1..48 are never computed, 49 shows
+    assert shown == [49]
+    assert lw.dropped == 1 and lw.published == 1

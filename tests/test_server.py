@@ -1,0 +1,161 @@
+"""The explorer over real websockets on 127.0.0.1 (port 0), and the ``serve`` command."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+from viser_client import ViserTestClient
+
+from app.server import Explorer
+
+
+def _ready(c: ViserTestClient) -> str:
+    """Wait for the first result; return the hysteresis plot's uuid."""
+    def hyst() -> str | None:
+        for u in c.plots():
+            if '"Force-displacement' in c.plot_json(u) and '"jammed (' in c.plot_json(u):
+                return u
+        return None
+    assert c.wait_for(lambda: hyst() is not None, 60), "no first result"
+    u = hyst()
+    assert u is not None
+    return u
+
+
+@pytest.fixture
+def explorer():
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
+    yield ex
+    ex.stop()
+
+
+def test_port_zero_is_read_back(explorer):
+    assert explorer.port > 0
+    assert explorer.url == f"http://127.0.0.1:{explorer.port}"
+
+
+def test_slider_change_updates_only_that_tabs_figure(explorer):
+    a, b = ViserTestClient(explorer.port), ViserTestClient(explorer.port)
+    try:
+        ha, hb = _ready(a), _ready(b)
+        before_b = b.plot_json(hb)
+        a.set_value(a.find("f_t [N]"), 6.0)
+        assert a.wait_for(lambda: '"jammed (6 N)"' in a.plot_json(ha), 20)
+        time.sleep(0.5)
+        assert b.plot_json(hb) == before_b  # the other tab is untouched
+        assert len(explorer.sessions) == 2
+    finally:
+        a.close()
+        b.close()
+    deadline = time.monotonic() + 10
+    while explorer.sessions and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not explorer.sessions  # sessions are cleaned up on disconnect
+
+
+def test_shared_mode_shows_one_state_to_every_viewer():
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, shared=True)
+    a = b = None
+    try:
+        a, b = ViserTestClient(ex.port), ViserTestClient(ex.port)
+        ha, hb = _ready(a), _ready(b)
+        a.set_value(a.find("f_t [N]"), 7.0)
+        assert b.wait_for(lambda: '"jammed (7 N)"' in b.plot_json(hb), 20)
+        assert a.wait_for(lambda: '"jammed (7 N)"' in a.plot_json(ha), 20)
+    finally:
+        for c in (a, b):
+            if c is not None:
+                c.close()
+        ex.stop()
+
+
+def test_nan_from_a_client_never_reaches_the_page(explorer):
+    c = ViserTestClient(explorer.port)
+    try:
+        h = _ready(c)
+        before = c.plot_json(h)
+        c.set_value(c.find("f_t [N]"), float("nan"))
+        time.sleep(1.0)
+        assert c.plot_json(h) == before
+        assert "NaN" not in before
+        notes = [m for _, m in c.received if m.get("type") == "NotificationShowMessage"]
+        assert notes and "f_t" in str(notes[-1])
+    finally:
+        c.close()
+
+
+def test_share_tunnel_is_never_opened(explorer):
+    assert explorer.server.request_share_url() is None
+
+
+# --- the serve command ----------------------------------------------------------------------------
+def _serve(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--fast-render", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _read_url(proc: subprocess.Popen, timeout: float = 60.0) -> str:
+    deadline = time.monotonic() + timeout
+    assert proc.stdout is not None
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if line.startswith("scalejam explorer: "):
+            return line.split()[2]
+        if not line and proc.poll() is not None:
+            break
+    raise AssertionError("serve printed no URL")
+
+
+def test_serve_help():
+    out = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--help"], capture_output=True,
+                         text=True, check=True).stdout
+    for flag in ("--host", "--port", "--preset", "--shared", "--fast-render", "127.0.0.1"):
+        assert flag in out
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--port", "70000"], "--port 70000"),
+    (["--preset", "nope"], "invalid choice"),
+    (["--bogus"], "unrecognized arguments"),
+])
+def test_serve_bad_flags_exit_2(args, needle):
+    r = subprocess.run([sys.executable, "-m", "app.cli", "serve", *args], capture_output=True,
+                       text=True, check=False, timeout=60)
+    assert r.returncode == 2
+    assert needle in r.stderr
+
+
+def test_serve_on_a_busy_port_says_where_it_really_serves():
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen(1)
+        port = busy.getsockname()[1]
+        proc = _serve("--port", str(port))
+        try:
+            url = _read_url(proc)
+            served = int(url.rsplit(":", 1)[1])
+            assert served != port
+            c = ViserTestClient(served)
+            _ready(c)
+            c.close()
+        finally:
+            proc.terminate()
+            _, err = proc.communicate(timeout=30)
+        assert f"port {port} is in use; serving on {served}" in err
+
+
+def test_python_m_app_serves_on_loopback_and_warns_for_other_hosts():
+    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0", "--fast-render",
+                             "--host", "0.0.0.0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        url = _read_url(proc)
+        assert url.startswith("http://localhost:")
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=30)
+    assert "WARNING" in err and "anyone" in err

@@ -1,0 +1,42 @@
+"""The viser internals the explorer relies on. If a viser upgrade changes them, these fail.
+
+- ``GuiPlotlyHandle._plotly_json_str``: the app sends plotly JSON through this prop directly
+  (building a ``go.Figure`` per slider change costs tens of ms).
+- ``ViserServer.request_share_url`` is looked up on the instance when a client asks for a share
+  tunnel, so the instance override refuses it.
+- ``window.__viserTestpoints.rendererInfo`` (browser tests) is checked in test_browser.py.
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import viser
+from viser import _gui_handles, _messages
+
+from app.server import Explorer
+
+VERIFIED = "1.1.1"
+
+
+def test_viser_is_the_verified_version():
+    assert viser.__version__ == VERIFIED, (
+        f"viser {viser.__version__} is not the verified {VERIFIED}: re-check the internals "
+        "listed in this file, then update pyproject.toml and VERIFIED")
+
+
+def test_plotly_json_prop_exists_and_is_sent():
+    assert "_plotly_json_str" in {f.name for f in _messages.GuiPlotlyProps.__dataclass_fields__
+                                  .values()}
+    src = inspect.getsource(_gui_handles.GuiPlotlyHandle)
+    assert "self._plotly_json_str = json_str" in src
+
+
+def test_share_request_goes_through_the_instance_attribute():
+    src = inspect.getsource(viser.ViserServer.__init__)
+    assert "self.request_share_url" in src and "ShareUrlRequest" in src
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
+    try:
+        assert ex.server.request_share_url() is None
+    finally:
+        ex.stop()
