@@ -23,3 +23,10 @@ def test_model_benchmark_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "plain Python" in r.stdout and "element-steps/s" in r.stdout
     assert '"baseline"' in out.read_text()
+
+
+def test_app_benchmark_runs():
+    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_app.py"), "--quick",
+                        "--no-browser"], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    assert "round trip, 1 client" in r.stdout and "server work per change" in r.stdout

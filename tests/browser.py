@@ -1,0 +1,65 @@
+"""Headless Debian Chromium driven by Playwright, for the browser tests and the screenshots.
+
+Never ``playwright install``: it downloads a browser, which this project's machines cannot do.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+CHROMIUM = os.environ.get("SCALEJAM_CHROMIUM", "/usr/bin/chromium")
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+ENABLE_HINT = ("browser tests need Debian's Chromium and Playwright: "
+               "`apt-get install -y chromium` and `pip install playwright` "
+               "(never `playwright install`)")
+
+# Finds a control's text input from its label (viser renders <label for=uuid>).
+FIND_INPUT = """(label) => {
+  const lab = [...document.querySelectorAll('label')].find(l => l.textContent.trim() === label);
+  if (!lab) return false;
+  let a = document.getElementById(lab.htmlFor);
+  for (let i = 0; i < 5 && a; i++) {
+    a = a.parentElement;
+    const inp = a && a.querySelector('input:not([type=hidden])');
+    if (inp) { inp.setAttribute('data-test', label); return true; }
+  }
+  return false;
+}"""
+MAX_TRIANGLES = """() => new Promise(res => {
+  let m = 0, k = 0; const info = window.__viserTestpoints.rendererInfo;
+  function f() { m = Math.max(m, info.render.triangles); if (++k < 20) requestAnimationFrame(f);
+                 else res(m); }
+  requestAnimationFrame(f); })"""
+PLOTS_READY = """() => { const g = document.querySelector('.js-plotly-plot');
+  return !!(g && g.data && g.data.length > 0); }"""
+
+
+def unavailable_reason() -> str | None:
+    """None when the browser tests can run here, else why not."""
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "playwright is not installed"
+    if not (os.path.exists(CHROMIUM) or shutil.which(CHROMIUM)):
+        return f"no Chromium at {CHROMIUM}"
+    return None
+
+
+@contextmanager
+def chromium_page(viewport: tuple[int, int] = (1400, 900)) -> Iterator[Any]:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p, tempfile.TemporaryDirectory(prefix="scalejam-chromium-") as ud:
+        ctx = p.chromium.launch_persistent_context(
+            ud, executable_path=CHROMIUM, args=ARGS, headless=True,
+            viewport={"width": viewport[0], "height": viewport[1]})
+        try:
+            yield ctx.new_page()
+        finally:
+            ctx.close()
