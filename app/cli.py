@@ -20,6 +20,7 @@ from scalejam_core.presets import PRESET_NAMES
 __all__ = ["main"]
 
 FAST_RENDER_ENV = "SCALEJAM_FAST_RENDER"
+TOKEN_ENV = "SCALEJAM_TOKEN"
 
 
 def _add_serve(sub: Any) -> None:
@@ -39,6 +40,16 @@ def _add_serve(sub: Any) -> None:
                    help=f"what to open with: {', '.join(PRESET_NAMES)} (default: tension)")
     p.add_argument("--shared", action="store_true",
                    help="presenter mode: every viewer sees and drives one shared state")
+    p.add_argument("--token", default=os.environ.get(TOKEN_ENV) or None,
+                   help=f"require this token from every viewer (or set {TOKEN_ENV}); the "
+                        "printed URL carries it")
+    p.add_argument("--require-token", action="store_true",
+                   help="refuse viewers without a token; make one up if none is given")
+    p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                   help="also accept websockets from pages at ORIGIN (repeatable; "
+                        "default: only the explorer's own page)")
+    p.add_argument("--allow-share", action="store_true",
+                   help="let a viewer open viser's public share tunnel (off by default)")
     p.add_argument("--fast-render", action="store_true",
                    default=os.environ.get(FAST_RENDER_ENV, "") not in ("", "0"),
                    help=f"no environment map or shadows (software GL, tests; or set "
@@ -59,17 +70,26 @@ def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
         raise CliError(f"--port {args.port}: must be in [0, 65535]")
     from .server import Explorer  # noqa: PLC0415  (viser only when serving)
 
+    token = args.token
+    if args.require_token and not token:
+        token = Explorer.new_token()
     try:
         explorer = Explorer(host=args.host, port=args.port, preset=args.preset,
-                            shared=args.shared, fast_render=args.fast_render)
+                            shared=args.shared, fast_render=args.fast_render, token=token,
+                            allowed_origins=tuple(args.allow_origin),
+                            allow_share=args.allow_share)
     except OSError as e:
         raise CliError(f"--host {args.host}: cannot serve there ({e.strerror or e})") from None
     if args.port not in (0, explorer.port):
         print(f"scalejam: port {args.port} is in use; serving on {explorer.port} instead",
               file=sys.stderr)
-    if not _is_loopback(args.host):
-        print(f"scalejam: WARNING: serving on {args.host}: anyone who can reach this machine "
-              "on that network can connect and change the model", file=sys.stderr)
+    if not _is_loopback(args.host) and not token:
+        print(f"scalejam: WARNING: serving on {args.host} without a token: anyone who can "
+              "reach this machine on that network can connect and change the model "
+              f"(use --token or {TOKEN_ENV})", file=sys.stderr)
+    elif not _is_loopback(args.host):
+        print(f"scalejam: serving on {args.host}; viewers need the token in the URL",
+              file=sys.stderr)
     mode = "shared (presenter) mode" if args.shared else "one session per browser tab"
     print(f"scalejam explorer: {explorer.url}  ({mode}; Ctrl-C to stop)", flush=True)
     if not block:

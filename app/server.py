@@ -6,11 +6,14 @@ the next free port without saying so) and never opens viser's public share tunne
 
 from __future__ import annotations
 
+import secrets
 import threading
 from typing import Any
+from urllib.parse import quote
 
 import viser
 
+from .hardening import AccessPolicy, GuiGuard, access_policy, guard_gui
 from .session import Session
 
 __all__ = ["Explorer"]
@@ -20,10 +23,22 @@ class Explorer:
     """A running explorer. ``port=0`` picks a free port; read it back from :attr:`port`."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, preset: str = "tension",
-                 shared: bool = False, fast_render: bool = False, verbose: bool = False) -> None:
-        self.server = viser.ViserServer(host=host, port=port, label="scalejam", verbose=verbose)
-        # viser's share tunnel relays the app through a public server: never from here.
-        self.server.request_share_url = self._refuse_share  # type: ignore[method-assign]
+                 shared: bool = False, fast_render: bool = False, verbose: bool = False,
+                 token: str | None = None, allowed_origins: tuple[str, ...] = (),
+                 allow_share: bool = False) -> None:
+        if token is not None and not token:
+            raise ValueError("token = '' is empty; give a token or None")
+        self.token = token
+        self.policy = AccessPolicy(token=token, allowed_origins=allowed_origins)
+        with access_policy(self.policy):
+            self.server = viser.ViserServer(host=host, port=port, label="scalejam",
+                                            verbose=verbose)
+        self.guard = GuiGuard()
+        guard_gui(self.server.gui, self.guard)
+        # viser's share tunnel relays the app through a public server: only when asked for.
+        self.share_requests = 0
+        if not allow_share:
+            self.server.request_share_url = self._refuse_share  # type: ignore[method-assign]
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
                                         dark_mode=False)
         self.server.initial_camera.position = (0.0, -0.11, 0.055)
@@ -51,12 +66,18 @@ class Explorer:
     @property
     def url(self) -> str:
         host = "localhost" if self.host in ("0.0.0.0", "::") else self.host
-        return f"http://{host}:{self.port}"
+        query = f"/?token={quote(self.token)}" if self.token else ""
+        return f"http://{host}:{self.port}{query}"
+
+    @staticmethod
+    def new_token() -> str:
+        return secrets.token_urlsafe(24)
 
     def _refuse_share(self, *args: Any, **kwargs: Any) -> None:
-        return None
+        self.share_requests += 1
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        guard_gui(client.gui, self.guard)
         session = Session(
             client.gui, client.scene, client.atomic,
             notify=lambda t, b, c=None: client.add_notification(t, b, color="red",

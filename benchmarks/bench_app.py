@@ -134,12 +134,10 @@ def bench_page_load(repeats: int) -> list[float]:
             with chromium_page() as page:
                 t0 = time.perf_counter()
                 page.goto(ex.url)
-                page.wait_for_function(
-                    "() => window.__viserTestpoints && "
-                    "window.__viserTestpoints.rendererInfo.render.triangles > 50000",
-                    timeout=120_000, polling="raf")
+                page.wait_for_function("() => !!window.__viserTestpoints", timeout=120_000)
+                if page.evaluate(MAX_TRIANGLES, [50_000, 120_000]) <= 50_000:
+                    raise RuntimeError("the assemblies were never drawn")
                 out.append(time.perf_counter() - t0)
-                assert page.evaluate(MAX_TRIANGLES) > 50_000
     finally:
         ex.stop()
     return out

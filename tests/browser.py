@@ -31,10 +31,13 @@ FIND_INPUT = """(label) => {
   }
   return false;
 }"""
-MAX_TRIANGLES = """() => new Promise(res => {
-  let m = 0, k = 0; const info = window.__viserTestpoints.rendererInfo;
-  function f() { m = Math.max(m, info.render.triangles); if (++k < 20) requestAnimationFrame(f);
-                 else res(m); }
+# Largest per-frame triangle count seen until it passes ``threshold`` (or ``ms`` pass): three.js
+# resets the count per render call, and the last call of a frame draws the axes gizmo.
+MAX_TRIANGLES = """([threshold, ms]) => new Promise(res => {
+  let m = 0; const t0 = performance.now(); const info = window.__viserTestpoints.rendererInfo;
+  function f() { m = Math.max(m, info.render.triangles);
+                 if (m > threshold || performance.now() - t0 > ms) res(m);
+                 else requestAnimationFrame(f); }
   requestAnimationFrame(f); })"""
 PLOTS_READY = """() => { const g = document.querySelector('.js-plotly-plot');
   return !!(g && g.data && g.data.length > 0); }"""

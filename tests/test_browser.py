@@ -57,7 +57,7 @@ def test_page_renders_controls_scene_and_follows_typed_input(explorer):
             assert page.evaluate(FIND_INPUT, label), label
         assert page.get_by_text("Reset to preset").count() == 1
         # the 3D canvas draws the two assemblies' triangles (not just the axes gizmo)
-        assert page.evaluate(MAX_TRIANGLES) > 50_000
+        assert page.evaluate(MAX_TRIANGLES, [50_000, 60_000]) > 50_000
         # typing a wire tension changes the hysteresis plot's data in the page
         before = page.evaluate("() => document.querySelector('.js-plotly-plot').data[0].y")
         box = page.locator("[data-test='f_t [N]']")

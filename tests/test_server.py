@@ -82,8 +82,8 @@ def test_nan_from_a_client_never_reaches_the_page(explorer):
         time.sleep(1.0)
         assert c.plot_json(h) == before
         assert "NaN" not in before
-        notes = [m for _, m in c.received if m.get("type") == "NotificationShowMessage"]
-        assert notes and "f_t" in str(notes[-1])
+        assert explorer.guard.counts["refused: bad value"] >= 1  # dropped before the model
+        assert next(iter(explorer.sessions.values())).state.design.load.f_t == 10.0
     finally:
         c.close()
 
