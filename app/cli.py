@@ -21,6 +21,7 @@ __all__ = ["main"]
 
 FAST_RENDER_ENV = "SCALEJAM_FAST_RENDER"
 TOKEN_ENV = "SCALEJAM_TOKEN"
+GIL_SWITCH_INTERVAL = 0.001  # [s]; see _serve
 
 
 def _add_serve(sub: Any) -> None:
@@ -70,6 +71,9 @@ def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
         raise CliError(f"--port {args.port}: must be in [0, 65535]")
     from .server import Explorer  # noqa: PLC0415  (viser only when serving)
 
+    # Many threads hand work to each other here (viser's event loop and pool, one model runner
+    # per session); a shorter GIL switch interval than the 5 ms default cuts each hand-off's wait.
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     token = args.token
     if args.require_token and not token:
         token = Explorer.new_token()

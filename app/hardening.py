@@ -123,6 +123,7 @@ class AccessPolicy:
 
     token: str | None = None
     allowed_origins: tuple[str, ...] = ()  # besides the server's own host
+    status: Callable[[], str] | None = None  # the /healthz body
     counts: Counter = field(default_factory=Counter, compare=False)
 
     def _token_ok(self, presented: str | None) -> bool:
@@ -182,7 +183,7 @@ def _wrap_process_request(policy: AccessPolicy, inner: Callable | None) -> Calla
         if not ok:
             return _forbidden(reason)
         if urlsplit(request.path).path == "/healthz":
-            body = b"ok\n"
+            body = ((policy.status() if policy.status else "ok") + "\n").encode()
             return Response(http.HTTPStatus.OK, "OK", Headers(
                 {"Content-Type": "text/plain", "Content-Length": str(len(body))}), body)
         response = inner(connection, request) if inner is not None else None

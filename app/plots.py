@@ -7,6 +7,7 @@ change costs tens of milliseconds, the JSON about one.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass
 from typing import Any
@@ -19,7 +20,8 @@ from scalejam_core import Comparison, SimulationResult
 __all__ = ["MAX_POINTS", "Antagonism", "antagonistic_traces", "figure_dict", "figure_json",
            "force_time_traces", "hysteresis_traces", "make_figure", "plots_html"]
 
-MAX_POINTS = 600  # per curve on screen: enough to draw a loop, small enough to send at 20 Hz
+MAX_POINTS = 300  # per curve on screen: enough to draw a loop, small enough to send at 20 Hz
+SIGNIFICANT = 5  # digits sent per number: far below what a plot can show, a third of repr()
 JAMMED, UNJAMMED = "#d62728", "#1f77b4"
 LAYOUT: dict[str, Any] = {
     "margin": {"l": 55, "r": 10, "t": 36, "b": 42},
@@ -34,9 +36,23 @@ def _stride(n: int) -> int:
     return max(1, -(-n // MAX_POINTS))
 
 
+def _short(a: np.ndarray) -> list[float]:
+    """Values rounded to SIGNIFICANT digits relative to the array's largest magnitude."""
+    scale = float(np.max(np.abs(a))) if a.size else 0.0
+    if scale == 0.0 or not np.isfinite(scale):
+        return a.tolist()
+    decimals = max(0, SIGNIFICANT - 1 - int(np.floor(np.log10(scale))))
+    return np.round(a, decimals).tolist()
+
+
+@functools.lru_cache(maxsize=16)
+def pick_indices(n_total: int) -> np.ndarray:
+    """The samples a curve of ``n_total`` samples is drawn with (always the last one)."""
+    return np.unique(np.concatenate([np.arange(0, n_total, _stride(n_total)), [n_total - 1]]))
+
+
 def _pick(a: np.ndarray, n_total: int) -> list[float]:
-    idx = np.unique(np.concatenate([np.arange(0, n_total, _stride(n_total)), [n_total - 1]]))
-    return a[idx].tolist()
+    return _short(a[pick_indices(n_total)])
 
 
 def _line(x, y, name, color, dash=None) -> dict[str, Any]:

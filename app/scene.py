@@ -87,7 +87,7 @@ class SceneView:
     def set_labels(self, labels: tuple[str, str]) -> None:
         for side, text in zip(("jammed", "unjammed"), labels, strict=True):
             node = self._nodes.get(f"{side}/label")
-            if node is not None:
+            if node is not None and node.text != text:
                 node.text = text
 
     def show(self, jammed: Pose, unjammed: Pose) -> None:

@@ -29,7 +29,11 @@ class Explorer:
         if token is not None and not token:
             raise ValueError("token = '' is empty; give a token or None")
         self.token = token
-        self.policy = AccessPolicy(token=token, allowed_origins=allowed_origins)
+        self._lock = threading.Lock()
+        self.sessions: dict[int, Session] = {}
+        self._gone: set[int] = set()  # disconnected before their session was registered
+        self.policy = AccessPolicy(token=token, allowed_origins=allowed_origins,
+                                   status=lambda: f"ok sessions={len(self.sessions)}")
         with access_policy(self.policy):
             self.server = viser.ViserServer(host=host, port=port, label="scalejam",
                                             verbose=verbose)
@@ -47,8 +51,6 @@ class Explorer:
         self.host = host
         self.shared = shared
         self._preset, self._fast = preset, fast_render
-        self._lock = threading.Lock()
-        self.sessions: dict[int, Session] = {}
         self.shared_session: Session | None = None
         if shared:
             self.shared_session = Session(
@@ -85,11 +87,18 @@ class Explorer:
             download=lambda name, data, c=None: client.send_file_download(name, data),
             preset=self._preset, fast_render=self._fast)
         with self._lock:
-            self.sessions[client.client_id] = session
+            gone = client.client_id in self._gone
+            self._gone.discard(client.client_id)
+            if not gone:
+                self.sessions[client.client_id] = session
+        if gone:  # the tab closed while its session was being built
+            session.close()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
             session = self.sessions.pop(client.client_id, None)
+            if session is None:
+                self._gone.add(client.client_id)
         if session is not None:
             session.close()
 

@@ -139,6 +139,7 @@ class Session:
         self._local = threading.local()
         self._view_lock = threading.RLock()
         self._closed = threading.Event()
+        self._play = threading.Event()  # set while playing: the animator sleeps otherwise
         self.state = ExplorerState.from_preset(preset)
         self.latest: Computed | None = None
         self.index = 0
@@ -146,6 +147,7 @@ class Session:
         self.speed = 1.0
         self._geom_shown: Geometry | None = None
         self._last_marker = 0.0
+        self._atomic = atomic
         self.view = SceneView(scene, atomic, fast=fast_render)
         self.handles: dict[str, Any] = {}
         self._build_gui()
@@ -333,14 +335,15 @@ class Session:
         self._notify("Not computed", f"{error} (the last good result stays on screen)", None)
 
     def _publish(self, c: Computed) -> None:
-        with self._view_lock:
+        with self._view_lock, self._atomic():  # one flush for the whole update
             self.latest = c
             n = c.comparison.jammed.t.size
             self.index = min(self.index, n - 1)
             h = self.handles
             self._local.syncing = True
             try:
-                h["time"].max = n - 1
+                if h["time"].max != n - 1:  # each assignment is a message: send changes only
+                    h["time"].max = n - 1
                 h["time"].value = self.index
             finally:
                 self._local.syncing = False
@@ -394,12 +397,18 @@ class Session:
 
     def _toggle_play(self) -> None:
         self.playing = not self.playing
+        if self.playing:
+            self._play.set()
+        else:
+            self._play.clear()
         self.handles["play"].label = "Pause" if self.playing else "Play"
 
     def _animate(self) -> None:
         carry = 0.0
-        while not self._closed.wait(1.0 / ANIMATION_HZ):
-            if not self.playing or self.latest is None:
+        while not self._closed.is_set():
+            if not self._play.wait(timeout=1.0):  # idle sessions cost no wake-ups
+                continue
+            if self._closed.wait(1.0 / ANIMATION_HZ) or self.latest is None:
                 continue
             try:
                 carry = self._tick(carry)
@@ -462,4 +471,5 @@ class Session:
 
     def close(self) -> None:
         self._closed.set()
+        self._play.set()
         self.runner.close()

@@ -15,6 +15,7 @@ import pytest
 import trimesh
 import viser
 
+from app import plots
 from app.runner import LatestWins
 from app.session import Session
 from app.state import ExplorerState
@@ -71,11 +72,11 @@ def test_controls_update_plots_metrics_and_scene_to_the_core_output(session):
     fig = _hyst(session)
     jam = fig["data"][0]
     assert jam["name"] == "jammed (4 N)"
-    n = cmp.jammed.t.size
-    stride = -(-n // 600)
-    idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
-    np.testing.assert_allclose(jam["y"], cmp.jammed.force[idx] * 1e3, rtol=1e-12)
-    np.testing.assert_allclose(jam["x"], cmp.jammed.displacement[idx] * 1e3, rtol=1e-12)
+    idx = plots.pick_indices(cmp.jammed.t.size)
+    # sent with 5 significant digits of the curve's largest value
+    y, x = cmp.jammed.force[idx] * 1e3, cmp.jammed.displacement[idx] * 1e3
+    np.testing.assert_allclose(jam["y"], y, rtol=0, atol=1e-4 * np.abs(y).max())
+    np.testing.assert_allclose(jam["x"], x, rtol=0, atol=1e-4 * np.abs(x).max())
     assert f"{cmp.jammed.metrics.peak_force_N * 1e3:.3g} mN" in session.handles["metrics"].content \
         or f"{cmp.jammed.metrics.peak_force_N:.3g} N" in session.handles["metrics"].content
     # the scene shows the poses of the core's geometry at the current instant

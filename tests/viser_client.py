@@ -29,11 +29,15 @@ def decode_frame(frame: bytes) -> list[dict[str, Any]]:
 
 class ViserTestClient:
     def __init__(self, port: int, host: str = "127.0.0.1", timeout: float = 20.0,
-                 origin: str | None = None) -> None:
-        headers = {"Origin": origin} if origin else None
+                 origin: str | None = None, token: str | None = None,
+                 headers: dict[str, str] | None = None) -> None:
+        extra = dict(headers or {})
+        if origin:
+            extra["Origin"] = origin
+        query = f"/?token={token}" if token is not None else ""
         self.ws = websockets.sync.client.connect(
-            f"ws://{host}:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None, open_timeout=timeout, additional_headers=headers)
+            f"ws://{host}:{port}{query}", subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None, open_timeout=timeout, additional_headers=extra or None)
         self.gui: dict[str, dict[str, Any]] = {}  # uuid -> {"type", "props", "value"}
         self.received: list[tuple[float, dict[str, Any]]] = []
         self._cv = threading.Condition()

@@ -7,6 +7,7 @@ applied force.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -54,6 +55,25 @@ def _colors(state: int, util: np.ndarray) -> np.ndarray:
     return np.round(STICK_LOW + f * (STICK_HIGH - STICK_LOW)).astype(np.uint8)
 
 
+@functools.lru_cache(maxsize=256)
+def _shape(geom: Geometry, length: float, theta: float
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Scale frames, spring and module vertices for an axis length and angle (read-only).
+
+    Cached: a change of wire tension or friction leaves the shape at an instant unchanged.
+    """
+    pos, R = scale_frames(geom, length, theta)
+    spring = spring_vertices(geom.design, geom.spring_complex, geom.spring_phi, length,
+                             theta)[geom.spring.used]
+    mod = None
+    if geom.module is not None:
+        mod = module_vertices(geom.module_complex, geom.module_xi, length, theta)[geom.module.used]
+    for a in (pos, R, spring, mod):
+        if a is not None:
+            a.setflags(write=False)
+    return pos, R, spring, mod
+
+
 def pose_at(geom: Geometry, *, extension: float = 0.0, theta: float | None = None,
             slider_offset: float = 0.0, state: int = ScaleState.STICK, utilisation: float = 0.0,
             force: float = 0.0, exaggeration: float = 1.0) -> Pose:
@@ -67,7 +87,7 @@ def pose_at(geom: Geometry, *, extension: float = 0.0, theta: float | None = Non
     else:
         length = sp.l_s0
         th = sp.l_s0 / d.module.r_0 if theta is None else theta
-    pos, R = scale_frames(geom, length, th)
+    pos, R, spring, mod = _shape(geom, float(length), float(th))
     n = geom.n_scales
     if not bending and slider_offset != 0.0:
         # Eq. (2): the wire twists by 2 dl / d_s over its length; the slip s is what the
@@ -87,14 +107,10 @@ def pose_at(geom: Geometry, *, extension: float = 0.0, theta: float | None = Non
     else:
         direction = T_end[0]
     sign = 1.0 if force >= 0 else -1.0
-    mod = None
-    if geom.module is not None:
-        mod = module_vertices(geom.module_complex, geom.module_xi, length, th)[geom.module.used]
     return Pose(
         scale_positions=pos, scale_wxyzs=matrix_to_wxyz(R), scale_colors=_colors(state, util),
         scale_utilisation=util,
-        spring_vertices=spring_vertices(d, geom.spring_complex, geom.spring_phi, length,
-                                        th)[geom.spring.used],
+        spring_vertices=spring,
         module_vertices=mod, wire_points=wire, force_origin=p_end[0],
         force_direction=sign * direction, force_N=abs(float(force)), axis_length=length,
         bending_angle=th,

@@ -1,0 +1,322 @@
+"""Hostile clients: fuzzed GUI updates, malformed frames, foreign origins, wrong tokens,
+oversized uploads, a slow or failing session, load and churn (short versions; the long runs
+are benchmarks/soak_app.py)."""
+
+from __future__ import annotations
+
+import http.client
+import math
+import os
+import random
+import threading
+import time
+
+import msgspec
+import numpy as np
+import pytest
+import viser._messages as vm
+import websockets
+from serverproc import healthz, rss_mb, served
+from viser_client import ViserTestClient
+
+from app.server import Explorer
+from app.state import CONTROL_GROUPS
+
+CI = bool(os.environ.get("CI"))
+
+
+def _ready(c: ViserTestClient) -> str:
+    def hyst() -> str | None:
+        for u in c.plots():
+            j = c.plot_json(u)
+            if '"Force-displacement' in j and '"jammed (' in j:
+                return u
+        return None
+    assert c.wait_for(lambda: hyst() is not None, 60)
+    u = hyst()
+    assert u is not None
+    return u
+
+
+def _round_trip(c: ViserTestClient, h: str, value: float, timeout: float = 20.0) -> bool:
+    c.set_value(c.find("f_t [N]"), value)
+    return c.wait_for(lambda: f'"jammed ({value:g} N)"' in c.plot_json(h), timeout)
+
+
+@pytest.fixture
+def explorer():
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
+    yield ex
+    ex.stop()
+
+
+def _props(handle) -> tuple:
+    keys = ("label", "min", "max", "step", "disabled", "visible", "options", "hint")
+    return (*(repr(getattr(handle, k, None)) for k in keys), len(handle._impl.update_cb))
+
+
+def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(explorer):
+    attacker = ViserTestClient(explorer.port)
+    honest = ViserTestClient(explorer.port)
+    try:
+        _ready(attacker)
+        h = _ready(honest)
+        session = explorer.sessions[min(explorer.sessions)]  # the attacker's own session
+        before = {k: _props(v) for k, v in session.handles.items()}
+        submitted = []
+        real_submit = session.runner.submit
+        session.runner.submit = lambda st: (submitted.append(st), real_submit(st))[1]
+        rng = random.Random(20261213)
+        uuids = list(attacker.gui)
+        weird = [math.nan, math.inf, -math.inf, 1e308, -1e308, "10", "", None, [], {}, [1, 2],
+                 True, False, 2**63 - 1, -(2**63), -1, 0, 1e-300, "abc" * 100]
+        props = ["value", "update_cb", "label", "min", "max", "disabled", "visible", "options",
+                 "step", "_impl", "__class__", "hint", "order", "x" * 50]
+        n = 10_000
+        for i in range(n):
+            uuid = rng.choice(uuids) if rng.random() < 0.9 else f"no-such-{i}"
+            name = "value" if rng.random() < 0.5 else rng.choice(props)
+            value = rng.choice(weird) if rng.random() < 0.6 else rng.uniform(-1e4, 1e4)
+            extra = {rng.choice(props): rng.choice(weird)} if rng.random() < 0.2 else {}
+            attacker.send(vm.GuiUpdateMessage(uuid, {name: value, **extra}))
+        assert _round_trip(honest, h, 6.0, 60)  # honest clients keep being served
+        assert session.runner.wait_idle(60)
+        after = {k: _props(v) for k, v in session.handles.items()}
+        assert after == before  # nothing but values changed
+        for st in submitted:  # every state the model saw is finite and inside the controls
+            for names in CONTROL_GROUPS.values():
+                for name in names:
+                    v = st.value(name)
+                    assert math.isfinite(v) or (name == "r_0" and v == math.inf)
+                    if math.isfinite(v) and name in session.handles:
+                        hd = session.handles[name]
+                        assert hd.min - 1e-9 <= v <= hd.max + 1e-9, (name, v)
+        counts = explorer.guard.counts
+        assert counts["refused: not a value"] > 1000 and counts["refused: bad value"] > 1000
+        assert not attacker.closed
+    finally:
+        attacker.close()
+        honest.close()
+
+
+def test_a_disabled_control_cannot_be_changed(explorer):
+    c = ViserTestClient(explorer.port)
+    try:
+        _ready(c)
+        session = next(iter(explorer.sessions.values()))
+        assert session.handles["pressure"].disabled  # tension: no module to pressurize
+        c.set_value(c.find("p [kPa]"), 50.0)
+        time.sleep(0.5)
+        assert session.state.design.load.pressure == 0.0
+        assert explorer.guard.counts["refused: disabled"] >= 1
+    finally:
+        c.close()
+
+
+@pytest.mark.parametrize("kind", ["random", "truncated", "unknown-type", "oversized",
+                                  "not-a-dict"])
+def test_malformed_frames_close_only_the_senders_connection(explorer, kind):
+    honest = ViserTestClient(explorer.port)
+    bad = ViserTestClient(explorer.port)
+    try:
+        h = _ready(honest)
+        _ready(bad)
+        rng = np.random.default_rng(7)
+        good = msgspec.msgpack.encode(vm.GuiUpdateMessage("x", {"value": 1.0})
+                                      .as_serializable_dict())
+        frame = {
+            "random": rng.bytes(4096),
+            "truncated": good[: len(good) // 2],
+            "unknown-type": msgspec.msgpack.encode({"type": "NoSuchMessage", "a": 1}),
+            "oversized": b"\x00" * (51 * 1024 * 1024),  # over viser's 50 MB frame limit
+            "not-a-dict": msgspec.msgpack.encode([1, 2, 3]),
+        }[kind]
+        try:
+            bad.send_raw(frame)
+            for _ in range(50):  # whatever the server did, it must keep serving the others
+                bad.send_raw(rng.bytes(64))
+        except websockets.exceptions.ConnectionClosed:
+            pass
+        assert _round_trip(honest, h, 7.0, 30)
+        assert not honest.closed
+    finally:
+        honest.close()
+        bad.close()
+
+
+def _handshake_status(port: int, headers: dict[str, str], path: str = "/") -> int:
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    try:
+        conn.request("GET", path, headers={"Upgrade": "websocket", "Connection": "Upgrade",
+                                           "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==",
+                                           "Sec-WebSocket-Version": "13", **headers})
+        return conn.getresponse().status
+    finally:
+        conn.close()
+
+
+def test_foreign_origins_are_refused_unless_allowed(explorer):
+    port = explorer.port
+    statuses = [_handshake_status(port, {"Origin": f"http://evil{i}.example:80"})
+                for i in range(100)]
+    assert statuses == [403] * 100
+    own = _handshake_status(port, {"Origin": f"http://127.0.0.1:{port}",
+                                   "Host": f"127.0.0.1:{port}"})
+    assert own == 101
+    ex2 = Explorer(host="127.0.0.1", port=0, fast_render=True,
+                   allowed_origins=("http://lab.example:3000",))
+    try:
+        assert _handshake_status(ex2.port, {"Origin": "http://lab.example:3000"}) == 101
+        assert _handshake_status(ex2.port, {"Origin": "http://evil.example"}) == 403
+    finally:
+        ex2.stop()
+
+
+def test_tokens_are_required_and_wrong_ones_refused():
+    token = Explorer.new_token()
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, token=token)
+    try:
+        rng = random.Random(3)
+        wrong = [token[:-1] + ("A" if token[-1] != "A" else "B")] + [
+            "".join(rng.choice("abcdefXYZ0123-_") for _ in range(rng.randint(0, 40)))
+            for _ in range(999)]
+        accepted = sum(_handshake_status(ex.port, {}, f"/?token={w}") != 403 for w in wrong)
+        assert accepted == 0
+        assert _handshake_status(ex.port, {}) == 403  # no token at all
+        assert _handshake_status(ex.port, {}, f"/?token={token}") == 101
+        assert _handshake_status(ex.port, {"Authorization": f"Bearer {token}"}) == 101
+        assert _handshake_status(ex.port, {"Cookie": f"scalejam_token={token}"}) == 101
+        # the page sets the cookie the browser's websocket then presents
+        conn = http.client.HTTPConnection("127.0.0.1", ex.port, timeout=10)
+        conn.request("GET", f"/?token={token}")
+        r = conn.getresponse()
+        assert r.status == 200 and f"scalejam_token={token}" in r.getheader("Set-Cookie", "")
+        conn.close()
+        conn = http.client.HTTPConnection("127.0.0.1", ex.port, timeout=10)
+        conn.request("GET", "/healthz")
+        assert conn.getresponse().status == 200
+        conn.close()
+        c = ViserTestClient(ex.port, token=token)
+        _ready(c)
+        c.close()
+        assert ex.url.endswith(f"/?token={token}")
+    finally:
+        ex.stop()
+
+
+def test_share_tunnel_only_with_the_flag(explorer):
+    assert explorer.server.request_share_url() is None and explorer.share_requests == 1
+    c = ViserTestClient(explorer.port)
+    try:
+        _ready(c)
+        c.send(vm.ShareUrlRequest())
+        time.sleep(0.5)
+        assert explorer.share_requests == 2  # refused, not opened
+    finally:
+        c.close()
+
+
+def test_uploads_over_the_cap_are_refused_before_buffering(explorer):
+    c = ViserTestClient(explorer.port)
+    try:
+        _ready(c)
+        up = c.find("Load parameters (JSON)")
+        c.send(vm.FileTransferStartUpload(source_component_uuid=up, transfer_uuid="t1",
+                                          filename="big.json", mime_type="application/json",
+                                          part_count=3, size_bytes=5 << 20))
+        time.sleep(0.5)
+        assert explorer.guard.counts["refused: upload size"] >= 1  # server and tab GUI both see it
+        gui = next(iter(explorer.sessions.values()))._gui
+        assert "t1" not in gui._current_file_upload_states
+    finally:
+        c.close()
+
+
+def test_a_slow_or_failing_session_never_blocks_another(explorer, monkeypatch):
+    a, b = ViserTestClient(explorer.port), ViserTestClient(explorer.port)
+    try:
+        _ready(a)
+        hb = _ready(b)
+        slow = explorer.sessions[min(explorer.sessions)]
+        real_fn = slow.runner._fn
+
+        def slow_fn(state):
+            time.sleep(3.0)
+            raise RuntimeError("boom")
+
+        slow.runner._fn = slow_fn
+        a.set_value(a.find("f_t [N]"), 3.0)
+        time.sleep(0.2)
+        t0 = time.perf_counter()
+        assert _round_trip(b, hb, 8.0, 10)
+        assert time.perf_counter() - t0 < 2.0  # not behind the 3 s computation
+        slow.runner._fn = real_fn
+        assert slow.runner.wait_idle(10) and slow.runner.failed >= 1
+    finally:
+        a.close()
+        b.close()
+
+
+def connect(port: int, n_clients: int) -> tuple[list[ViserTestClient], list[str]]:
+    clients = [ViserTestClient(port) for _ in range(n_clients)]
+    return clients, [_ready(c) for c in clients]
+
+
+def drive_load(clients: list[ViserTestClient], plots: list[str], seconds: float,
+               hz: float = 5.0) -> tuple[list[float], list[BaseException], dict[int, float]]:
+    """Each client changes its own session's wire tension at ``hz`` for ``seconds``."""
+    n_clients = len(clients)
+    times: list[float] = []
+    errors: list[BaseException] = []
+    last: dict[int, float] = {}
+
+    def drive(k: int) -> None:
+        c, h = clients[k], plots[k]
+        slider = c.find("f_t [N]")
+        end = time.monotonic() + seconds
+        i = 0
+        while time.monotonic() < end:
+            v = round(1.0 + k + 0.01 * (i % 90 + 1), 2)
+            t0 = time.perf_counter()
+            c.set_value(slider, v)
+            if not c.wait_for(lambda v=v: f'"jammed ({v:g} N)"' in c.plot_json(h), 10):
+                errors.append(TimeoutError(f"client {k} value {v}"))
+                return
+            times.append(time.perf_counter() - t0)
+            last[k] = v
+            i += 1
+            time.sleep(max(0.0, 1.0 / hz - (time.perf_counter() - t0)))
+
+    threads = [threading.Thread(target=drive, args=(k,)) for k in range(n_clients)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return times, errors, last
+
+
+def test_short_load_and_churn():
+    """CI version of benchmarks/soak_app.py: 20 clients at 5 Hz, then connect churn, against
+    a server in its own process (as a browser's tabs would be)."""
+    with served() as (proc, port):
+        clients, plots = connect(port, 20)
+        drive_load(clients, plots, 1.0)  # warm-up: first results, caches, buffers
+        rss0 = rss_mb(proc.pid)
+        times, errors, last = drive_load(clients, plots, 6.0 if CI else 3.0)
+        assert not errors, errors[:3]
+        time.sleep(1.0)
+        for k, c in enumerate(clients):  # what each client shows is the model for its input
+            assert f'"jammed ({last[k]:g} N)"' in c.plot_json(plots[k])
+        p95 = float(np.percentile(times, 95))
+        assert p95 <= 0.150, f"p95 {p95 * 1e3:.0f} ms over {len(times)} round trips"
+        assert rss_mb(proc.pid) - rss0 < 30.0
+        for c in clients:
+            c.close()
+        for _ in range(200 if CI else 50):
+            c = ViserTestClient(port)
+            c.wait_for(lambda c=c: bool(c.gui), 20)
+            c.close()
+        deadline = time.monotonic() + 20
+        while healthz(port) != "ok sessions=0" and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert healthz(port) == "ok sessions=0"
