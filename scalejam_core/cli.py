@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .fileio import atomic_write, comparison_csv
+from .fileio import atomic_write, comparison_csv, dump_state, load_state
 from .geometry import MeshSettings, build_geometry, export_part, pose_at, pose_from_result
 from .geometry.export import FORMATS, PARTS
 from .loadcases import compare
@@ -74,8 +74,12 @@ def build_parser(extra: dict[str, Command] | None = None) -> argparse.ArgumentPa
         description="Run a preset at its jammed and unjammed wire tension and report the "
                     "metrics (peak, break, stiffnesses, loop energy) and their ratios.",
         epilog=_settable_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
-    sim.add_argument("preset", choices=PRESET_NAMES, metavar="PRESET",
-                     help=f"one of: {', '.join(PRESET_NAMES)}")
+    sim.add_argument("preset", choices=PRESET_NAMES, metavar="PRESET", nargs="?",
+                     help=f"one of: {', '.join(PRESET_NAMES)} (or give --params)")
+    sim.add_argument("--params", type=Path, default=None, metavar="FILE",
+                     help="start from a saved parameter file (JSON) instead of a preset")
+    sim.add_argument("--save-params", type=Path, default=None, metavar="FILE",
+                     help="write the parameters actually run to FILE (JSON, atomically)")
     sim.add_argument("--reading", choices=READINGS, default="as-published",
                      help="which reading of the paper's equations (default: as-published)")
     sim.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
@@ -132,31 +136,43 @@ def _parse_number(name: str, text: str) -> float:
 
 
 def _apply(args: argparse.Namespace) -> tuple[Any, Any, str]:
-    preset = get_preset(args.preset, args.reading)
-    design, protocol = preset.design, preset.protocol
+    if args.params is not None:
+        try:
+            data = args.params.read_bytes()
+        except OSError as e:
+            raise CliError(f"--params {args.params}: {e.strerror}") from None
+        try:
+            name, args.reading, design, protocol = load_state(data)
+        except ValueError as e:
+            raise CliError(f"--params {args.params}: {e}") from None
+    elif args.preset is None:
+        raise CliError("give a PRESET or --params FILE")
+    else:
+        preset = get_preset(args.preset, args.reading)
+        name, design, protocol = preset.name, preset.design, preset.protocol
     index = parameter_index()
     changes: dict[str, float] = {}
     proto_changes: dict[str, Any] = {}
     for item in args.sets:
-        name, text = _split(item, "--set")
-        if name in index:
-            q = index[name][1]
-            v = _parse_number(name, text)
-            changes[name] = v * q.scale if math.isfinite(v) else v
-        elif name in _PROTOCOL_SETTABLE:
-            q = PROTOCOL_QUANTITIES[name]
-            v = _parse_number(name, text)
-            proto_changes[name] = v * q.scale if name != "cycles" else v
+        key, text = _split(item, "--set")
+        if key in index:
+            q = index[key][1]
+            v = _parse_number(key, text)
+            changes[key] = v * q.scale if math.isfinite(v) else v
+        elif key in _PROTOCOL_SETTABLE:
+            q = PROTOCOL_QUANTITIES[key]
+            v = _parse_number(key, text)
+            proto_changes[key] = v * q.scale if key != "cycles" else v
         else:
             known = ", ".join([*index, *_PROTOCOL_SETTABLE])
-            raise CliError(f"--set {item}: unknown parameter {name!r}; known: {known}")
+            raise CliError(f"--set {item}: unknown parameter {key!r}; known: {known}")
     opt_changes: dict[str, str] = {}
     names = ModelOptions.names()
     for item in args.options:
-        name, text = _split(item, "--option")
-        if name not in names:
-            raise CliError(f"--option {item}: unknown option {name!r}; known: {', '.join(names)}")
-        opt_changes[name] = text
+        key, text = _split(item, "--option")
+        if key not in names:
+            raise CliError(f"--option {item}: unknown option {key!r}; known: {', '.join(names)}")
+        opt_changes[key] = text
     if args.steps is not None:
         proto_changes["steps_per_cycle"] = args.steps
     try:
@@ -169,7 +185,7 @@ def _apply(args: argparse.Namespace) -> tuple[Any, Any, str]:
             protocol = dataclasses.replace(protocol, **proto_changes)
     except ValueError as e:
         raise CliError(str(e)) from None
-    return design, protocol, preset.name
+    return design, protocol, name
 
 
 def _fmt(v: float | None, scale: float = 1.0, spec: str = ".4g") -> str:
@@ -238,6 +254,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise CliError(str(e)) from None
     if args.csv is not None:
         write_csv(args.csv, cmp)
+    if args.save_params is not None:
+        if not args.save_params.parent.is_dir():
+            raise CliError(f"--save-params {args.save_params}: directory does not exist")
+        atomic_write(args.save_params, dump_state(name, args.reading, design, protocol))
     if args.json:
         print(json.dumps(_json(name, args.reading, cmp), indent=2, allow_nan=False))
     else:

@@ -25,7 +25,7 @@ from .protocols import SinusoidProtocol
 from .results import Comparison
 
 __all__ = ["MAX_PARAMETER_FILE_BYTES", "SCHEMA_VERSION", "atomic_write", "comparison_csv",
-           "dump_state", "load_state"]
+           "csv_text_cell", "dump_state", "load_state"]
 
 SCHEMA_VERSION = 1
 MAX_PARAMETER_FILE_BYTES = 1 << 20  # 1 MiB: a parameter set is under 4 KiB
@@ -79,6 +79,22 @@ def _keys(where: str, got: dict[str, Any], allowed: set[str], required: set[str]
         raise ValueError(f"parameter file: missing key {where}{k!r}")
 
 
+def _migrate(doc: dict[str, Any]) -> dict[str, Any]:
+    """Bring an older file up to SCHEMA_VERSION.
+
+    Version 0 is the layout before the version field existed: no ``schema_version`` and no
+    ``load_case`` (it followed from the preset).
+    """
+    if "schema_version" in doc:
+        return doc
+    doc = dict(doc)
+    preset = doc.get("preset")
+    if preset in PRESET_NAMES and "load_case" not in doc:
+        doc["load_case"] = get_preset(preset).design.load.kind
+    doc["schema_version"] = SCHEMA_VERSION
+    return doc
+
+
 def load_state(data: bytes | str) -> tuple[str, str, Design, SinusoidProtocol]:
     """(preset, reading, design, protocol) from a parameter file; ValueError naming the key."""
     raw = data.encode() if isinstance(data, str) else data
@@ -93,6 +109,7 @@ def load_state(data: bytes | str) -> tuple[str, str, Design, SinusoidProtocol]:
         raise ValueError(f"parameter file is not valid JSON: {e.msg} at line {e.lineno}") from None
     if not isinstance(doc, dict):
         raise ValueError("parameter file must hold a JSON object")
+    doc = _migrate(doc)
     top = {"schema_version", "preset", "reading", "load_case", "parameters", "options",
            "protocol"}
     _keys("", doc, top, top)
@@ -141,6 +158,14 @@ def load_state(data: bytes | str) -> tuple[str, str, Design, SinusoidProtocol]:
     return preset, reading, design, protocol
 
 
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def csv_text_cell(text: str) -> str:
+    """A text cell a spreadsheet will not run as a formula (OWASP CSV injection guidance)."""
+    return "'" + text if text.startswith(_FORMULA_START) else text
+
+
 def comparison_csv(cmp: Comparison) -> bytes:
     """Both runs' time series as CSV (every cell a number, except the header)."""
     runs = (("jammed", cmp.jammed), ("unjammed", cmp.unjammed))
@@ -156,7 +181,7 @@ def comparison_csv(cmp: Comparison) -> bytes:
                  r.slip_indicator]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
+    w.writerow([csv_text_cell(h) for h in header])
     for row in zip(*(c.tolist() for c in cols), strict=True):
         w.writerow([repr(v) if isinstance(v, float) else v for v in row])
     return buf.getvalue().encode()

@@ -117,3 +117,17 @@ def test_help_lists_units_for_set():
                          capture_output=True, text=True, check=True).stdout
     assert "d_s" in out and "[mm]" in out and "[GPa]" in out and "[deg]" in out
     assert "return_limit" in out and "backlash | cone" in out
+
+
+def test_save_params_then_run_them_again(capsys, tmp_path):
+    path = tmp_path / "p.json"
+    code, first, _ = run(capsys, "simulate", "bending-bent", "--set", "f_t=2", "--json",
+                         "--save-params", str(path))
+    assert code == 0
+    code, again, _ = run(capsys, "simulate", "--params", str(path), "--json")
+    assert code == 0 and json.loads(again) == json.loads(first)
+    code, _, err = run(capsys, "simulate")
+    assert code == 2 and "PRESET or --params" in err
+    path.write_text("{}")
+    code, _, err = run(capsys, "simulate", "--params", str(path))
+    assert code == 2 and "missing key" in err

@@ -7,7 +7,7 @@ import json
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from scalejam_core import get_preset
@@ -87,3 +87,102 @@ def test_atomic_write_replaces_and_leaves_no_temp(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["state.json"]
     with pytest.raises(ValueError, match="does not exist"):
         atomic_write(tmp_path / "no" / "x", b"")
+
+
+def test_version_0_files_are_migrated():
+    d = _doc("bending-bent")
+    d.pop("schema_version")
+    d.pop("load_case")
+    preset, _, design, _ = load_state(json.dumps(d))
+    assert preset == "bending-bent" and design.load.kind == "bending"
+
+
+def test_csv_text_cells_cannot_run_as_formulas():
+    from scalejam_core.fileio import csv_text_cell
+
+    for evil in ("=HYPERLINK(\"x\")", "+1+1", "-2+3", "@SUM(A1)", "\t=1", "\r=1"):
+        assert csv_text_cell(evil).startswith("'")
+    assert csv_text_cell("t_s") == "t_s"
+
+
+@settings(max_examples=1000)
+@given(name=st.sampled_from(PRESET_NAMES), f_t=st.floats(0.0, 50.0), mu=st.floats(0.0, 0.3),
+       steps=st.integers(8, 5000), straight=st.booleans())
+def test_1000_parameter_file_round_trips(name, f_t, mu, steps, straight):
+    p = get_preset(name)
+    design = p.design.replace(f_t=f_t, mu_s=mu, mu_c=mu / 2)
+    if straight and design.load.kind == "bending":
+        design = design.replace(r_0=math.inf)
+    proto = dataclasses.replace(p.protocol, steps_per_cycle=steps)
+    assert load_state(dump_state(name, "physics-corrected", design, proto)) == (
+        name, "physics-corrected", design, proto)
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=False)
+    | st.text(max_size=20),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=12), inner,
+                                                                 max_size=4),
+    max_leaves=12)
+
+
+@settings(max_examples=1000)
+@given(data=st.data())
+def test_1000_fuzzed_files_give_clear_errors_and_no_crash(data):
+    doc = _doc(data.draw(st.sampled_from(PRESET_NAMES)))
+    kind = data.draw(st.sampled_from(["value", "drop", "add", "bytes", "truncate"]))
+    if kind == "bytes":
+        raw = data.draw(st.binary(max_size=200))
+    else:
+        if kind == "value":
+            section = data.draw(st.sampled_from(["parameters", "options", "protocol", None]))
+            target = doc if section is None else doc[section]
+            key = data.draw(st.sampled_from(sorted(target)))
+            target[key] = data.draw(JSON_VALUES)
+        elif kind == "drop":
+            doc.pop(data.draw(st.sampled_from(sorted(doc))))
+        elif kind == "add":
+            doc[data.draw(st.text(min_size=1, max_size=10))] = data.draw(JSON_VALUES)
+        raw = json.dumps(doc).encode()
+        if kind == "truncate":
+            raw = raw[: data.draw(st.integers(0, len(raw) - 1))]
+    try:
+        load_state(raw)
+    except ValueError as e:
+        assert str(e).startswith(("parameter file", "option ")) or "parameter file" in str(e)
+
+
+KILL_WRITER = """
+import sys
+from scalejam_core.fileio import atomic_write
+path, a, b = sys.argv[1], open(sys.argv[2], "rb").read(), open(sys.argv[3], "rb").read()
+i = 0
+while True:
+    atomic_write(path, a if i % 2 else b)
+    i += 1
+"""
+
+
+def test_kill_9_during_repeated_saves_leaves_the_old_or_the_new_file(tmp_path):
+    import random
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    a_state = get_preset("tension")
+    b_state = get_preset("bending-bent")
+    a = dump_state("tension", "as-published", a_state.design, a_state.protocol)
+    b = dump_state("bending-bent", "as-published", b_state.design, b_state.protocol)
+    (tmp_path / "a.json").write_bytes(a)
+    (tmp_path / "b.json").write_bytes(b)
+    target = tmp_path / "state.json"
+    rng = random.Random(9)
+    for _ in range(8):
+        proc = subprocess.Popen([sys.executable, "-c", KILL_WRITER, str(target),
+                                 str(tmp_path / "a.json"), str(tmp_path / "b.json")])
+        time.sleep(0.3 + rng.random() * 0.4)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        assert target.read_bytes() in (a, b)
+        assert load_state(target.read_bytes())[0] in ("tension", "bending-bent")
