@@ -1,7 +1,11 @@
-# The scalejam model and CLI (the explorer and its hardening come with later issues).
+# The scalejam explorer for a shared lab server. Build: docker build -t scalejam .
+# Run:   docker run -p 127.0.0.1:8080:8080 -e SCALEJAM_TOKEN=choose-a-token scalejam
+# Without SCALEJAM_TOKEN a random token is made up and printed with the URL (docker logs).
 FROM python:3.11-slim
 
-ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 \
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
     NUMBA_CACHE_DIR=/opt/scalejam/numba-cache
 
 RUN useradd --create-home --uid 10001 scalejam
@@ -9,13 +13,19 @@ WORKDIR /opt/scalejam/src
 COPY pyproject.toml README.md ./
 COPY scalejam_core ./scalejam_core
 COPY app ./app
-COPY static ./static
-# Install, then compile the kernel once so containers start warm; the cache is read-only at run.
+
+# replay-begin: .ci/docker_replay.py runs these install steps in a fresh venv (no Docker engine
+# runs in CI), then smoke-tests the result.
 RUN pip install . \
+    && mkdir -p "$NUMBA_CACHE_DIR" \
     && scalejam simulate bending-bent --steps 100 >/dev/null \
-    && scalejam simulate tension --steps 100 >/dev/null \
-    && chown -R scalejam /opt/scalejam/numba-cache
+    && scalejam simulate tension --steps 100 >/dev/null
+# replay-end
+RUN chown -R scalejam "$NUMBA_CACHE_DIR"
 
 USER scalejam
+EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
+    CMD python -c "import sys, urllib.request; r = urllib.request.urlopen('http://127.0.0.1:8080/healthz', timeout=4); sys.exit(0 if r.status == 200 else 1)"
 ENTRYPOINT ["scalejam"]
-CMD ["validate"]
+CMD ["serve", "--host", "0.0.0.0", "--port", "8080", "--require-token"]
