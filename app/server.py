@@ -6,6 +6,8 @@ the next free port without saying so) and never opens viser's public share tunne
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import secrets
 import threading
 from typing import Any
@@ -17,6 +19,28 @@ from .hardening import AccessPolicy, GuiGuard, access_policy, guard_gui
 from .session import Session
 
 __all__ = ["Explorer"]
+
+
+def _load_malloc_trim() -> Any:
+    try:
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
+    except (OSError, AttributeError):  # not glibc: nothing to do
+        return None
+
+
+_MALLOC_TRIM = _load_malloc_trim()
+
+
+def _release_freed_memory() -> None:
+    """Give freed heap back to the OS after a session ends.
+
+    Every new tab makes viser read and send plotly.js (3.6 MB) and the session's meshes; those
+    large, short-lived buffers are freed, but glibc keeps the pages in its per-thread arenas, so
+    without a trim the server's RSS climbs with every connect/disconnect (+365 MB over 1,000
+    churn cycles, measured with benchmarks/soak_app.py).
+    """
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)
 
 
 class Explorer:
@@ -101,6 +125,7 @@ class Explorer:
                 self._gone.add(client.client_id)
         if session is not None:
             session.close()
+            _release_freed_memory()
 
     def _notify_all(self, title: str, body: str, client: Any = None) -> None:
         targets = [client] if client is not None else list(self.server.get_clients().values())

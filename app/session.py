@@ -335,6 +335,8 @@ class Session:
         self._notify("Not computed", f"{error} (the last good result stays on screen)", None)
 
     def _publish(self, c: Computed) -> None:
+        if self._closed.is_set():  # the tab is gone: nothing to show it on
+            return
         with self._view_lock, self._atomic():  # one flush for the whole update
             self.latest = c
             n = c.comparison.jammed.t.size
