@@ -44,24 +44,10 @@ def p95(xs: list[float]) -> float:
     return float(np.percentile(xs, 95))
 
 
-def _hyst(c: ViserTestClient) -> str:
-    def find() -> str | None:
-        for u in c.plots():
-            if '"Force-displacement' in c.plot_json(u) and '"jammed (' in c.plot_json(u):
-                return u
-        return None
-
-    if not c.wait_for(lambda: find() is not None, 60):
-        raise RuntimeError("no first result")
-    u = find()
-    assert u is not None
-    return u
-
-
 def round_trips(port: int, n: int, offset: float, out: list[float]) -> None:
     c = ViserTestClient(port)
     try:
-        h = _hyst(c)
+        h = c.wait_ready()
         slider = c.find("f_t [N]")
         for i in range(n):
             v = round(offset + 0.01 * (i + 1), 4)

@@ -67,8 +67,28 @@ def dump_state(preset: str, reading: str, design: Design, protocol: SinusoidProt
     return json.dumps(doc, indent=2, allow_nan=False).encode()
 
 
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"parameter file: {name} is not a finite number (JSON has no {name})")
+class _NonFinite(float):
+    """Marks a NaN/Infinity literal while parsing, so the error can name its key."""
+
+
+def _mark_constant(name: str) -> float:
+    return _NonFinite(float(name.replace("Infinity", "inf")))
+
+
+def _find_non_finite(node: Any, path: str = "") -> str | None:
+    if isinstance(node, _NonFinite):
+        return path or "(top level)"
+    if isinstance(node, dict):
+        items = [(f"{path}.{k}" if path else str(k), v) for k, v in node.items()]
+    elif isinstance(node, list):
+        items = [(f"{path}[{i}]", v) for i, v in enumerate(node)]
+    else:
+        return None
+    for p, v in items:
+        found = _find_non_finite(v, p)
+        if found is not None:
+            return found
+    return None
 
 
 def _keys(where: str, got: dict[str, Any], allowed: set[str], required: set[str]) -> None:
@@ -102,11 +122,14 @@ def load_state(data: bytes | str) -> tuple[str, str, Design, SinusoidProtocol]:
         raise ValueError(f"parameter file is {len(raw)} bytes; the limit is "
                          f"{MAX_PARAMETER_FILE_BYTES} bytes (1 MiB)")
     try:
-        doc = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+        doc = json.loads(raw.decode("utf-8"), parse_constant=_mark_constant)
     except UnicodeDecodeError:
         raise ValueError("parameter file is not UTF-8 text") from None
     except json.JSONDecodeError as e:
         raise ValueError(f"parameter file is not valid JSON: {e.msg} at line {e.lineno}") from None
+    bad = _find_non_finite(doc)
+    if bad is not None:
+        raise ValueError(f"parameter file: {bad} is not a finite number (NaN or Infinity)")
     if not isinstance(doc, dict):
         raise ValueError("parameter file must hold a JSON object")
     doc = _migrate(doc)

@@ -70,8 +70,10 @@ def test_bad_files_name_the_key(mutate, needle):
 
 def test_non_finite_and_oversized_files_are_refused():
     text = json.dumps(_doc()).replace('"f_t": 10.0', '"f_t": NaN')
-    with pytest.raises(ValueError, match="NaN is not a finite number"):
+    with pytest.raises(ValueError, match=r"parameters\.f_t is not a finite number"):
         load_state(text)
+    with pytest.raises(ValueError, match=r"protocol\.period is not a finite number"):
+        load_state(json.dumps(_doc()).replace('"period": 120.0', '"period": -Infinity'))
     with pytest.raises(ValueError, match="1 MiB"):
         load_state(b" " * (MAX_PARAMETER_FILE_BYTES + 1))
     for junk in (b"\xff\xfe", b"[1, 2]", b"{not json"):

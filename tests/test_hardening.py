@@ -26,16 +26,7 @@ CI = bool(os.environ.get("CI"))
 
 
 def _ready(c: ViserTestClient) -> str:
-    def hyst() -> str | None:
-        for u in c.plots():
-            j = c.plot_json(u)
-            if '"Force-displacement' in j and '"jammed (' in j:
-                return u
-        return None
-    assert c.wait_for(lambda: hyst() is not None, 60)
-    u = hyst()
-    assert u is not None
-    return u
+    return c.wait_ready()
 
 
 def _round_trip(c: ViserTestClient, h: str, value: float, timeout: float = 20.0) -> bool:

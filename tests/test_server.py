@@ -8,22 +8,14 @@ import sys
 import time
 
 import pytest
+from serverproc import read_url
 from viser_client import ViserTestClient
 
 from app.server import Explorer
 
 
 def _ready(c: ViserTestClient) -> str:
-    """Wait for the first result; return the hysteresis plot's uuid."""
-    def hyst() -> str | None:
-        for u in c.plots():
-            if '"Force-displacement' in c.plot_json(u) and '"jammed (' in c.plot_json(u):
-                return u
-        return None
-    assert c.wait_for(lambda: hyst() is not None, 60), "no first result"
-    u = hyst()
-    assert u is not None
-    return u
+    return c.wait_ready()
 
 
 @pytest.fixture
@@ -98,18 +90,6 @@ def _serve(*args: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def _read_url(proc: subprocess.Popen, timeout: float = 60.0) -> str:
-    deadline = time.monotonic() + timeout
-    assert proc.stdout is not None
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if line.startswith("scalejam explorer: "):
-            return line.split()[2]
-        if not line and proc.poll() is not None:
-            break
-    raise AssertionError("serve printed no URL")
-
-
 def test_serve_help():
     out = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--help"], capture_output=True,
                          text=True, check=True).stdout
@@ -136,7 +116,7 @@ def test_serve_on_a_busy_port_says_where_it_really_serves():
         port = busy.getsockname()[1]
         proc = _serve("--port", str(port))
         try:
-            url = _read_url(proc)
+            url = read_url(proc)
             served = int(url.rsplit(":", 1)[1])
             assert served != port
             c = ViserTestClient(served)
@@ -153,7 +133,7 @@ def test_python_m_app_serves_on_loopback_and_warns_for_other_hosts():
                              "--host", "0.0.0.0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     try:
-        url = _read_url(proc)
+        url = read_url(proc)
         assert url.startswith("http://localhost:")
     finally:
         proc.terminate()

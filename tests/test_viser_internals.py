@@ -40,3 +40,22 @@ def test_share_request_goes_through_the_instance_attribute():
         assert ex.server.request_share_url() is None
     finally:
         ex.stop()
+
+
+def test_hardening_hooks_exist():
+    """app/hardening.py swaps viser's own handlers and wraps its websockets.serve call."""
+    import viser.infra._infra as infra
+    from viser import _gui_api
+
+    src = inspect.getsource(_gui_api.GuiApi.__init__)
+    for needle in ("_messages.GuiUpdateMessage, self._handle_gui_updates",
+                   "_messages.FileTransferStartUpload, self._handle_file_transfer_start"):
+        assert needle in src
+    for name in ("_handle_gui_updates", "_handle_file_transfer_start"):
+        assert hasattr(_gui_api.GuiApi, name)
+    worker = inspect.getsource(infra.WebsockServer._background_worker)
+    assert "websockets.asyncio.server.serve(" in worker and "process_request=" in worker
+    assert "unregister_handler" in dir(infra.WebsockMessageHandler)
+    from app import hardening
+
+    assert isinstance(infra.websockets, hardening._Forward)  # the wrap is in place

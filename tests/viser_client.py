@@ -113,6 +113,21 @@ class ViserTestClient:
     def plots(self) -> list[str]:
         return [u for u, e in self.gui.items() if e["type"] == "GuiPlotlyMessage"]
 
+    def wait_ready(self, timeout: float = 60.0) -> str:
+        """Wait for the session's first result; return the hysteresis plot's uuid."""
+        def find() -> str | None:
+            for u in self.plots():
+                j = self.plot_json(u)
+                if '"Force-displacement' in j and '"jammed (' in j:
+                    return u
+            return None
+
+        if not self.wait_for(lambda: find() is not None, timeout):
+            raise TimeoutError("no first result from the explorer")
+        u = find()
+        assert u is not None
+        return u
+
     def plot_json(self, uuid: str) -> str:
         return str(self.gui[uuid]["props"].get("_plotly_json_str", ""))
 
