@@ -69,8 +69,9 @@ def _is_loopback(host: str) -> bool:
 def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
     if not 0 <= args.port <= 65535:
         raise CliError(f"--port {args.port}: must be in [0, 65535]")
-    from .server import Explorer  # noqa: PLC0415  (viser only when serving)
+    from .server import Explorer, limit_malloc_arenas  # noqa: PLC0415  (viser only here)
 
+    limit_malloc_arenas()
     # Many threads hand work to each other here (viser's event loop and pool, one model runner
     # per session); a shorter GIL switch interval than the 5 ms default cuts each hand-off's wait.
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)

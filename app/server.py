@@ -21,14 +21,24 @@ from .session import Session
 __all__ = ["Explorer"]
 
 
-def _load_malloc_trim() -> Any:
+def _libc() -> Any:
     try:
-        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
-    except (OSError, AttributeError):  # not glibc: nothing to do
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return libc if hasattr(libc, "malloc_trim") and hasattr(libc, "mallopt") else None
+    except OSError:  # not glibc: nothing to do
         return None
 
 
-_MALLOC_TRIM = _load_malloc_trim()
+_LIBC = _libc()
+_M_ARENA_MAX = -8  # glibc mallopt parameter
+ARENAS = 2  # malloc arenas: one per core; glibc's default is 8 per core
+
+
+def limit_malloc_arenas() -> None:
+    """Fewer glibc arenas for a server with many short-lived threads (call before they start):
+    with the default, memory freed by one thread's arena is not reused by the others."""
+    if _LIBC is not None:
+        _LIBC.mallopt(_M_ARENA_MAX, ARENAS)
 
 
 def _release_freed_memory() -> None:
@@ -39,8 +49,8 @@ def _release_freed_memory() -> None:
     without a trim the server's RSS climbs with every connect/disconnect (+365 MB over 1,000
     churn cycles, measured with benchmarks/soak_app.py).
     """
-    if _MALLOC_TRIM is not None:
-        _MALLOC_TRIM(0)
+    if _LIBC is not None:
+        _LIBC.malloc_trim(0)
 
 
 class Explorer:
