@@ -138,6 +138,8 @@ class Session:
         self._download = download
         self._local = threading.local()
         self._view_lock = threading.RLock()
+        # viser runs callbacks concurrently: each change is a read-modify-write of the state
+        self._state_lock = threading.RLock()
         self._closed = threading.Event()
         self._play = threading.Event()  # set while playing: the animator sleeps otherwise
         self.state = ExplorerState.from_preset(preset)
@@ -273,20 +275,21 @@ class Session:
                  revert: Callable[[], None] | None = None) -> None:
         if self._syncing():
             return
-        try:
-            new = make()
-        except (ValueError, TypeError) as e:
-            self._notify("Invalid input", str(e), client)
-            if revert is not None:
-                self._local.syncing = True
-                try:
-                    revert()
-                finally:
-                    self._local.syncing = False
-            return
-        self.state = new
-        self._sync_enabled()
-        self.runner.submit(new)
+        with self._state_lock:
+            try:
+                new = make()
+            except (ValueError, TypeError) as e:
+                self._notify("Invalid input", str(e), client)
+                if revert is not None:
+                    self._local.syncing = True
+                    try:
+                        revert()
+                    finally:
+                        self._local.syncing = False
+                return
+            self.state = new
+            self._sync_enabled()
+            self.runner.submit(new)
 
     def _on_value(self, name: str, event: Any) -> None:
         good = self.state.value(name)
@@ -312,12 +315,11 @@ class Session:
         if self._syncing():
             return
         try:
-            self.state = ExplorerState.from_preset(name, reading)  # type: ignore[arg-type]
+            state = ExplorerState.from_preset(name, reading)  # type: ignore[arg-type]
         except ValueError as e:
             self._notify("Invalid preset", str(e), client)
             return
-        self._sync_controls()
-        self.runner.submit(self.state)
+        self.apply_state(state)
 
     def _set_case(self, case: str, client: Any) -> None:
         if not self._syncing() and case != self.state.design.load.kind:
@@ -325,10 +327,11 @@ class Session:
                              client)
 
     def apply_state(self, state: ExplorerState) -> None:
-        """Replace the whole state (a loaded file): controls follow, then one recomputation."""
-        self.state = state
-        self._sync_controls()
-        self.runner.submit(state)
+        """Replace the whole state (a preset, a file): controls follow, then one computation."""
+        with self._state_lock:
+            self.state = state
+            self._sync_controls()
+            self.runner.submit(state)
 
     # --- results -----------------------------------------------------------------------------
     def _failed(self, error: BaseException) -> None:
