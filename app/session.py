@@ -27,7 +27,7 @@ from scalejam_core.fileio import (
     load_state,
 )
 from scalejam_core.geometry import Geometry, MeshSettings, build_geometry, pose_from_result
-from scalejam_core.geometry.export import part_mesh
+from scalejam_core.geometry.export import export_bytes
 from scalejam_core.options import READINGS, ModelOptions
 from scalejam_core.presets import PRESET_NAMES
 
@@ -455,10 +455,8 @@ class Session:
             self._download(f"scalejam-{name}-plots.html", plots.plots_html(figs).encode(),
                            event.client)
         else:
-            mesh = part_mesh(c.geometry, "scale").copy()
-            mesh.apply_scale(1e3)
-            self._download(f"scalejam-{name}-scale.stl", mesh.export(file_type="stl"),
-                           event.client)
+            self._download(f"scalejam-{name}-scale.stl",
+                           export_bytes(c.geometry, "scale", "stl"), event.client)
 
     def _on_upload(self, event: Any) -> None:
         f = event.target.value

@@ -234,10 +234,10 @@ def _json(name: str, reading: str, cmp: Comparison) -> dict[str, Any]:
 
 def write_csv(path: Path, cmp: Comparison) -> None:
     """The time series of both runs, written atomically."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise CliError(f"--csv {path}: directory {str(path.parent)!r} does not exist")
-    atomic_write(path, comparison_csv(cmp))
+    try:
+        atomic_write(path, comparison_csv(cmp))
+    except ValueError as e:
+        raise CliError(f"--csv {path}: {e}") from None
 
 
 def _cmd_presets() -> int:
@@ -255,9 +255,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.csv is not None:
         write_csv(args.csv, cmp)
     if args.save_params is not None:
-        if not args.save_params.parent.is_dir():
-            raise CliError(f"--save-params {args.save_params}: directory does not exist")
-        atomic_write(args.save_params, dump_state(name, args.reading, design, protocol))
+        try:
+            atomic_write(args.save_params, dump_state(name, args.reading, design, protocol))
+        except ValueError as e:
+            raise CliError(f"--save-params {args.save_params}: {e}") from None
     if args.json:
         print(json.dumps(_json(name, args.reading, cmp), indent=2, allow_nan=False))
     else:

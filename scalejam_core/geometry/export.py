@@ -18,7 +18,7 @@ from .parts import Geometry
 from .pose import Pose, pose_at
 from .sweep import Complex, extrude_faces
 
-__all__ = ["FORMATS", "PARTS", "export_part", "part_mesh"]
+__all__ = ["FORMATS", "PARTS", "export_bytes", "export_part", "part_mesh"]
 
 PartName = Literal["scale", "spring", "module", "assembly"]
 PARTS: tuple[str, ...] = ("scale", "spring", "module", "assembly")
@@ -83,15 +83,20 @@ def part_mesh(geom: Geometry, part: PartName, pose: Pose | None = None) -> trime
     return trimesh.util.concatenate(parts)
 
 
-def export_part(geom: Geometry, part: PartName, path: str | os.PathLike, fmt: str | None = None,
-                pose: Pose | None = None) -> Path:
-    """Write ``part`` to ``path`` as stl, glb or obj (from the suffix unless ``fmt`` is given)."""
-    path = Path(path)
-    fmt = (fmt or path.suffix.lstrip(".")).lower()
+def export_bytes(geom: Geometry, part: PartName, fmt: str, pose: Pose | None = None) -> bytes:
+    """``part`` as an stl, glb or obj file's content (STL and OBJ in mm, GLB in m)."""
     if fmt not in FORMATS:
         raise ValueError(f"format = {fmt!r} is not one of: {', '.join(FORMATS)}")
     mesh = part_mesh(geom, part, pose).copy()
     if fmt in ("stl", "obj"):
         mesh.apply_scale(1e3)  # millimetres for printing
     data = mesh.export(file_type=fmt)
-    return atomic_write(path, data.encode() if isinstance(data, str) else data)
+    return data.encode() if isinstance(data, str) else data
+
+
+def export_part(geom: Geometry, part: PartName, path: str | os.PathLike, fmt: str | None = None,
+                pose: Pose | None = None) -> Path:
+    """Write ``part`` to ``path`` as stl, glb or obj (from the suffix unless ``fmt`` is given)."""
+    path = Path(path)
+    fmt = (fmt or path.suffix.lstrip(".")).lower()
+    return atomic_write(path, export_bytes(geom, part, fmt, pose))
