@@ -71,3 +71,17 @@ def test_page_renders_controls_scene_and_follows_typed_input(explorer):
         page.screenshot(path=str(ARTIFACTS / "browser-explorer.png"))
     assert not problems, problems
     assert load_s < 90
+
+
+def test_a_token_protected_explorer_works_from_its_printed_url():
+    token = Explorer.new_token()
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, token=token)
+    try:
+        with chromium_page() as page:
+            page.goto(ex.url)  # carries ?token=...; the page keeps it in a cookie
+            page.wait_for_function(PLOTS_READY, timeout=90_000)
+        with chromium_page() as page:
+            r = page.goto(f"http://127.0.0.1:{ex.port}/")
+            assert r is not None and r.status == 403
+    finally:
+        ex.stop()
