@@ -25,10 +25,6 @@ from app.state import CONTROL_GROUPS
 CI = bool(os.environ.get("CI"))
 
 
-def _ready(c: ViserTestClient) -> str:
-    return c.wait_ready()
-
-
 def _round_trip(c: ViserTestClient, h: str, value: float, timeout: float = 20.0) -> bool:
     c.set_value(c.find("f_t [N]"), value)
     return c.wait_for(lambda: f'"jammed ({value:g} N)"' in c.plot_json(h), timeout)
@@ -50,8 +46,8 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
     attacker = ViserTestClient(explorer.port)
     honest = ViserTestClient(explorer.port)
     try:
-        _ready(attacker)
-        h = _ready(honest)
+        attacker.wait_ready()
+        h = honest.wait_ready()
         session = explorer.sessions[min(explorer.sessions)]  # the attacker's own session
         before = {k: _props(v) for k, v in session.handles.items()}
         submitted = []
@@ -93,7 +89,7 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
 def test_a_disabled_control_cannot_be_changed(explorer):
     c = ViserTestClient(explorer.port)
     try:
-        _ready(c)
+        c.wait_ready()
         session = next(iter(explorer.sessions.values()))
         assert session.handles["pressure"].disabled  # tension: no module to pressurize
         c.set_value(c.find("p [kPa]"), 50.0)
@@ -110,8 +106,8 @@ def test_malformed_frames_close_only_the_senders_connection(explorer, kind):
     honest = ViserTestClient(explorer.port)
     bad = ViserTestClient(explorer.port)
     try:
-        h = _ready(honest)
-        _ready(bad)
+        h = honest.wait_ready()
+        bad.wait_ready()
         rng = np.random.default_rng(7)
         good = msgspec.msgpack.encode(vm.GuiUpdateMessage("x", {"value": 1.0})
                                       .as_serializable_dict())
@@ -188,7 +184,7 @@ def test_tokens_are_required_and_wrong_ones_refused():
         assert conn.getresponse().status == 200
         conn.close()
         c = ViserTestClient(ex.port, token=token)
-        _ready(c)
+        c.wait_ready()
         c.close()
         assert ex.url.endswith(f"/?token={token}")
     finally:
@@ -199,7 +195,7 @@ def test_share_tunnel_only_with_the_flag(explorer):
     assert explorer.server.request_share_url() is None and explorer.share_requests == 1
     c = ViserTestClient(explorer.port)
     try:
-        _ready(c)
+        c.wait_ready()
         c.send(vm.ShareUrlRequest())
         time.sleep(0.5)
         assert explorer.share_requests == 2  # refused, not opened
@@ -210,7 +206,7 @@ def test_share_tunnel_only_with_the_flag(explorer):
 def test_uploads_over_the_cap_are_refused_before_buffering(explorer):
     c = ViserTestClient(explorer.port)
     try:
-        _ready(c)
+        c.wait_ready()
         up = c.find("Load parameters (JSON)")
         c.send(vm.FileTransferStartUpload(source_component_uuid=up, transfer_uuid="t1",
                                           filename="big.json", mime_type="application/json",
@@ -226,8 +222,8 @@ def test_uploads_over_the_cap_are_refused_before_buffering(explorer):
 def test_a_slow_or_failing_session_never_blocks_another(explorer, monkeypatch):
     a, b = ViserTestClient(explorer.port), ViserTestClient(explorer.port)
     try:
-        _ready(a)
-        hb = _ready(b)
+        a.wait_ready()
+        hb = b.wait_ready()
         slow = explorer.sessions[min(explorer.sessions)]
         real_fn = slow.runner._fn
 
@@ -250,7 +246,7 @@ def test_a_slow_or_failing_session_never_blocks_another(explorer, monkeypatch):
 
 def connect(port: int, n_clients: int) -> tuple[list[ViserTestClient], list[str]]:
     clients = [ViserTestClient(port) for _ in range(n_clients)]
-    return clients, [_ready(c) for c in clients]
+    return clients, [c.wait_ready() for c in clients]
 
 
 def drive_load(clients: list[ViserTestClient], plots: list[str], seconds: float,

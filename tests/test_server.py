@@ -14,10 +14,6 @@ from viser_client import ViserTestClient
 from app.server import Explorer
 
 
-def _ready(c: ViserTestClient) -> str:
-    return c.wait_ready()
-
-
 @pytest.fixture
 def explorer():
     ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
@@ -33,7 +29,7 @@ def test_port_zero_is_read_back(explorer):
 def test_slider_change_updates_only_that_tabs_figure(explorer):
     a, b = ViserTestClient(explorer.port), ViserTestClient(explorer.port)
     try:
-        ha, hb = _ready(a), _ready(b)
+        ha, hb = a.wait_ready(), b.wait_ready()
         before_b = b.plot_json(hb)
         a.set_value(a.find("f_t [N]"), 6.0)
         assert a.wait_for(lambda: '"jammed (6 N)"' in a.plot_json(ha), 20)
@@ -54,7 +50,7 @@ def test_shared_mode_shows_one_state_to_every_viewer():
     a = b = None
     try:
         a, b = ViserTestClient(ex.port), ViserTestClient(ex.port)
-        ha, hb = _ready(a), _ready(b)
+        ha, hb = a.wait_ready(), b.wait_ready()
         a.set_value(a.find("f_t [N]"), 7.0)
         assert b.wait_for(lambda: '"jammed (7 N)"' in b.plot_json(hb), 20)
         assert a.wait_for(lambda: '"jammed (7 N)"' in a.plot_json(ha), 20)
@@ -68,7 +64,7 @@ def test_shared_mode_shows_one_state_to_every_viewer():
 def test_nan_from_a_client_never_reaches_the_page(explorer):
     c = ViserTestClient(explorer.port)
     try:
-        h = _ready(c)
+        h = c.wait_ready()
         before = c.plot_json(h)
         c.set_value(c.find("f_t [N]"), float("nan"))
         time.sleep(1.0)
@@ -120,7 +116,7 @@ def test_serve_on_a_busy_port_says_where_it_really_serves():
             served = int(url.rsplit(":", 1)[1])
             assert served != port
             c = ViserTestClient(served)
-            _ready(c)
+            c.wait_ready()
             c.close()
         finally:
             proc.terminate()
