@@ -12,7 +12,9 @@ of its last slip. Each step, with the trial force Q_tr = k_e (q - s) on the work
 d = sgn(s) (or sgn(Q_tr) when seated) and the flank force F = d Q_tr:
 
 * ride up when F exceeds the static limit K f_j(mu_s) (the kinetic limit K f_j(|C|) while
-  already riding up that flank), carrying the kinetic limit;
+  already riding up that flank), carrying the kinetic limit, but never more than F: where the
+  kinetic limit is above F (|C(v)| > mu_s, possible with sigma_s > 0) the element sticks, so
+  a ride-up never raises the force above its trial value (MODEL.md section 5);
 * slide down, only off the seat, when F drops below the return limit;
 * otherwise stick; the teeth cannot pass below their seat, so a slide that would carry s across
   zero reseats (s = 0) and the step is resolved again on the seat.
@@ -167,6 +169,8 @@ def seated_step(q: float, s: float, m: float, k_e: float, l_kin: float, l_static
     f = d * q_tr
     up = l_kin if m == d else l_static
     if f > up and not math.isinf(l_kin):  # ride up the flank (Eq. 4: i > 0)
+        if l_kin >= f:  # |C(v)| > mu_s: the kinetic limit is above the trial force, so stick
+            return q_tr, s, 0.0, STICK, d
         big_q = d * l_kin
         return big_q, q - big_q / k_e, d, RIDE_UP, d
     if s != 0.0 and f < l_return:  # slide back toward the seat
@@ -183,7 +187,7 @@ def seated_step(q: float, s: float, m: float, k_e: float, l_kin: float, l_static
             return 0.0, 0.0, 0.0, STICK, 0.0
         f = d * q_tr
         up = l_kin if m == d else l_static
-        if f > up and not math.isinf(l_kin):
+        if f > up and not math.isinf(l_kin) and l_kin < f:
             big_q = d * l_kin
             return big_q, q - big_q / k_e, d, RIDE_UP, d
         return q_tr, 0.0, 0.0, STICK, d
@@ -300,7 +304,10 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                 l_kin = lever * f_t * g_kin
                 l_static = lever * f_t * g_static
                 if ret_mode == RETURN_BACKLASH:
-                    l_return = l_kin - 2.0 * cb * f_t  # kinetic limit minus 2 f_Cb
+                    # the ride-up limit minus 2 f_Cb; where |C| > mu_s (sigma_s > 0) the
+                    # static limit is the lower one, and a slide back starts from rest
+                    # (docs/model.md, "The return limit when kinetic friction exceeds static")
+                    l_return = min(l_kin, l_static) - 2.0 * cb * f_t
                 else:
                     l_return = lever * f_t * g_cone
                 q_tr = k_e * (q - s[r])  # trial force before the step, for Eq. (4)
