@@ -19,22 +19,22 @@ from typing import Any
 
 import numpy as np
 
-from scalejam_core import Comparison, compare
-from scalejam_core.fileio import (
-    MAX_PARAMETER_FILE_BYTES,
-    comparison_csv,
-    dump_state,
-    load_state,
-)
+from scalejam_core import Comparison
+from scalejam_core.fileio import comparison_csv
 from scalejam_core.geometry import Geometry, MeshSettings, build_geometry, pose_from_result
 from scalejam_core.geometry.export import export_bytes
 from scalejam_core.options import READINGS, ModelOptions
+from scalejam_core.paramfile import MAX_PARAMETER_FILE_BYTES
+from scalejam_core.paramfile import dumps as dump_parameter_file
+from scalejam_core.paramfile import loads as load_parameter_file
 from scalejam_core.presets import PRESET_NAMES
+from scalejam_core.protocols import MAX_SAMPLES
+from scalejam_core.scenario import Scenario
 
 from . import plots
 from .runner import LatestWins
 from .scene import SceneView
-from .state import CONTROL_GROUPS, ExplorerState, quantity
+from .state import CONTROL_GROUPS, geometry_key, quantity, value, with_value
 
 __all__ = ["Computed", "Session"]
 
@@ -51,9 +51,9 @@ _GEOMETRY_CACHE_SIZE = 8
 _GEOMETRY_LOCK = threading.Lock()
 
 
-def _geometry(state: ExplorerState) -> Geometry:
+def _geometry(state: Scenario) -> Geometry:
     """The meshes for a state, rebuilt only when a geometry parameter changed."""
-    key = state.geometry_key()
+    key = geometry_key(state)
     with _GEOMETRY_LOCK:
         geom = _GEOMETRY_CACHE.get(key)
     if geom is None:
@@ -69,19 +69,19 @@ def _geometry(state: ExplorerState) -> Geometry:
 class Computed:
     """Everything one state shows."""
 
-    state: ExplorerState
+    state: Scenario
     comparison: Comparison
     antagonism: plots.Antagonism | None
     geometry: Geometry
 
 
-def compute(state: ExplorerState) -> Computed:
+def compute(state: Scenario, max_samples: int = MAX_SAMPLES) -> Computed:
     """Run the model for a state (pure; raises ValueError for a state the model refuses)."""
     d = state.design
-    cmp = compare(d, state.protocol)
+    cmp = state.run(max_samples=max_samples)
     ant = None
     if d.load.kind == "bending" and d.load.pressure > 0.0:
-        off = compare(d.replace(pressure=0.0), state.protocol)
+        off = state.with_values({"pressure": 0.0}).run(max_samples=max_samples)
         ant = plots.Antagonism(neither=off.unjammed, jammed_only=off.jammed,
                                pressurized_only=cmp.unjammed, both=cmp.jammed)
     for r in (cmp.jammed, cmp.unjammed):  # the core never returns NaN; never send one anyway
@@ -122,7 +122,7 @@ def metrics_markdown(c: Computed) -> str:
     return "\n".join(lines)
 
 
-def _labels(state: ExplorerState) -> tuple[str, str]:
+def _labels(state: Scenario) -> tuple[str, str]:
     ld = state.design.load
     return (f"jammed ({ld.f_t:g} N)", f"unjammed ({ld.f_t_unjammed:g} N)")
 
@@ -132,7 +132,7 @@ class Session:
 
     def __init__(self, gui: Any, scene: Any, atomic: Callable[[], Any], *,
                  notify: Notify, download: Download, preset: str = "tension",
-                 fast_render: bool = False) -> None:
+                 fast_render: bool = False, max_samples: int = MAX_SAMPLES) -> None:
         self._gui = gui
         self._notify = notify
         self._download = download
@@ -142,7 +142,8 @@ class Session:
         self._state_lock = threading.RLock()
         self._closed = threading.Event()
         self._play = threading.Event()  # set while playing: the animator sleeps otherwise
-        self.state = ExplorerState.from_preset(preset)
+        self.max_samples = max_samples
+        self.state = Scenario.from_preset(preset)
         self.latest: Computed | None = None
         self.index = 0
         self.playing = False
@@ -155,7 +156,8 @@ class Session:
         self._build_gui()
         self.figures: dict[str, dict[str, Any]] = {k: plots.figure_dict(k, [])
                                                    for k in plots.TITLES}
-        self.runner = LatestWins(compute, self._publish, self._failed)
+        self.runner = LatestWins(functools.partial(compute, max_samples=max_samples),
+                                 self._publish, self._failed)
         self.runner.submit(self.state)
         self._animator = threading.Thread(target=self._animate, name="scalejam-animate",
                                           daemon=True)
@@ -186,8 +188,9 @@ class Session:
                 for name in names:
                     h[name] = self._control(name)
                 if group == "Geometry":
+                    straight = math.isinf(value(self.state, "r_0"))
                     h["straight"] = g.add_checkbox("straight module (r_0 = inf)",
-                                                   initial_value=math.isinf(self.state.value("r_0")))
+                                                   initial_value=straight)
                     h["straight"].on_update(lambda e: self._set_straight(e.target.value,
                                                                          e.client))
         with g.add_folder("Model options", expand_by_default=False):
@@ -225,7 +228,7 @@ class Session:
         q = quantity(name)
         unit = f" [{q.display_unit}]" if q.display_unit else ""
         label = f"{q.symbol}{unit}"
-        v = self.state.value(name)
+        v = value(self.state, name)
         lo, hi = q.ui
         init = min(max(v if math.isfinite(v) else hi, lo), hi)
         if name == "v_0":
@@ -252,7 +255,7 @@ class Session:
             h = self.handles
             for names in CONTROL_GROUPS.values():
                 for name in names:
-                    v = self.state.value(name)
+                    v = value(self.state, name)
                     if math.isfinite(v):
                         h[name].min = min(h[name].min, v)
                         h[name].max = max(h[name].max, v)
@@ -271,7 +274,7 @@ class Session:
     def _syncing(self) -> bool:
         return getattr(self._local, "syncing", False)
 
-    def _propose(self, make: Callable[[], ExplorerState], client: Any,
+    def _propose(self, make: Callable[[], Scenario], client: Any,
                  revert: Callable[[], None] | None = None) -> None:
         if self._syncing():
             return
@@ -292,30 +295,30 @@ class Session:
             self.runner.submit(new)
 
     def _on_value(self, name: str, event: Any) -> None:
-        good = self.state.value(name)
-        value = event.target.value
+        good = value(self.state, name)
+        new = event.target.value
 
         def revert() -> None:
             if math.isfinite(good):
                 event.target.value = good
 
-        self._propose(lambda: self.state.with_value(name, value), event.client, revert)
+        self._propose(lambda: with_value(self.state, name, new), event.client, revert)
 
     def _on_option(self, name: str, event: Any) -> None:
         good = getattr(self.state.design.options, name).value
-        value = event.target.value
-        self._propose(lambda: self.state.with_option(name, value), event.client,
+        new = event.target.value
+        self._propose(lambda: self.state.with_options(**{name: new}), event.client,
                       lambda: setattr(event.target, "value", good))
 
     def _set_straight(self, straight: bool, client: Any) -> None:
         r_0 = math.inf if straight else float(self.handles["r_0"].value)
-        self._propose(lambda: self.state.with_value("r_0", r_0), client)
+        self._propose(lambda: self.state.with_values({"r_0": r_0}), client)
 
     def _set_preset(self, name: str, reading: str, client: Any) -> None:
         if self._syncing():
             return
         try:
-            state = ExplorerState.from_preset(name, reading)  # type: ignore[arg-type]
+            state = Scenario.from_preset(name, reading)  # type: ignore[arg-type]
         except ValueError as e:
             self._notify("Invalid preset", str(e), client)
             return
@@ -326,7 +329,7 @@ class Session:
             self._set_preset(DEFAULT_PRESET_OF_CASE.get(case, "tension"), self.state.reading,
                              client)
 
-    def apply_state(self, state: ExplorerState) -> None:
+    def apply_state(self, state: Scenario) -> None:
         """Replace the whole state (a preset, a file): controls follow, then one computation."""
         with self._state_lock:
             self.state = state
@@ -447,7 +450,7 @@ class Session:
         if key == "csv":
             self._download(f"scalejam-{name}.csv", comparison_csv(c.comparison), event.client)
         elif key == "json":
-            data = dump_state(c.state.preset, c.state.reading, c.state.design, c.state.protocol)
+            data = dump_parameter_file(c.state)
             self._download(f"scalejam-{name}.json", data, event.client)
         elif key == "html":
             figs = {k: f for k, f in self.figures.items()
@@ -466,11 +469,11 @@ class Session:
                          event.client)
             return
         try:
-            preset, reading, design, protocol = load_state(content)
+            loaded = load_parameter_file(content)
         except ValueError as e:
             self._notify("File refused", str(e), event.client)
             return
-        self.apply_state(ExplorerState(preset, reading, design, protocol))  # type: ignore[arg-type]
+        self.apply_state(loaded.scenario)
 
     def close(self) -> None:
         self._closed.set()

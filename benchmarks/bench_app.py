@@ -93,7 +93,7 @@ def bench_server_work(n: int) -> dict[str, float]:
     try:
         ours, base = [], []
         for i in range(n):
-            st = s.state.with_value("f_t", 2.0 + 0.01 * i)
+            st = s.state.with_values({"f_t": 2.0 + 0.01 * i})
             t0 = time.perf_counter()
             c = compute(st)
             s._publish(c)

@@ -46,7 +46,7 @@ C_RETURN = 12  # 0 backlash, 1 cone
 C_LAW = 13  # 0 seated, 1 literal
 C_L = 14  # l_s0 [m]
 C_THETA0 = 15
-C_KIN = 16  # 0 paper, 1 arc-tip, 2 lever
+C_KIN = 16  # 0 paper, 1 arc-tip, 2 lever, 3 arc-tip path
 C_R_E = 17
 C_ARM = 18  # 0 work-conjugate, 1 r, 2 r_e
 C_K_B = 19  # module stiffness (pressure applied) [N/m]
@@ -55,7 +55,7 @@ C_THETA_MAX = 21  # |theta| bound of the kinematics
 N_COEF = 22
 
 TENSION, BENDING = 0, 1
-KIN_PAPER, KIN_ARC_TIP, KIN_LEVER = 0, 1, 2
+KIN_PAPER, KIN_ARC_TIP, KIN_LEVER, KIN_ARC_PATH = 0, 1, 2, 3
 ARM_WORK, ARM_R, ARM_R_E = 0, 1, 2
 RETURN_BACKLASH, RETURN_CONE = 0, 1
 LAW_SEATED, LAW_LITERAL = 0, 1
@@ -82,6 +82,18 @@ _DEGENERATE_SPREAD = 1e-12
 # Arc-tip kinematics: the transverse tip offset l (1 - cos t)/t peaks where tan(t/2) = t.
 ARC_TIP_THETA_MAX = 2.331122370414423
 
+# Arc-tip path: the tip of a constant-curvature arc of length l bent by theta sits at
+# (l/theta)(1 - cos theta, sin theta); its speed is |dP/dtheta| = (l/theta^2) sqrt(f(theta)) with
+# f = theta^2 + 2 - 2 cos theta - 2 theta sin theta = theta^4 g(theta^2), and
+# g(u) = sum_{n>=2} 2 (-1)^n (2n - 1) / (2n)! u^(n-2), an entire series with no cancellation
+# (16 terms: the first left out is below 1e-19 of g at theta = pi). So |dP/dtheta| = l sqrt(g).
+_PATH_COEF = np.array(
+    [2.0 * (-1.0) ** n * (2 * n - 1) / math.factorial(2 * n) for n in range(2, 18)]
+)
+# Gauss-Legendre nodes and weights on [-1, 1] for the path length integral of the smooth
+# (entire, positive) speed above: 24 nodes integrate it over |theta| <= pi to round-off.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(24)
+
 # Taylor coefficients of the sine integral Si(t) = sum (-1)^n t^(2n+1) / ((2n+1) (2n+1)!),
 # enough terms for |t| <= pi to round-off (the first term left out is 1e-18 at t = pi).
 _SI_COEF = np.array(
@@ -100,8 +112,30 @@ def sine_integral(t: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def arc_tip_speed(theta: float) -> float:
+    """|dP/dtheta| / l of the arc's tip (see ``_PATH_COEF``): 1/2 at theta = 0."""
+    u = theta * theta
+    acc = 0.0
+    for n in range(_PATH_COEF.size - 1, -1, -1):
+        acc = acc * u + _PATH_COEF[n]
+    return math.sqrt(acc)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def arc_tip_path_length(theta: float) -> float:
+    """Signed length / l of the path the arc's tip travels as the bend goes 0 -> theta."""
+    half = 0.5 * theta
+    acc = 0.0
+    for k in range(_GL_X.size):
+        acc += _GL_W[k] * arc_tip_speed(half * (_GL_X[k] + 1.0))
+    return acc * half
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def tip_path(theta: float, kin: int, length: float, r_e: float) -> float:
     """X(theta) [m]: the tip coordinate whose increments are the protocol's x_e."""
+    if kin == KIN_ARC_PATH:
+        return length * arc_tip_path_length(theta)
     if kin == KIN_PAPER:
         # Eq. (10): dtheta/dx_e = 1/(r sin theta), r = l/theta  =>  x_e = l Si(theta) + const.
         return length * sine_integral(theta)
@@ -116,6 +150,8 @@ def tip_path(theta: float, kin: int, length: float, r_e: float) -> float:
 @njit(cache=True, nogil=True, error_model="numpy")
 def tip_rate(theta: float, kin: int, length: float, r_e: float) -> float:
     """dX/dtheta [m/rad]: r sin(theta) for the paper's kinematics."""
+    if kin == KIN_ARC_PATH:
+        return length * arc_tip_speed(theta)
     if kin == KIN_PAPER:
         if abs(theta) < _SMALL_ANGLE:
             return length

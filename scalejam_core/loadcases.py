@@ -8,6 +8,7 @@ pure functions of their inputs, so a batch can be split into chunks and run anyw
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Sequence
@@ -27,17 +28,18 @@ from .options import (
     StribeckVelocityUnit,
 )
 from .parameters import Design
-from .protocols import Protocol
-from .results import BatchMetrics, Comparison, Metrics, Ratios, SimulationResult
+from .protocols import MAX_SAMPLES, Protocol, SinusoidProtocol, check_sample_budget
+from .results import BatchMetrics, Comparison, Metrics, Ratios, Resolution, SimulationResult
 from .spring import Derived, derive
 
-__all__ = ["compare", "pack", "simulate", "simulate_batch", "wire_tensions"]
+__all__ = ["AUTO_TOLERANCE", "compare", "compare_auto", "pack", "simulate", "simulate_batch",
+           "wire_tensions"]
 
 _KIN = {Kinematics.PAPER: K.KIN_PAPER, Kinematics.ARC_TIP: K.KIN_ARC_TIP,
-        Kinematics.LEVER: K.KIN_LEVER}
+        Kinematics.LEVER: K.KIN_LEVER, Kinematics.ARC_TIP_PATH: K.KIN_ARC_PATH}
 _ARM = {ForceArm.WORK_CONJUGATE: K.ARM_WORK, ForceArm.R: K.ARM_R, ForceArm.R_E: K.ARM_R_E}
 _THETA_MAX = {Kinematics.PAPER: math.pi, Kinematics.ARC_TIP: K.ARC_TIP_THETA_MAX,
-              Kinematics.LEVER: math.pi}
+              Kinematics.LEVER: math.pi, Kinematics.ARC_TIP_PATH: math.pi}
 
 
 def wire_tensions(design: Design) -> tuple[float, float]:
@@ -177,6 +179,19 @@ def _shared_kinematics(coef: np.ndarray, protocol: Protocol
     return theta, rate, row
 
 
+# A loop energy within this share of |peak force| x stroke of zero is the trapezoid sum's
+# round-off (it is exact to ~1e-15 of that scale), reported as exactly 0.
+_ROUND_OFF_ENERGY = 1e-12
+
+
+def _snap_round_off(metrics: np.ndarray, protocol: Protocol) -> None:
+    """Metrics rows (runs x slots) with round-off loop energies set to 0, in place."""
+    stroke = float(np.ptp(protocol.x))
+    for row in metrics:
+        if abs(row[K.M_LOOP]) <= _ROUND_OFF_ENERGY * abs(row[K.M_PEAK_F]) * stroke:
+            row[K.M_LOOP] = 0.0
+
+
 def _self_locking(design: Design) -> bool:
     a = design.scales.alpha
     return math.sin(a) - design.friction.mu_s * math.cos(a) <= 0.0  # tan(alpha) <= mu_s
@@ -205,6 +220,7 @@ def _run(design: Design, protocol: Protocol, tensions: Sequence[float]) -> list[
                  module, metrics)
     if not (np.isfinite(sc).all() and np.isfinite(spring).all() and np.isfinite(module).all()):
         raise FloatingPointError("the kernel produced a non-finite force; please report this")
+    _snap_round_off(metrics[0], protocol)
     locking = _self_locking(design)
     bending = design.load.kind == "bending"
     spring_ro, module_ro = _readonly(spring[0]), _readonly(module[0])
@@ -239,8 +255,109 @@ def simulate(design: Design, protocol: Protocol, wire_tension: float | None = No
 def compare(design: Design, protocol: Protocol) -> Comparison:
     """The same design at its jammed and at its unjammed wire tension, in one kernel call."""
     jammed, unjammed = _run(design, protocol, list(wire_tensions(design)))
+    steps = protocol.steps_per_cycle if isinstance(protocol, SinusoidProtocol) else None
     return Comparison(jammed=jammed, unjammed=unjammed,
-                      ratios=Ratios.of(jammed.metrics, unjammed.metrics))
+                      ratios=Ratios.of(jammed.metrics, unjammed.metrics),
+                      resolution=Resolution(steps_per_cycle=steps),
+                      warnings=_energy_warnings(design, jammed, unjammed))
+
+
+def _work_scale(r: SimulationResult) -> float:
+    """|peak force| x stroke [J]: the size of the work done over a cycle."""
+    return abs(r.metrics.peak_force_N) * float(np.ptp(r.displacement))
+
+
+# A loop energy below -this x the work scale is a run that generates energy, not round-off
+# (the trapezoid sum of F dx is exact to ~1e-15 of the work scale).
+_NEGATIVE_ENERGY = 1e-9
+
+
+def _energy_warnings(design: Design, *runs: SimulationResult) -> tuple[str, ...]:
+    causes = []
+    if design.options.scale_law is ScaleLaw.LITERAL:
+        causes.append("scale_law=literal (Eqs. 4, 5 and 8 as printed, for demonstration)")
+    if design.options.module_damping is ModuleDamping.AS_PRINTED and design.module.sigma_B < 0:
+        causes.append("module_damping=as-printed (the printed negative sigma_B)")
+    cause = " and ".join(causes) if causes else "an under-resolved cycle: try more steps"
+    out = []
+    for tag, r in zip(("jammed", "unjammed"), runs, strict=True):
+        e = r.metrics.loop_energy_J
+        if e < -_NEGATIVE_ENERGY * _work_scale(r):
+            out.append(f"the {tag} run's loop energy is negative ({e * 1e3:.3g} mJ): it "
+                       f"generates energy, which no passive device does; cause: {cause}")
+    return tuple(out)
+
+
+# Automatic steps (``--steps auto``): double the steps per cycle until the peak force, the break
+# force and the loop energy of both runs change by less than this fraction between doublings.
+AUTO_TOLERANCE = 2e-3
+# A loop energy is compared against at least this share of the work scale, so that a loop of
+# (near) zero area, an unjammed run's say, converges instead of dividing round-off by round-off.
+_ENERGY_FLOOR = 1e-3
+
+
+def _rel(a: float, b: float, floor: float) -> float:
+    return abs(a - b) / max(abs(a), abs(b), floor)
+
+
+def _change(a: Comparison, b: Comparison) -> float:
+    """The largest relative change of peak force, break force and loop energy from a to b."""
+    worst = 0.0
+    for ra, rb in ((a.jammed, b.jammed), (a.unjammed, b.unjammed)):
+        ma, mb = ra.metrics, rb.metrics
+        f_floor = 1e-12 + 1e-9 * abs(mb.peak_force_N)
+        worst = max(worst, _rel(ma.peak_force_N, mb.peak_force_N, f_floor))
+        if (ma.break_force_N is None) != (mb.break_force_N is None):
+            return math.inf  # one resolution sees a break, the other none
+        if ma.break_force_N is not None and mb.break_force_N is not None:
+            worst = max(worst, _rel(ma.break_force_N, mb.break_force_N, f_floor))
+        e_floor = 1e-18 + _ENERGY_FLOOR * _work_scale(rb)
+        worst = max(worst, _rel(ma.loop_energy_J, mb.loop_energy_J, e_floor))
+    return worst
+
+
+def compare_auto(design: Design, protocol: SinusoidProtocol, *,
+                 tolerance: float = AUTO_TOLERANCE, max_samples: int = MAX_SAMPLES
+                 ) -> Comparison:
+    """:func:`compare` with the steps per cycle chosen so that the metrics have settled.
+
+    Starts at ``protocol.steps_per_cycle`` and doubles until the peak force, the break force
+    and the loop energy of both runs change by less than ``tolerance`` (relative) between two
+    resolutions, or until the next doubling would exceed ``max_samples``. The result is the
+    finer of the last two; its ``resolution`` says how many steps were used, whether it
+    converged, and how much the metrics still changed. Not converging is a warning, not an
+    error: the finest result within the budget is returned.
+    """
+    if not isinstance(protocol, SinusoidProtocol):
+        raise ValueError("automatic steps need an Eq. (19) protocol; a sampled protocol has "
+                         "the samples it was given")
+    if not (math.isfinite(tolerance) and 0.0 < tolerance < 1.0):
+        raise ValueError(f"tolerance = {tolerance!r} is out of range; valid (0, 1)")
+    check_sample_budget(protocol.n_samples, max_samples, cycles=protocol.cycles,
+                        steps_per_cycle=protocol.steps_per_cycle)
+    prev = compare(design, protocol)
+    steps = protocol.steps_per_cycle
+    change = math.inf
+    while protocol.cycles * 2 * steps + 1 <= max_samples:
+        steps *= 2
+        cur = compare(design, dataclasses.replace(protocol, steps_per_cycle=steps))
+        change = _change(prev, cur)
+        prev = cur
+        if change <= tolerance:
+            break
+    converged = change <= tolerance
+    warnings = prev.warnings
+    if not converged:
+        shown = "a break appears at one resolution only" if math.isinf(change) else (
+            f"they still changed by {change:.2%}")
+        warnings += (f"automatic steps did not settle within the budget of {max_samples:,} "
+                     f"samples ({steps:,} steps per cycle): {shown} at the last doubling "
+                     f"(tolerance {tolerance:.2%})",)
+    return dataclasses.replace(
+        prev, resolution=Resolution(steps_per_cycle=steps, auto=True, converged=converged,
+                                    change=None if math.isinf(change) else change,
+                                    tolerance=tolerance),
+        warnings=warnings)
 
 
 def simulate_batch(designs: Sequence[Design], protocol: Protocol, *, parallel: bool = True

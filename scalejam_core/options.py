@@ -112,6 +112,7 @@ class Kinematics(str, Enum):
     PAPER = "paper"  # dtheta/dx_e = 1/(r sin theta), r = l_s0/theta, integrated exactly
     ARC_TIP = "arc-tip"  # x_e is the transverse tip offset of the arc, l_s0 (1 - cos theta)/theta
     LEVER = "lever"  # x_e = r_e dtheta
+    ARC_TIP_PATH = "arc-tip-path"  # x_e is the length of the path the arc's tip travels
 
 
 class ForceArm(str, Enum):
@@ -176,6 +177,34 @@ class ModelOptions:
     def names(cls) -> dict[str, type[Enum]]:
         """Each option's name and its enum type."""
         return {f.name: type(f.default) for f in dataclasses.fields(cls)}
+
+    @classmethod
+    def parse(cls, base: ModelOptions | None = None, /, **values: str) -> ModelOptions:
+        """Options from their names and value strings (``return_limit="cone"``), over ``base``.
+
+        The one place option text becomes enums: the CLI's ``--option``, the URL query, the
+        parameter file and the explorer's dropdowns all come through here. An unknown name or
+        value raises ``ValueError`` listing what is allowed.
+        """
+        names = cls.names()
+        parsed: dict[str, Enum] = {}
+        for name, text in values.items():
+            if name not in names:
+                raise ValueError(f"unknown option {name!r}; known: {', '.join(names)}")
+            enum_type = names[name]
+            if isinstance(text, enum_type):
+                parsed[name] = text
+                continue
+            try:
+                parsed[name] = enum_type(text)
+            except ValueError:
+                allowed = ", ".join(m.value for m in enum_type)
+                raise ValueError(f"option {name} = {text!r} is not one of: {allowed}") from None
+        return dataclasses.replace(base if base is not None else cls(), **parsed)
+
+    def as_strings(self) -> dict[str, str]:
+        """Every option as name -> value string (what :meth:`parse` reads back)."""
+        return {name: getattr(self, name).value for name in self.names()}
 
 
 PHYSICS_CORRECTED = ModelOptions(

@@ -15,6 +15,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+import numpy as np
+
 from .options import ModelOptions
 
 __all__ = [
@@ -68,14 +70,18 @@ class Quantity:
         return f"{left}{lo}, {hi}{right} {unit}".rstrip()
 
     def check(self, where: str, value: Any) -> float:
-        """Return ``value`` as a float, or raise ``ValueError`` naming ``where``."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(
-                    f"{where} = {value!r} is not a number; valid range {self.range_text()}"
-                ) from None
+        """Return ``value`` as a float, or raise ``ValueError`` naming ``where``.
+
+        Only real numbers are accepted (Python or NumPy ints and floats): a bool, a string or
+        an array is refused, so ``f_t=True`` or ``f_t="10"`` cannot slip through as 1.0 or 10.0.
+        Text is parsed once, at the edge (:mod:`scalejam_core.scenario`).
+        """
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                         np.floating)):
+            raise ValueError(
+                f"{where} = {value!r} is not a number ({type(value).__name__}); "
+                f"valid range {self.range_text()}"
+            )
         v = float(value)
         if math.isnan(v) or (math.isinf(v) and not (self.allow_inf and v > 0)):
             raise ValueError(f"{where} = {v} is not finite; valid range {self.range_text()}")

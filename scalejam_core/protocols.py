@@ -13,7 +13,28 @@ import numpy as np
 
 from .parameters import Quantity
 
-__all__ = ["Protocol", "SampledProtocol", "SinusoidProtocol"]
+__all__ = ["MAX_SAMPLES", "Protocol", "SampledProtocol", "SinusoidProtocol",
+           "check_sample_budget"]
+
+# The most samples one run may have. A run holds about 110 bytes per sample (time, displacement,
+# rate, and per run the scale force, state, slip indicator and slider offset, plus the shared
+# spring and module forces), so this is about 0.45 GB: cycles and steps per cycle are each
+# bounded, but their product is what allocates. The explorer uses a smaller budget of its own
+# (``scalejam serve --max-samples``).
+MAX_SAMPLES = 4_000_000
+
+
+def check_sample_budget(n_samples: int, budget: int, *, cycles: int | None = None,
+                        steps_per_cycle: int | None = None) -> None:
+    """Refuse a run of ``n_samples`` samples above ``budget``, before anything is allocated."""
+    if n_samples <= budget:
+        return
+    what = (f"cycles x steps_per_cycle + 1 = {cycles} x {steps_per_cycle} + 1 = "
+            f"{n_samples:,} samples" if cycles is not None else f"{n_samples:,} samples")
+    raise ValueError(
+        f"protocol: {what} exceeds the budget of {budget:,} samples per run; "
+        f"lower cycles or steps_per_cycle so that their product is at most {budget - 1:,}"
+    )
 
 _AMPLITUDE = Quantity(
     symbol="a", description="half the stroke of the Eq. (19) sinusoid", unit="m",
@@ -68,6 +89,8 @@ class SinusoidProtocol:
             if v != int(v):
                 raise ValueError(f"protocol.{name} = {value!r} must be a whole number")
             object.__setattr__(self, name, int(v))
+        check_sample_budget(self.n_samples, MAX_SAMPLES, cycles=self.cycles,
+                            steps_per_cycle=self.steps_per_cycle)
 
     @property
     def n_samples(self) -> int:
@@ -110,8 +133,20 @@ class SampledProtocol:
     displacements: np.ndarray = field(repr=False)
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.times, dtype=np.float64).ravel()
-        x = np.asarray(self.displacements, dtype=np.float64).ravel()
+        arrays = {}
+        for name in ("times", "displacements"):
+            raw = getattr(self, name)
+            try:
+                a = np.asarray(raw, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"protocol.{name} must be a 1-D sequence of numbers") from None
+            if a.ndim != 1 or np.asarray(raw).dtype.kind not in "iuf":
+                shape = "x".join(map(str, a.shape)) or "scalar"
+                raise ValueError(f"protocol.{name} must be a 1-D array of real numbers; got "
+                                 f"{shape} of {np.asarray(raw).dtype}")
+            arrays[name] = a
+        t, x = arrays["times"], arrays["displacements"]
+        check_sample_budget(t.size, MAX_SAMPLES)
         if t.size < 2:
             raise ValueError(f"protocol.times has {t.size} samples; at least 2 are needed")
         if x.size != t.size:
@@ -164,10 +199,4 @@ class SampledProtocol:
 
 
 Protocol = SinusoidProtocol | SampledProtocol
-
-
-def stroke_range(protocol: Protocol) -> tuple[float, float]:
-    """The smallest and largest displacement the protocol visits [m]."""
-    x = protocol.x
-    return float(x.min()), float(x.max())
 

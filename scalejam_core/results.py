@@ -15,7 +15,9 @@ import numpy as np
 from . import _kernel as K
 from .parameters import LoadCaseKind
 
-__all__ = ["BatchMetrics", "Comparison", "Metrics", "Ratios", "ScaleState", "SimulationResult"]
+__all__ = ["METRIC_KEYS", "RATIO_KEYS", "BatchMetrics", "Comparison", "MetricRow", "Metrics",
+           "Ratios", "Resolution", "ScaleState", "SimulationResult", "comparison_json",
+           "flat_metrics", "loading_stiffness", "metric_rows"]
 
 
 class ScaleState(IntEnum):
@@ -77,15 +79,38 @@ class Metrics:
         return {k: d[k] for k in self.JSON_KEYS}
 
 
+METRIC_KEYS: tuple[str, ...] = Metrics.JSON_KEYS
+RATIO_KEYS: tuple[str, ...] = ("peak_force", "elastic_stiffness", "plastic_stiffness",
+                               "secant_stiffness")
+
+
 def _ratio(a: float | None, b: float | None) -> float | None:
     if a is None or b is None or b == 0.0:
         return None
     return a / b
 
 
+def loading_stiffness(m: Metrics) -> float | None:
+    """The stiffness of the loading branch after the break, or of the whole branch without one.
+
+    An unjammed run (0 N) never breaks, so it has no plastic branch: its one loading branch is
+    what a jammed run's plastic branch is compared with.
+    """
+    if m.plastic_stiffness_N_per_m is not None:
+        return m.plastic_stiffness_N_per_m
+    return m.elastic_stiffness_N_per_m if m.break_force_N is None else None
+
+
 @dataclass(frozen=True)
 class Ratios:
-    """Jammed over unjammed; ``None`` where either side does not exist or the divisor is 0."""
+    """Jammed over unjammed; ``None`` where either side does not exist or the divisor is 0.
+
+    ``plastic_stiffness`` is the jammed run's plastic (post-break) stiffness over the unjammed
+    run's :func:`loading_stiffness`: its post-break branch if it breaks, else its whole loading
+    branch. It asks "once the scales slip, how much stiffer than the bare sheath is it?", the
+    paper's "small change in stiffness constant in tension". The CLI, the explorer and
+    ``validate`` all use this one definition.
+    """
 
     peak_force: float | None
     elastic_stiffness: float | None
@@ -99,10 +124,34 @@ class Ratios:
             elastic_stiffness=_ratio(jammed.elastic_stiffness_N_per_m,
                                      unjammed.elastic_stiffness_N_per_m),
             plastic_stiffness=_ratio(jammed.plastic_stiffness_N_per_m,
-                                     unjammed.plastic_stiffness_N_per_m),
+                                     loading_stiffness(unjammed)),
             secant_stiffness=_ratio(jammed.secant_stiffness_N_per_m,
                                     unjammed.secant_stiffness_N_per_m),
         )
+
+    def as_json(self) -> dict[str, float | None]:
+        return {k: getattr(self, k) for k in RATIO_KEYS}
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """How finely the protocol was sampled, and (with automatic steps) whether it settled.
+
+    ``change`` is the largest relative change of the peak force, break force and loop energy
+    between the last two resolutions tried (``None`` unless the steps were chosen
+    automatically); ``converged`` says whether it fell below ``tolerance`` within the budget.
+    """
+
+    steps_per_cycle: int | None  # None for a sampled protocol
+    auto: bool = False
+    converged: bool | None = None
+    change: float | None = None
+    tolerance: float | None = None
+
+    def as_json(self) -> dict[str, object]:
+        return {"steps_per_cycle": self.steps_per_cycle, "auto": self.auto,
+                "converged": self.converged, "change": self.change,
+                "tolerance": self.tolerance}
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,11 +189,82 @@ class SimulationResult:
 
 @dataclass(frozen=True, eq=False)
 class Comparison:
-    """The same design run at the jammed and at the unjammed wire tension."""
+    """The same design run at the jammed and at the unjammed wire tension.
+
+    ``warnings`` are plain sentences a user must see beside the numbers (a run that generates
+    energy, automatic steps that did not settle within their budget).
+    """
 
     jammed: SimulationResult
     unjammed: SimulationResult
     ratios: Ratios
+    resolution: Resolution = Resolution(steps_per_cycle=None)
+    warnings: tuple[str, ...] = ()
+
+
+def flat_metrics(cmp: Comparison) -> dict[str, float | bool | None]:
+    """Every metric as ``jammed_<key>``, ``unjammed_<key>`` and ``ratio_<key>`` (SI)."""
+    out: dict[str, float | bool | None] = {}
+    for tag, run in (("jammed", cmp.jammed), ("unjammed", cmp.unjammed)):
+        for k, v in run.metrics.as_json().items():
+            out[f"{tag}_{k}"] = v
+    for k, v in cmp.ratios.as_json().items():
+        out[f"ratio_{k}"] = v
+    return out
+
+
+def comparison_json(cmp: Comparison) -> dict[str, object]:
+    """The metrics part of ``scalejam simulate --json``."""
+    return {
+        "load_case": cmp.jammed.load_case,
+        "jammed": cmp.jammed.metrics.as_json(),
+        "unjammed": cmp.unjammed.metrics.as_json(),
+        "ratios": cmp.ratios.as_json(),
+        "resolution": cmp.resolution.as_json(),
+        "warnings": list(cmp.warnings),
+    }
+
+
+@dataclass(frozen=True)
+class MetricRow:
+    """One row of the metrics table, in display units (the CLI and the explorer print these)."""
+
+    key: str  # the Metrics field, e.g. "peak_force_N"
+    label: str  # words, e.g. "peak force"
+    unit: str  # display unit, e.g. "mN"
+    scale: float  # display = SI * scale
+    jammed: float | bool | None
+    unjammed: float | bool | None
+    ratio: float | None
+    ratio_key: str | None  # the Ratios field, when the row has one
+
+
+# (Metrics field, words, display unit, SI -> display factor, Ratios field)
+_ROWS: tuple[tuple[str, str, str, float, str | None], ...] = (
+    ("wire_tension_N", "wire tension", "N", 1.0, None),
+    ("peak_force_N", "peak force", "mN", 1e3, "peak_force"),
+    ("break_force_N", "break force", "mN", 1e3, None),
+    ("break_displacement_m", "break displacement", "mm", 1e3, None),
+    ("elastic_stiffness_N_per_m", "elastic stiffness", "N/m", 1.0, "elastic_stiffness"),
+    ("plastic_stiffness_N_per_m", "plastic stiffness", "N/m", 1.0, "plastic_stiffness"),
+    ("secant_stiffness_N_per_m", "secant stiffness", "N/m", 1.0, "secant_stiffness"),
+    ("loop_energy_J", "loop energy", "mJ", 1e3, None),
+    ("end_force_N", "end force", "mN", 1e3, None),
+    ("self_locking", "self-locking faces", "", 1.0, None),
+)
+
+
+def metric_rows(cmp: Comparison) -> list[MetricRow]:
+    """The metrics table of a comparison, values in display units (None: does not exist)."""
+    rows = []
+    for key, label, unit, scale, ratio_key in _ROWS:
+        vals = []
+        for run in (cmp.jammed, cmp.unjammed):
+            v = getattr(run.metrics, key)
+            vals.append(v if v is None or isinstance(v, bool) else v * scale)
+        ratio = getattr(cmp.ratios, ratio_key) if ratio_key else None
+        rows.append(MetricRow(key, label, unit, scale, vals[0], vals[1], ratio, ratio_key))
+    return rows
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,9 +14,10 @@ from .loadcases import compare
 from .presets import get_preset
 from .results import Comparison
 
-__all__ = ["Claim", "validate_claims"]
+__all__ = ["VERDICTS", "Claim", "summary_counts", "validate_claims"]
 
-Verdict = Literal["reproduced", "partly", "not"]
+Verdict = Literal["reproduced", "partly", "not", "n/a"]
+VERDICTS: tuple[Verdict, ...] = ("reproduced", "partly", "not", "n/a")
 
 # A figure within this relative distance of the paper's reproduces it; within the wider band
 # (or right in direction and order of magnitude, where stated) it partly does.
@@ -130,3 +131,12 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
         "(tension)", "reproduced" if loop / work < 0.05 else "partly",
         "riding up a flank stores energy in the wire that sliding back returns"))
     return claims
+
+
+def summary_counts(claims: list[Claim]) -> str:
+    """"4 reproduced, 2 partly, 2 not; 1 n/a (an input, not a prediction)"."""
+    n = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
+    text = f"{n['reproduced']} reproduced, {n['partly']} partly, {n['not']} not."
+    if n["n/a"]:
+        text = text[:-1] + f"; {n['n/a']} n/a (an input of the model, not a prediction)."
+    return text

@@ -18,10 +18,9 @@ import viser
 from app import plots
 from app.runner import LatestWins
 from app.session import Session
-from app.state import ExplorerState
-from scalejam_core import compare
-from scalejam_core.fileio import dump_state
 from scalejam_core.geometry import pose_from_result
+from scalejam_core.paramfile import dumps
+from scalejam_core.scenario import Scenario
 
 
 @pytest.fixture
@@ -68,7 +67,8 @@ def test_controls_update_plots_metrics_and_scene_to_the_core_output(session):
     _settle(session)
     st = session.state
     assert st.design.load.f_t == 4.0 and st.design.spring.d_s == pytest.approx(0.042)
-    cmp = compare(st.design, st.protocol)
+    cmp = st.run()
+    assert cmp.resolution.auto  # the explorer chooses its steps automatically
     fig = _hyst(session)
     jam = fig["data"][0]
     assert jam["name"] == "jammed (4 N)"
@@ -130,7 +130,7 @@ def test_presets_options_reset_and_antagonistic_plot(session):
     assert session.state.design.options.return_limit.value == "cone"
     session.handles["reset"].value = True  # a button press
     _settle(session)
-    assert session.state == ExplorerState.from_preset("antagonistic")
+    assert session.state == Scenario.from_preset("antagonistic")
     assert session.handles["opt:return_limit"].value == "backlash"
     session.handles["load_case"].value = "tension"
     _settle(session)
@@ -159,8 +159,8 @@ def test_exports(session):
     files = session.rec.files
     csv_text = files["scalejam-tension.csv"].decode()
     assert csv_text.startswith("t_s,displacement_m,jammed_force_N")
-    assert len(csv_text.splitlines()) == 1 + session.state.protocol.n_samples
-    assert json.loads(files["scalejam-tension.json"])["schema_version"] == 1
+    assert len(csv_text.splitlines()) == 1 + session.latest.comparison.jammed.t.size
+    assert json.loads(files["scalejam-tension.json"])["schema_version"] == 2
     html = files["scalejam-tension-plots.html"].decode()
     assert "jammed (10 N)" in html
     assert 'src="http' not in html and len(html) > 1_000_000  # plotly.js inlined: offline
@@ -169,8 +169,8 @@ def test_exports(session):
 
 
 def test_upload_applies_a_file_and_refuses_bad_ones(session):
-    st = ExplorerState.from_preset("bending-bent").with_value("f_t", 2.5)
-    good = dump_state(st.preset, st.reading, st.design, st.protocol)
+    st = Scenario.from_preset("bending-bent").with_values({"f_t": 2.5})
+    good = dumps(st)
 
     def upload(name, content):
         session._on_upload(SimpleNamespace(target=SimpleNamespace(

@@ -26,15 +26,20 @@ def test_simulate_json_has_exactly_the_documented_shape(capsys):
     code, out, _ = run(capsys, "simulate", "tension", "--json")
     assert code == 0
     doc = json.loads(out)
-    assert set(doc) == {"preset", "reading", "load_case", "jammed", "unjammed", "ratios"}
+    assert set(doc) == {"preset", "reading", "load_case", "jammed", "unjammed", "ratios",
+                        "resolution", "warnings"}
     assert (doc["preset"], doc["reading"], doc["load_case"]) == ("tension", "as-published",
                                                                  "tension")
     assert set(doc["jammed"]) == METRIC_KEYS and set(doc["unjammed"]) == METRIC_KEYS
     assert set(doc["ratios"]) == {"peak_force", "elastic_stiffness", "plastic_stiffness",
                                   "secant_stiffness"}
     assert doc["unjammed"]["break_force_N"] is None  # null where a value does not exist
-    assert doc["ratios"]["plastic_stiffness"] is None
+    # the unjammed run never breaks: its whole loading branch is what the plastic one is over
+    assert doc["ratios"]["plastic_stiffness"] == pytest.approx(
+        doc["jammed"]["plastic_stiffness_N_per_m"] / doc["unjammed"]["elastic_stiffness_N_per_m"])
     assert doc["jammed"]["peak_force_N"] == pytest.approx(1.5216, rel=1e-3)
+    assert doc["resolution"]["auto"] and doc["resolution"]["converged"]
+    assert doc["resolution"]["steps_per_cycle"] >= 2000 and doc["warnings"] == []
 
 
 def test_set_option_and_reading_change_the_result(capsys):

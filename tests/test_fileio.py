@@ -11,15 +11,27 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from scalejam_core import get_preset
-from scalejam_core.fileio import (
-    MAX_PARAMETER_FILE_BYTES,
-    SCHEMA_VERSION,
-    atomic_write,
-    dump_state,
-    load_state,
-)
+from scalejam_core.fileio import atomic_write, loads_strict
 from scalejam_core.options import ReturnLimit
+from scalejam_core.paramfile import (
+    MAX_PARAMETER_FILE_BYTES,
+    MAX_PINS,
+    SCHEMA_VERSION,
+    Pin,
+    dumps,
+    loads,
+)
 from scalejam_core.presets import PRESET_NAMES
+from scalejam_core.scenario import Scenario
+
+
+def dump_state(preset, reading, design, protocol) -> bytes:
+    return dumps(Scenario(preset, reading, design, protocol, auto_steps=False))
+
+
+def load_state(raw):
+    s = loads(raw).scenario
+    return s.preset, s.reading, s.design, s.protocol
 
 
 def _doc(name="tension"):
@@ -55,6 +67,11 @@ def test_straight_module_is_null_not_infinity():
     (lambda d: d["parameters"].update(d_s=-1.0), "spring.d_s"),
     (lambda d: d.update(schema_version=SCHEMA_VERSION + 1), "newer than this scalejam"),
     (lambda d: d.update(schema_version="1"), "schema_version"),
+    (lambda d: d.update(schema_version=0), "schema_version = 0 is not valid"),
+    (lambda d: d["protocol"].update(steps_per_cycle="sometimes"), "'auto'"),
+    (lambda d: d["options"].update(kinematics=3), "options.kinematics = 3 is not text"),
+    (lambda d: d.update(pins={}), "pins must be a JSON list"),
+    (lambda d: d.update(pins=[{"name": "A"}]), "missing key pins[0].'scenario'"),
     (lambda d: d.pop("protocol"), "missing key 'protocol'"),
     (lambda d: d.update(preset="other"), "preset = 'other'"),
     (lambda d: d.update(load_case="bending"), "does not match"),
@@ -74,7 +91,7 @@ def test_non_finite_and_oversized_files_are_refused():
         load_state(text)
     with pytest.raises(ValueError, match=r"protocol\.period is not a finite number"):
         load_state(json.dumps(_doc()).replace('"period": 120.0', '"period": -Infinity'))
-    with pytest.raises(ValueError, match="1 MiB"):
+    with pytest.raises(ValueError, match="the limit is 1,048,576 bytes"):
         load_state(b" " * (MAX_PARAMETER_FILE_BYTES + 1))
     for junk in (b"\xff\xfe", b"[1, 2]", b"{not json"):
         with pytest.raises(ValueError, match="parameter file"):
@@ -89,6 +106,11 @@ def test_atomic_write_replaces_and_leaves_no_temp(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["state.json"]
     with pytest.raises(ValueError, match="does not exist"):
         atomic_write(tmp_path / "no" / "x", b"")
+    # issue 8.11: a directory is a clear error, not an IsADirectoryError traceback
+    with pytest.raises(ValueError, match="is a directory"):
+        atomic_write(tmp_path, b"")
+    with pytest.raises(ValueError, match="is a directory"):
+        atomic_write(f"{tmp_path}/new-dir/", b"")
 
 
 def test_version_0_files_are_migrated():
@@ -188,3 +210,46 @@ def test_kill_9_during_repeated_saves_leaves_the_old_or_the_new_file(tmp_path):
         proc.wait()
         assert target.read_bytes() in (a, b)
         assert load_state(target.read_bytes())[0] in ("tension", "bending-bent")
+
+
+def test_duplicate_keys_are_refused_naming_the_key():
+    # issue 8.11: last-wins duplicates let a file say two things at once
+    text = json.dumps(_doc()).replace('"f_t": 10.0', '"f_t": 10.0, "f_t": 999.0')
+    with pytest.raises(ValueError, match="key 'f_t' appears more than once"):
+        load_state(text)
+
+
+def test_deep_nesting_is_a_clear_error_not_a_recursion_error():
+    # issue 8.11: 100,000-deep nesting raised an uncaught RecursionError
+    for raw in ("[" * 100_000 + "]" * 100_000, '{"a":' * 40 + "1" + "}" * 40):
+        with pytest.raises(ValueError, match="nested more than 32 levels"):
+            loads(raw)
+
+
+def test_strict_json_is_shared_and_names_what_it_reads():
+    with pytest.raises(ValueError, match="sweep spec: key 'x' appears more than once"):
+        loads_strict('{"x": 1, "x": 2}', "sweep spec", 1000)
+    with pytest.raises(ValueError, match="sweep spec is 2,000 bytes"):
+        loads_strict(b" " * 2000, "sweep spec", 1000)
+
+
+def test_auto_steps_and_pins_round_trip():
+    s = Scenario.from_preset("bending-bent").with_values({"f_t": 2.5})
+    assert s.auto_steps
+    pins = (Pin("A", Scenario.from_preset("bending-bent")),
+            Pin("stiff one", s.with_values({"alpha": 30.0}).with_steps(500)))
+    raw = dumps(s, pins)
+    assert json.loads(raw)["protocol"]["steps_per_cycle"] == "auto"
+    back = loads(raw)
+    assert back.scenario == s and back.pins == pins
+    assert back.pins[1].scenario.steps == 500
+    with pytest.raises(ValueError, match="at most 4"):
+        dumps(s, [pins[0]] * (MAX_PINS + 1))
+    with pytest.raises(ValueError, match="pin name"):
+        Pin("", s)
+
+
+def test_version_1_files_keep_their_fixed_steps():
+    d = _doc("tension")
+    d["schema_version"] = 1
+    assert loads(json.dumps(d)).scenario.steps == 2000

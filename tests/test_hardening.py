@@ -21,6 +21,7 @@ from viser_client import ViserTestClient
 
 from app.server import Explorer
 from app.state import CONTROL_GROUPS
+from app.state import value as control_value
 
 CI = bool(os.environ.get("CI"))
 
@@ -49,7 +50,9 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
         attacker.wait_ready()
         h = honest.wait_ready()
         session = explorer.sessions[min(explorer.sessions)]  # the attacker's own session
-        before = {k: _props(v) for k, v in session.handles.items()}
+        # the time slider's max follows the result's sample count (automatic steps), which the
+        # server sets; every other prop must stay exactly as built
+        before = {k: _props(v) for k, v in session.handles.items() if k != "time"}
         submitted = []
         real_submit = session.runner.submit
         session.runner.submit = lambda st: (submitted.append(st), real_submit(st))[1]
@@ -68,12 +71,12 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
             attacker.send(vm.GuiUpdateMessage(uuid, {name: value, **extra}))
         assert _round_trip(honest, h, 6.0, 60)  # honest clients keep being served
         assert session.runner.wait_idle(60)
-        after = {k: _props(v) for k, v in session.handles.items()}
+        after = {k: _props(v) for k, v in session.handles.items() if k != "time"}
         assert after == before  # nothing but values changed
         for st in submitted:  # every state the model saw is finite and inside the controls
             for names in CONTROL_GROUPS.values():
                 for name in names:
-                    v = st.value(name)
+                    v = control_value(st, name)
                     assert math.isfinite(v) or (name == "r_0" and v == math.inf)
                     if math.isfinite(v) and name in session.handles:
                         hd = session.handles[name]
