@@ -46,6 +46,10 @@ class GuiGuard:
     """Counts what the guard let through, changed and refused (tests read these)."""
 
     counts: Counter = field(default_factory=Counter)
+    # Sliders whose typed values the session range-checks itself: a valid value beyond a
+    # slider's ends widens the slider, an invalid one is refused with its reason. These pass
+    # finite but unclamped (the model's own checks bound them).
+    free: set[str] = field(default_factory=set)
 
     def sanitize(self, handle: Any, updates: dict[str, Any]) -> dict[str, Any] | None:
         """The update to apply, or None to drop it."""
@@ -61,6 +65,8 @@ class GuiGuard:
         elif isinstance(handle, (gh.GuiSliderHandle, gh.GuiNumberHandle)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 ok = False
+            elif handle._impl.uuid in self.free:
+                v, ok = float(v), True
             else:
                 lo, hi = handle.min, handle.max
                 clamped = float(v)

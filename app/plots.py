@@ -17,19 +17,26 @@ import plotly.graph_objects as go
 
 from scalejam_core import Comparison, SimulationResult
 
-__all__ = ["MAX_POINTS", "Antagonism", "antagonistic_traces", "figure_dict", "figure_json",
-           "force_time_traces", "hysteresis_traces", "make_figure", "plots_html"]
+__all__ = ["MAX_POINTS", "RUN_COLORS", "Antagonism", "antagonistic_traces", "figure_dict",
+           "figure_json", "force_time_traces", "hysteresis_traces", "make_figure", "plots_html"]
 
 MAX_POINTS = 300  # per curve on screen: enough to draw a loop, small enough to send at 20 Hz
 SIGNIFICANT = 5  # digits sent per number: far below what a plot can show, a third of repr()
-JAMMED, UNJAMMED = "#d62728", "#1f77b4"
+# One colour per run, everywhere: plots, the 3D (the springs are tinted with these) and tables.
+RUN_COLORS = {"jammed": "#1f5fbf", "unjammed": "#6b6b6b"}
+JAMMED, UNJAMMED = RUN_COLORS["jammed"], RUN_COLORS["unjammed"]
+PIN_DASHES = ("dash", "dot", "dashdot", "longdash")  # pins A-D: the run's colour, own dash
 LAYOUT: dict[str, Any] = {
     "margin": {"l": 55, "r": 10, "t": 36, "b": 42},
     "legend": {"orientation": "h", "y": -0.22, "x": 0.0, "font": {"size": 10}},
-    "template": "plotly_white",
     "font": {"size": 11},
     "uirevision": "keep",  # keep the user's zoom across updates
 }
+
+
+def _ink(dark: bool) -> str:
+    """The marker colour that stands out on the plot's background."""
+    return "#f8f9fa" if dark else "#111111"
 
 
 def _stride(n: int) -> int:
@@ -55,15 +62,21 @@ def _pick(a: np.ndarray, n_total: int) -> list[float]:
     return _short(a[pick_indices(n_total)])
 
 
-def _line(x, y, name, color, dash=None) -> dict[str, Any]:
-    return {"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
-            "line": {"color": color, "width": 2, **({"dash": dash} if dash else {})}}
+def _line(x, y, name, color, dash=None, width=2, opacity=1.0, group=None) -> dict[str, Any]:
+    d: dict[str, Any] = {"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
+                         "line": {"color": color, "width": width, **({"dash": dash} if dash
+                                                                      else {})}}
+    if opacity != 1.0:
+        d["opacity"] = opacity
+    if group is not None:
+        d["legendgroup"] = group
+    return d
 
 
-def _marker(x, y, name, color, symbol, size=10, show=True) -> dict[str, Any]:
+def _marker(x, y, name, color, symbol, size=10, show=True, edge="black") -> dict[str, Any]:
     return {"type": "scatter", "mode": "markers", "x": x, "y": y, "name": name,
             "showlegend": show, "marker": {"color": color, "symbol": symbol, "size": size,
-                                            "line": {"width": 1, "color": "black"}}}
+                                            "line": {"width": 2, "color": edge}}}
 
 
 def _break(r: SimulationResult) -> tuple[list[float], list[float]]:
@@ -73,32 +86,51 @@ def _break(r: SimulationResult) -> tuple[list[float], list[float]]:
     return [m.break_displacement_m * 1e3], [m.break_force_N * 1e3]
 
 
-def hysteresis_traces(cmp: Comparison, index: int) -> list[dict[str, Any]]:
-    """Force [mN] against displacement [mm], jammed and unjammed, break and current instant."""
+Pinned = tuple[str, Comparison]  # (the pin's name, its runs)
+
+
+def _runs(cmp: Comparison) -> tuple[tuple[SimulationResult, str], ...]:
+    return ((cmp.jammed, "jammed"), (cmp.unjammed, "unjammed"))
+
+
+def hysteresis_traces(cmp: Comparison, index: int, *, pins: tuple[Pinned, ...] = (),
+                      dark: bool = False) -> list[dict[str, Any]]:
+    """Force [mN] against displacement [mm]: jammed and unjammed, breaks, the current instant,
+    and each pin's curves in the run's colour with the pin's own dash."""
     out = []
-    for r, name, color in ((cmp.jammed, "jammed", JAMMED), (cmp.unjammed, "unjammed", UNJAMMED)):
+    for r, name in _runs(cmp):
         n = r.t.size
         out.append(_line(_pick(r.displacement * 1e3, n), _pick(r.force * 1e3, n),
-                         f"{name} ({r.wire_tension_N:g} N)", color))
+                         f"{name} ({r.wire_tension_N:g} N)", RUN_COLORS[name], group=name))
+    for k, (pin, pc) in enumerate(pins):
+        for r, name in _runs(pc):
+            n = r.t.size
+            out.append(_line(_pick(r.displacement * 1e3, n), _pick(r.force * 1e3, n),
+                             f"{pin}: {name} ({r.wire_tension_N:g} N)", RUN_COLORS[name],
+                             PIN_DASHES[k % len(PIN_DASHES)], width=1.5, opacity=0.8,
+                             group=f"pin {pin}"))
+    ink = _ink(dark)
     bx, by = _break(cmp.jammed)
-    out.append(_marker(bx, by, "break (jammed)", "white", "x-thin-open", 12))
+    out.append(_marker(bx, by, "break (first slip)", ink, "x-thin-open", 13, edge=ink))
     ux, uy = _break(cmp.unjammed)
-    out.append(_marker(ux, uy, "break (unjammed)", "white", "x-thin-open", 12, show=False))
-    for r, color in ((cmp.jammed, JAMMED), (cmp.unjammed, UNJAMMED)):
+    out.append(_marker(ux, uy, "break (unjammed)", ink, "x-thin-open", 13, show=False,
+                       edge=ink))
+    for r, name in _runs(cmp):
         out.append(_marker([float(r.displacement[index]) * 1e3], [float(r.force[index]) * 1e3],
-                           "now", color, "circle", 11, show=False))
+                           "now", RUN_COLORS[name], "circle", 11, show=False, edge=ink))
     return out
 
 
-def force_time_traces(cmp: Comparison, index: int) -> list[dict[str, Any]]:
+def force_time_traces(cmp: Comparison, index: int, *, dark: bool = False
+                      ) -> list[dict[str, Any]]:
     """Force [mN] against time [s], jammed and unjammed, with the current instant."""
     out = []
-    for r, name, color in ((cmp.jammed, "jammed", JAMMED), (cmp.unjammed, "unjammed", UNJAMMED)):
+    for r, name in _runs(cmp):
         n = r.t.size
-        out.append(_line(_pick(r.t, n), _pick(r.force * 1e3, n), name, color))
-    for r, color in ((cmp.jammed, JAMMED), (cmp.unjammed, UNJAMMED)):
-        out.append(_marker([float(r.t[index])], [float(r.force[index]) * 1e3], "now", color,
-                           "circle", 10, show=False))
+        out.append(_line(_pick(r.t, n), _pick(r.force * 1e3, n), name, RUN_COLORS[name]))
+    for r, name in _runs(cmp):
+        out.append(_marker([float(r.t[index])], [float(r.force[index]) * 1e3], "now",
+                           RUN_COLORS[name], "circle", 10, show=False, edge=_ink(dark)))
     return out
 
 
@@ -135,22 +167,31 @@ TITLES = {
 }
 
 
-def figure_dict(kind: str, traces: list[dict[str, Any]]) -> dict[str, Any]:
+def _theme(dark: bool) -> dict[str, Any]:
+    if not dark:
+        return {"template": "plotly_white"}
+    return {"template": "plotly_dark", "paper_bgcolor": "#1a1b1e", "plot_bgcolor": "#25262b"}
+
+
+def figure_dict(kind: str, traces: list[dict[str, Any]], *, dark: bool = False,
+                title: str | None = None) -> dict[str, Any]:
     """A plotly figure as a plain dict (what plotly.js takes)."""
-    title, xt, yt = TITLES[kind]
-    layout = {**LAYOUT, "title": {"text": title, "font": {"size": 13}},
+    default_title, xt, yt = TITLES[kind]
+    layout = {**LAYOUT, **_theme(dark),
+              "title": {"text": title or default_title, "font": {"size": 13}},
               "xaxis": {"title": {"text": xt}}, "yaxis": {"title": {"text": yt}}}
     return {"data": traces, "layout": layout}
 
 
-def figure_json(kind: str, traces: list[dict[str, Any]]) -> str:
+def figure_json(kind: str, traces: list[dict[str, Any]], *, dark: bool = False) -> str:
     """The figure as plotly JSON, without plotly.py's validation (the explorer's hot path)."""
-    return json.dumps(figure_dict(kind, traces), separators=(",", ":"), allow_nan=False)
+    return json.dumps(figure_dict(kind, traces, dark=dark), separators=(",", ":"),
+                      allow_nan=False)
 
 
-def make_figure(kind: str, traces: list[dict[str, Any]]) -> go.Figure:
+def make_figure(kind: str, traces: list[dict[str, Any]], *, dark: bool = False) -> go.Figure:
     """A validated ``go.Figure`` (for exports and for a first, empty plot)."""
-    return go.Figure(figure_dict(kind, traces))
+    return go.Figure(figure_dict(kind, traces, dark=dark))
 
 
 def plots_html(figures: dict[str, dict[str, Any]]) -> str:

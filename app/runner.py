@@ -77,6 +77,12 @@ class LatestWins(Generic[Req, Res]):
                     self._busy = False
                     self._cv.notify_all()
 
+    @property
+    def pending(self) -> bool:
+        """A newer request waits to be computed (so the busy indicator stays)."""
+        with self._cv:
+            return self._pending is not None
+
     def wait_idle(self, timeout: float = 10.0) -> bool:
         """Block until every submitted request is computed (or dropped); False on timeout."""
         with self._cv:

@@ -1,27 +1,133 @@
 """The 3D scene: jammed and unjammed assemblies side by side, built once, then only moved.
 
 Each assembly is a batched mesh of identical scales (one pose and colour per scale), the spring
-and module meshes (their vertices follow the deformation), the tension wire and a force arrow.
+(tinted in its run's colour, the same as in the plots) and module meshes (their vertices follow
+the deformation), the tension wire with its pull drawn below the base, and a force arrow.
 Every update happens inside ``atomic()`` so a frame never shows half of a pose.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import threading
+from collections import OrderedDict
 from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
 
-from scalejam_core.geometry import Geometry, Pose
+from scalejam_core import Design
+from scalejam_core.geometry import Geometry, MeshSettings, Pose, build_geometry
+from scalejam_core.geometry.pose import STATE_COLORS, STICK_HIGH, STICK_LOW
+from scalejam_core.results import ScaleState
 
-__all__ = ["SceneView"]
+from .plots import RUN_COLORS
 
-SPRING_COLOR = (150, 150, 160)
+__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "bounds",
+           "color_key_markdown", "frame_camera"]
+
+
+def _rgb(hex_color: str) -> tuple[int, int, int]:
+    h = hex_color.lstrip("#")
+    return int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16)
+
+
+SIDES = ("jammed", "unjammed")
+# The springs carry their run's colour, a shade darker than the plot line so the scales'
+# state colours stand out against them.
+SPRING_COLORS = {side: tuple(int(c * 0.8) for c in _rgb(RUN_COLORS[side])) for side in SIDES}
 MODULE_COLOR = (240, 190, 175)
-WIRE_COLOR = (30, 30, 30)
-ARROW_COLOR = (20, 160, 60)
+WIRE_COLOR = (20, 20, 20)
+ARROW_COLOR = (20, 150, 60)
 ARROW_M_PER_N = 0.02  # arrow length per newton of applied force [m/N] (display scale)
 ARROW_MAX = 0.05  # [m]
+PULL_M_PER_N = 0.002  # the wire's pull arrow below the base [m/N] (display scale)
+PULL_MAX = 0.03  # [m]
+# Coarser meshes for a software rasteriser (SwiftShader, llvmpipe): about a quarter of the
+# triangles, which is what the frame time there is proportional to.
+FAST_MESH = MeshSettings(angular_per_tooth=4, scale_slices=4, spring_per_turn=48,
+                         module_angular=24, module_slices=12)
+
+
+class GeometryCache:
+    """Meshes by what they depend on, shared by every session of a server (thread-safe).
+
+    Only a geometry parameter (the spring, the scales' shape, the load case) or the mesh
+    detail rebuilds them; anything else only moves them.
+    """
+
+    def __init__(self, size: int = 8) -> None:
+        self._size = size
+        self._lock = threading.Lock()
+        self._items: OrderedDict[tuple[Any, ...], Geometry] = OrderedDict()
+
+    @staticmethod
+    def key(design: Design, fast: bool) -> tuple[Any, ...]:
+        sc = design.scales
+        return (dataclasses.astuple(design.spring), sc.r_o, sc.r_i, sc.phi_sc, sc.alpha,
+                design.load.kind, fast)
+
+    def get(self, design: Design, *, fast: bool) -> Geometry:
+        key = self.key(design, fast)
+        with self._lock:
+            geom = self._items.get(key)
+            if geom is not None:
+                self._items.move_to_end(key)
+                return geom
+        geom = build_geometry(design, FAST_MESH if fast else MeshSettings())
+        with self._lock:
+            self._items[key] = geom
+            while len(self._items) > self._size:
+                self._items.popitem(last=False)
+        return geom
+
+
+def _hexa(c: np.ndarray | tuple[int, ...]) -> str:
+    r, g, b = (int(v) for v in c)
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
+def color_key_markdown() -> str:
+    """What the 3D colours mean (the scales' state; the springs' run)."""
+    def sw(c: Any) -> str:
+        return f"<span style='color:{_hexa(c)}'>&#9632;</span>"
+
+    return (
+        f"**Key.** Left: jammed ({sw(SPRING_COLORS['jammed'])} spring), right: unjammed "
+        f"({sw(SPRING_COLORS['unjammed'])} spring), as in the plots. Scales: "
+        f"{sw(STICK_LOW)} sticking, turning {sw(STICK_HIGH)} amber as a scale nears its "
+        f"break; {sw(STATE_COLORS[ScaleState.RIDE_UP])} riding up a flank (slipping); "
+        f"{sw(STATE_COLORS[ScaleState.SLIDE_DOWN])} sliding back; "
+        f"{sw(STATE_COLORS[ScaleState.FREE])} free (no wire tension). "
+        f"{sw(WIRE_COLOR)} the tension wire's pull below the base; "
+        f"{sw(ARROW_COLOR)} the applied force.")
+
+
+Bounds = tuple[float, float, float]  # (width, height, height of the middle) [m]
+
+
+def bounds(geom: Geometry, offset: float) -> Bounds:
+    """What the camera must show: both assemblies side by side, ``offset`` apart."""
+    d = geom.design
+    radius = 0.5 * d.spring.d_s + d.scales.r_o
+    width = offset + 2.0 * radius
+    height = d.spring.l_s0 + (radius if d.load.kind == "bending" else 0.0) + 0.02
+    return width, height, 0.5 * height - 0.005
+
+
+def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, float, float],
+                                                               tuple[float, float, float]]:
+    """A camera (position, look-at) that shows the bounds whole, with a margin.
+
+    ``aspect`` is the canvas' width over height, ``fov`` its vertical field of view [rad].
+    """
+    width, height, z_mid = b
+    half_v = 0.5 * fov
+    half_h = math.atan(math.tan(half_v) * min(max(aspect, 0.2), 5.0))
+    dist = 1.12 * max(0.5 * width / math.tan(half_h), 0.5 * height / math.tan(half_v))
+    # a little from above and in front, so both the coils and the scales' faces show
+    return ((0.0, -dist * 0.94, z_mid + dist * 0.34), (0.0, 0.0, z_mid))
 
 
 class SceneView:
@@ -30,21 +136,27 @@ class SceneView:
     def __init__(self, scene: Any, atomic: AbstractContextManager | Any, *, fast: bool) -> None:
         self._scene = scene
         self._atomic = atomic
-        self._fast = fast
         self._nodes: dict[str, Any] = {}
         self._geom: Geometry | None = None
         self.offset = 0.0
-        if fast:  # SwiftShader: an environment map and shadows cost ~10x per frame
-            scene.configure_environment_map(None)
-            scene.configure_default_lights(enabled=True, cast_shadow=False)
-        else:
-            scene.configure_environment_map("studio", environment_intensity=0.8)
-            scene.configure_default_lights(enabled=True, cast_shadow=True)
+        self.fast = fast
+        self.configure(fast=fast, dark=False)
         scene.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01, section_size=0.05,
                        plane="xy")
 
+    def configure(self, *, fast: bool, dark: bool) -> None:
+        """Lighting for the renderer: an environment map and shadows cost ~10x in software."""
+        self.fast = fast
+        sc = self._scene
+        if fast:
+            sc.configure_environment_map(None)
+            sc.configure_default_lights(enabled=True, cast_shadow=False)
+        else:
+            sc.configure_environment_map("studio", environment_intensity=0.55 if dark else 0.8)
+            sc.configure_default_lights(enabled=True, cast_shadow=True)
+
     def _mesh_kw(self) -> dict[str, Any]:
-        return {"cast_shadow": not self._fast, "receive_shadow": not self._fast}
+        return {"cast_shadow": not self.fast, "receive_shadow": not self.fast}
 
     def build(self, geom: Geometry, labels: tuple[str, str]) -> None:
         """(Re)create every node for a new geometry."""
@@ -56,7 +168,7 @@ class SceneView:
         self.offset = 1.4 * geom.design.spring.d_s
         sc = self._scene
         kw = self._mesh_kw()
-        for side, sign, label in (("jammed", -1.0, labels[0]), ("unjammed", 1.0, labels[1])):
+        for side, sign, label in zip(SIDES, (-1.0, 1.0), labels, strict=True):
             root = f"/{side}"
             self._nodes[f"{side}/root"] = sc.add_frame(
                 root, position=(sign * self.offset / 2, 0.0, 0.0), show_axes=False)
@@ -68,7 +180,7 @@ class SceneView:
                 lod="off", **kw)
             self._nodes[f"{side}/spring"] = sc.add_mesh_simple(
                 f"{root}/spring", geom.spring.rest_vertices.astype(np.float32),
-                geom.spring.faces.astype(np.uint32), color=SPRING_COLOR, **kw)
+                geom.spring.faces.astype(np.uint32), color=SPRING_COLORS[side], **kw)
             if geom.module is not None:
                 self._nodes[f"{side}/module"] = sc.add_mesh_simple(
                     f"{root}/module", geom.module.rest_vertices.astype(np.float32),
@@ -76,7 +188,10 @@ class SceneView:
                     side="double", **kw)
             self._nodes[f"{side}/wire"] = sc.add_line_segments(
                 f"{root}/wire", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
-                thickness=2.0)
+                thickness=3.0, thickness_units="screen")
+            self._nodes[f"{side}/pull"] = sc.add_arrows(
+                f"{root}/pull", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
+                shaft_radius=0.0005, head_radius=0.0015, head_length=0.003)
             self._nodes[f"{side}/arrow"] = sc.add_arrows(
                 f"{root}/arrow", np.zeros((1, 2, 3), np.float32), colors=ARROW_COLOR,
                 shaft_radius=0.0008, head_radius=0.002, head_length=0.004)
@@ -85,17 +200,17 @@ class SceneView:
                                                         position=(0.0, 0.0, top))
 
     def set_labels(self, labels: tuple[str, str]) -> None:
-        for side, text in zip(("jammed", "unjammed"), labels, strict=True):
+        for side, text in zip(SIDES, labels, strict=True):
             node = self._nodes.get(f"{side}/label")
             if node is not None and node.text != text:
                 node.text = text
 
-    def show(self, jammed: Pose, unjammed: Pose) -> None:
-        """Move both assemblies to a pair of poses."""
+    def show(self, jammed: Pose, unjammed: Pose, tensions: tuple[float, float]) -> None:
+        """Move both assemblies to a pair of poses (``tensions`` [N]: the wires' pulls)."""
         if self._geom is None:
             return
         with self._atomic():
-            for side, pose in (("jammed", jammed), ("unjammed", unjammed)):
+            for side, pose, f_t in zip(SIDES, (jammed, unjammed), tensions, strict=True):
                 sc = self._nodes[f"{side}/scales"]
                 sc.batched_positions = pose.scale_positions.astype(np.float32)
                 sc.batched_wxyzs = pose.scale_wxyzs.astype(np.float32)
@@ -104,8 +219,18 @@ class SceneView:
                 if pose.module_vertices is not None and f"{side}/module" in self._nodes:
                     self._nodes[f"{side}/module"].vertices = pose.module_vertices.astype(
                         np.float32)
+                # The wire runs inside the scales' bores, where nothing can show it; draw its
+                # free length from the first scale down below the base, where it is pulled.
                 w = pose.wire_points.astype(np.float32)
-                self._nodes[f"{side}/wire"].points = np.stack([w[:-1], w[1:]], axis=1)
+                start = w[0]
+                below = np.array([start[0], start[1], -0.004], np.float32)
+                self._nodes[f"{side}/wire"].points = np.stack(
+                    [np.stack([start, below]), *np.stack([w[:-1], w[1:]], axis=1)])
+                pull = min(PULL_MAX, PULL_M_PER_N * max(f_t, 0.0))
+                self._nodes[f"{side}/pull"].points = np.array(
+                    [[below, below - np.array([0.0, 0.0, max(pull, 1e-4)], np.float32)]],
+                    dtype=np.float32)
+                self._nodes[f"{side}/pull"].visible = f_t > 0.0
                 length = min(ARROW_MAX, ARROW_M_PER_N * pose.force_N)
                 tip = pose.force_origin + pose.force_direction * max(length, 1e-4)
                 self._nodes[f"{side}/arrow"].points = np.array(

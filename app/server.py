@@ -16,6 +16,8 @@ from urllib.parse import quote
 import viser
 
 from .hardening import AccessPolicy, GuiGuard, access_policy, guard_gui
+from .page import SharedPage, TabPage
+from .scene import GeometryCache
 from .session import Session
 
 __all__ = ["Explorer"]
@@ -59,7 +61,7 @@ class Explorer:
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, preset: str = "tension",
                  shared: bool = False, fast_render: bool = False, verbose: bool = False,
                  token: str | None = None, allowed_origins: tuple[str, ...] = (),
-                 allow_share: bool = False) -> None:
+                 allow_share: bool = False, max_samples: int = 200_000) -> None:
         if token is not None and not token:
             raise ValueError("token = '' is empty; give a token or None")
         self.token = token
@@ -78,19 +80,23 @@ class Explorer:
         if not allow_share:
             self.server.request_share_url = self._refuse_share  # type: ignore[method-assign]
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
-                                        dark_mode=False)
+                                        dark_mode=False, show_logo=False)
         self.server.initial_camera.position = (0.0, -0.11, 0.055)
         self.server.initial_camera.look_at = (0.0, 0.0, 0.012)
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
         self.host = host
         self.shared = shared
         self._preset, self._fast = preset, fast_render
+        self.max_samples = max_samples
+        self.geometry = GeometryCache()  # one mesh cache for every session of this server
         self.shared_session: Session | None = None
         if shared:
             self.shared_session = Session(
                 self.server.gui, self.server.scene, self.server.atomic,
-                notify=self._notify_all, download=self._download, preset=preset,
-                fast_render=fast_render)
+                SharedPage(self.server), flush=self.server.flush, preset=preset,
+                fast_render=fast_render,
+                max_samples=max_samples, geometry=self.geometry, shared=True)
+            self.guard.free.update(self.shared_session.controls.slider_uuids())
         else:
             self.server.on_client_connect(self._connect)
             self.server.on_client_disconnect(self._disconnect)
@@ -115,11 +121,10 @@ class Explorer:
     def _connect(self, client: viser.ClientHandle) -> None:
         guard_gui(client.gui, self.guard)
         session = Session(
-            client.gui, client.scene, client.atomic,
-            notify=lambda t, b, c=None: client.add_notification(t, b, color="red",
-                                                                 auto_close_seconds=8.0),
-            download=lambda name, data, c=None: client.send_file_download(name, data),
-            preset=self._preset, fast_render=self._fast)
+            client.gui, client.scene, client.atomic, TabPage(client), flush=client.flush,
+            preset=self._preset,
+            fast_render=self._fast, max_samples=self.max_samples, geometry=self.geometry)
+        self.guard.free.update(session.controls.slider_uuids())
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
@@ -134,19 +139,9 @@ class Explorer:
             if session is None:
                 self._gone.add(client.client_id)
         if session is not None:
+            self.guard.free.difference_update(session.controls.slider_uuids())
             session.close()
             _release_freed_memory()
-
-    def _notify_all(self, title: str, body: str, client: Any = None) -> None:
-        targets = [client] if client is not None else list(self.server.get_clients().values())
-        for c in targets:
-            c.add_notification(title, body, color="red", auto_close_seconds=8.0)
-
-    def _download(self, name: str, data: bytes, client: Any = None) -> None:
-        if client is not None:
-            client.send_file_download(name, data)
-        else:
-            self.server.send_file_download(name, data)
 
     def stop(self) -> None:
         with self._lock:

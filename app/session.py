@@ -1,68 +1,70 @@
-"""One explorer session: its controls, its state, one model runner, its plots and scene.
+"""One explorer session: a tab's scenario, its history and pins, one model runner, publishing.
 
-A session binds to a viser GUI and scene API: a browser tab's own (``client.gui``/``.scene``)
-by default, or the server's (every viewer shares one state) in presenter mode. Every control
-change builds a new validated state and submits it to the session's runner; the latest request
-wins and a failure shows a notification while the last good result stays on screen.
+A session draws on a :class:`~app.page.Page` (a tab, or every tab in presenter mode) through a
+viser GUI and scene API. Every change builds a new validated :class:`Scenario` and submits it
+to the session's runner; the latest request wins, a failure shows a notification, and the last
+good result stays on screen. The controls are built by :mod:`app.controls`, the animation runs
+in :mod:`app.animation`, plots and scene are pure builders (:mod:`app.plots`, :mod:`app.scene`).
 """
 
 from __future__ import annotations
 
-import functools
+import dataclasses
 import math
 import threading
 import time
-import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from scalejam_core import Comparison
+from scalejam_core import Comparison, Design, derive
 from scalejam_core.fileio import comparison_csv
-from scalejam_core.geometry import Geometry, MeshSettings, build_geometry, pose_from_result
+from scalejam_core.geometry import Geometry, pose_from_result
 from scalejam_core.geometry.export import export_bytes
-from scalejam_core.options import READINGS, ModelOptions
-from scalejam_core.paramfile import MAX_PARAMETER_FILE_BYTES
+from scalejam_core.options import PHYSICS_CORRECTED, options_for_reading
+from scalejam_core.paramfile import MAX_PARAMETER_FILE_BYTES, MAX_PINS, Pin
 from scalejam_core.paramfile import dumps as dump_parameter_file
 from scalejam_core.paramfile import loads as load_parameter_file
-from scalejam_core.presets import PRESET_NAMES
 from scalejam_core.protocols import MAX_SAMPLES
-from scalejam_core.scenario import Scenario
+from scalejam_core.results import metric_rows
+from scalejam_core.scenario import Scenario, parse_number, quantity
 
 from . import plots
+from .animation import Animator
+from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
+from .links import History, link_for
+from .page import Hello, Page
 from .runner import LatestWins
-from .scene import SceneView
-from .state import CONTROL_GROUPS, geometry_key, quantity, value, with_value
+from .scene import GeometryCache, SceneView, bounds, color_key_markdown
 
-__all__ = ["Computed", "Session"]
+__all__ = ["Computed", "Request", "Session", "compare_markdown", "compute", "metrics_markdown",
+           "spring_softening"]
 
-Notify = Callable[[str, str, Any], None]  # (title, body, client or None)
-Download = Callable[[str, bytes, Any], None]  # (filename, content, client or None)
-DEFAULT_PRESET_OF_CASE = {"tension": "tension", "bending": "bending-straight"}
-ANIMATION_HZ = 30.0
-CYCLE_SECONDS_AT_1X = 8.0  # one protocol cycle plays in this many seconds at speed 1
 MARKER_PERIOD = 0.25  # [s] between plot-marker refreshes while playing
+SCENE_PERIOD_FAST = 0.3  # [s] between pose updates on the software path (about its frame time)
+HELLO_FIRST_WAIT = 2.0  # [s] the first result waits this long for the tab's link
+PIN_NAMES = ("A", "B", "C", "D")
+STORAGE_PINS = "scalejam.pins."  # + the tab's id: pins survive a reload of that tab
+NO_PINS = ("*No pins yet. \"Pin as A\" keeps the current design; change something and its "
+           "curves, metrics and ratio to A show here.*")
 
 
-_GEOMETRY_CACHE: dict[tuple[Any, ...], Geometry] = {}
-_GEOMETRY_CACHE_SIZE = 8
-_GEOMETRY_LOCK = threading.Lock()
+def spring_softening(design: Design) -> float:
+    """How many times softer the bare spring is physics-corrected than as published."""
+    published = derive(dataclasses.replace(design, options=options_for_reading("as-published")))
+    corrected = derive(dataclasses.replace(design, options=PHYSICS_CORRECTED))
+    return published.k_spring / corrected.k_spring
 
 
-def _geometry(state: Scenario) -> Geometry:
-    """The meshes for a state, rebuilt only when a geometry parameter changed."""
-    key = geometry_key(state)
-    with _GEOMETRY_LOCK:
-        geom = _GEOMETRY_CACHE.get(key)
-    if geom is None:
-        geom = build_geometry(state.design, MeshSettings())
-        with _GEOMETRY_LOCK:
-            if len(_GEOMETRY_CACHE) >= _GEOMETRY_CACHE_SIZE:
-                _GEOMETRY_CACHE.pop(next(iter(_GEOMETRY_CACHE)))
-            _GEOMETRY_CACHE[key] = geom
-    return geom
+@dataclass(frozen=True, eq=False)
+class Request:
+    """What one computation needs: the scenario, the pins, and the mesh detail."""
+
+    scenario: Scenario
+    pins: tuple[Pin, ...] = ()
+    fast_mesh: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,10 +75,14 @@ class Computed:
     comparison: Comparison
     antagonism: plots.Antagonism | None
     geometry: Geometry
+    pins: tuple[tuple[str, Comparison], ...] = ()
 
 
-def compute(state: Scenario, max_samples: int = MAX_SAMPLES) -> Computed:
-    """Run the model for a state (pure; raises ValueError for a state the model refuses)."""
+def compute(request: Request, *, max_samples: int = MAX_SAMPLES,
+            geometry: GeometryCache | None = None,
+            pin_cache: dict[str, Comparison] | None = None) -> Computed:
+    """Run the model for a request (pure, apart from the caches; ValueError if refused)."""
+    state = request.scenario
     d = state.design
     cmp = state.run(max_samples=max_samples)
     ant = None
@@ -87,39 +93,116 @@ def compute(state: Scenario, max_samples: int = MAX_SAMPLES) -> Computed:
     for r in (cmp.jammed, cmp.unjammed):  # the core never returns NaN; never send one anyway
         if not (np.isfinite(r.force).all() and np.isfinite(r.displacement).all()):
             raise ValueError("the model returned a non-finite force; result not shown")
-    return Computed(state, cmp, ant, _geometry(state))
+    pins = []
+    for pin in request.pins:
+        key = pin.scenario.digest()
+        hit = pin_cache.get(key) if pin_cache is not None else None
+        if hit is None:
+            hit = pin.scenario.run(max_samples=max_samples)
+            if pin_cache is not None:
+                pin_cache[key] = hit
+        pins.append((pin.name, hit))
+    cache = geometry if geometry is not None else GeometryCache()
+    return Computed(state, cmp, ant, cache.get(d, fast=request.fast_mesh), tuple(pins))
+
+
+def _num(v: float | bool | None, unit: str, spec: str = ".3g") -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if v == 0:
+        return f"0 {unit}".rstrip()
+    return f"{format(v, spec)} {unit}".rstrip()
+
+
+def _force(v: float | None) -> str:
+    if v is None:
+        return "—"
+    return _num(v * 1e3, "mN") if abs(v) < 1.0 else _num(v, "N")
+
+
+def _ratio(v: float | None) -> str:
+    return "—" if v is None else f"{v:.3g}×"
+
+
+_SHOWN = ("peak_force_N", "break_force_N", "break_displacement_m", "elastic_stiffness_N_per_m",
+          "plastic_stiffness_N_per_m", "secant_stiffness_N_per_m", "loop_energy_J")
 
 
 def metrics_markdown(c: Computed) -> str:
-    j, u, r = c.comparison.jammed.metrics, c.comparison.unjammed.metrics, c.comparison.ratios
-
-    def f(v: float | None, scale: float, unit: str, spec: str = ".3g") -> str:
-        return "-" if v is None else f"{format(v * scale, spec)} {unit}"
-
-    def force(v: float | None) -> str:
-        if v is None:
-            return "-"
-        return f(v, 1e3, "mN") if abs(v) < 1.0 else f(v, 1.0, "N")
-
-    def ratio(v: float | None) -> str:
-        return "-" if v is None else f"{v:.3g}x"
-
-    rows = [
-        ("peak force", force(j.peak_force_N), force(u.peak_force_N), ratio(r.peak_force)),
-        ("break force", force(j.break_force_N), force(u.break_force_N), ""),
-        ("break displacement", f(j.break_displacement_m, 1e3, "mm"),
-         f(u.break_displacement_m, 1e3, "mm"), ""),
-        ("elastic stiffness", f(j.elastic_stiffness_N_per_m, 1, "N/m"),
-         f(u.elastic_stiffness_N_per_m, 1, "N/m"), ratio(r.elastic_stiffness)),
-        ("plastic stiffness", f(j.plastic_stiffness_N_per_m, 1, "N/m"),
-         f(u.plastic_stiffness_N_per_m, 1, "N/m"), ratio(r.plastic_stiffness)),
-        ("loop energy", f(j.loop_energy_J, 1e3, "mJ"), f(u.loop_energy_J, 1e3, "mJ"), ""),
-    ]
-    lines = ["| | jammed | unjammed | ratio |", "|---|---|---|---|"]
-    lines += [f"| {a} | {b} | {c_} | {d} |" for a, b, c_, d in rows]
+    """The metrics table: jammed, unjammed and their ratio, with why a value is missing."""
+    cmp = c.comparison
+    j = cmp.jammed.metrics
+    rows = ["| | jammed | unjammed | ratio |", "|---|---|---|---|"]
+    for r in metric_rows(cmp):
+        if r.key not in _SHOWN:
+            continue
+        if r.key.endswith("_N"):
+            jv = _force(None if r.jammed is None else r.jammed / r.scale)
+            uv = _force(None if r.unjammed is None else r.unjammed / r.scale)
+        else:
+            jv, uv = _num(r.jammed, r.unit), _num(r.unjammed, r.unit)
+        rows.append(f"| {r.label} | {jv} | {uv} | {_ratio(r.ratio) if r.ratio_key else ''} |")
+    notes = []
     if j.self_locking:
-        lines.append("\n**Self-locking faces** (tan alpha <= mu_s): the scales never slip.")
-    return "\n".join(lines)
+        notes.append("**Self-locking faces** (tan alpha <= mu_s): the scales never slip, so "
+                     "there is no break and no plastic branch.")
+    elif j.break_force_N is None:
+        notes.append("No break in the jammed run: the scales stay stuck over the whole stroke "
+                     "(the plateau is above the peak force).")
+    if cmp.unjammed.metrics.wire_tension_N <= 0.0:
+        notes.append("— : the unjammed run has no wire tension, so its scales carry nothing and "
+                     "never break; its plastic ratio is over its whole loading branch.")
+    res = cmp.resolution
+    steps = f"{res.steps_per_cycle:,} steps per cycle"
+    if res.auto:
+        steps += (" (chosen automatically: metrics settled)" if res.converged
+                  else " (automatic steps did **not** settle; see the warning)")
+    notes.append(steps + ".")
+    notes += [f"**Warning:** {w}" for w in cmp.warnings]
+    return "\n".join(rows) + "\n\n" + "\n\n".join(notes)
+
+
+_COMPARE_ROWS = (
+    ("jammed", "peak_force_N", "jammed peak force"),
+    ("jammed", "break_force_N", "jammed break force"),
+    ("jammed", "elastic_stiffness_N_per_m", "jammed elastic stiffness"),
+    ("jammed", "plastic_stiffness_N_per_m", "jammed plastic stiffness"),
+    ("jammed", "loop_energy_J", "jammed loop energy"),
+    ("unjammed", "peak_force_N", "unjammed peak force"),
+    ("unjammed", "elastic_stiffness_N_per_m", "unjammed stiffness"),
+    ("ratio", "peak_force", "peak force ratio"),
+    ("ratio", "elastic_stiffness", "elastic stiffness ratio"),
+)
+
+
+def compare_markdown(c: Computed) -> str:
+    """Current against each pin: one column per pin, and current / A."""
+    if not c.pins:
+        return NO_PINS
+    runs = [("current", c.comparison), *c.pins]
+    head = "| | " + " | ".join(n for n, _ in runs) + f" | current/{c.pins[0][0]} |"
+    rows = [head, "|---" * (len(runs) + 2) + "|"]
+    for side, key, label in _COMPARE_ROWS:
+        vals = []
+        for _, cmp in runs:
+            if side == "ratio":
+                vals.append(getattr(cmp.ratios, key))
+            else:
+                vals.append(getattr(getattr(cmp, side).metrics, key))
+        if side == "ratio":
+            cells = [_ratio(v) for v in vals]
+        elif key.endswith("_N"):
+            cells = [_force(v) for v in vals]
+        elif key == "loop_energy_J":
+            cells = [_num(None if v is None else v * 1e3, "mJ") for v in vals]
+        else:
+            cells = [_num(v, "N/m") for v in vals]
+        a, cur = vals[1], vals[0]
+        rel = "—" if a in (None, 0) or cur is None else f"{cur / a:.3g}×"
+        rows.append(f"| {label} | " + " | ".join(cells) + f" | {rel} |")
+    return "\n".join(rows)
 
 
 def _labels(state: Scenario) -> tuple[str, str]:
@@ -128,354 +211,632 @@ def _labels(state: Scenario) -> tuple[str, str]:
 
 
 class Session:
-    """Controls, state, runner, plots and scene of one explorer view."""
+    """Scenario, history, pins, runner, plots and scene of one explorer view."""
 
-    def __init__(self, gui: Any, scene: Any, atomic: Callable[[], Any], *,
-                 notify: Notify, download: Download, preset: str = "tension",
-                 fast_render: bool = False, max_samples: int = MAX_SAMPLES) -> None:
+    def __init__(self, gui: Any, scene: Any, atomic: Callable[[], Any], page: Page, *,
+                 flush: Callable[[], None] | None = None,
+                 preset: str = "tension", fast_render: bool = False,
+                 max_samples: int = 200_000, geometry: GeometryCache | None = None,
+                 shared: bool = False) -> None:
         self._gui = gui
-        self._notify = notify
-        self._download = download
-        self._local = threading.local()
-        self._view_lock = threading.RLock()
-        # viser runs callbacks concurrently: each change is a read-modify-write of the state
-        self._state_lock = threading.RLock()
-        self._closed = threading.Event()
-        self._play = threading.Event()  # set while playing: the animator sleeps otherwise
+        self.page = page
+        self._atomic = atomic
+        self._flush = flush or (lambda: None)
+        self._scene_lock = threading.Lock()
+        self._scene_next = 0.0
+        self._scene_deferred = False
         self.max_samples = max_samples
+        self._geometry = geometry if geometry is not None else GeometryCache()
+        self._pin_cache: dict[str, Comparison] = {}
+        self._view_lock = threading.RLock()
+        self._state_lock = threading.RLock()  # viser runs callbacks concurrently
+        self._export_lock = threading.Lock()  # one export in flight per session
+        self._closed = threading.Event()
+        self._forced_fast = fast_render
+        self.fast = fast_render  # the software-renderer path: no env map, shadows, coarse mesh
+        self.dark = False
+        self.shared = shared
         self.state = Scenario.from_preset(preset)
+        self.history = History(self.state)
+        self.pins: list[Pin] = []
+        self.tab = ""
+        self.origin = ""
         self.latest: Computed | None = None
         self.index = 0
-        self.playing = False
-        self.speed = 1.0
         self._geom_shown: Geometry | None = None
         self._last_marker = 0.0
-        self._atomic = atomic
         self.view = SceneView(scene, atomic, fast=fast_render)
         self.handles: dict[str, Any] = {}
-        self._build_gui()
+        self._build()
         self.figures: dict[str, dict[str, Any]] = {k: plots.figure_dict(k, [])
                                                    for k in plots.TITLES}
-        self.runner = LatestWins(functools.partial(compute, max_samples=max_samples),
-                                 self._publish, self._failed)
-        self.runner.submit(self.state)
-        self._animator = threading.Thread(target=self._animate, name="scalejam-animate",
-                                          daemon=True)
-        self._animator.start()
+        self.runner: LatestWins[Request, Computed] = LatestWins(
+            self._compute, self._publish, self._failed)
+        self.animator = Animator(self._advance, self._samples)
+        self._started = threading.Event()
+        threading.Thread(target=self._start, name="scalejam-hello", daemon=True).start()
 
-    # --- controls ----------------------------------------------------------------------------
-    def _build_gui(self) -> None:
-        g = self._gui
-        h = self.handles
-        with g.add_folder("Case"):
-            h["load_case"] = g.add_dropdown("load case", ("tension", "bending"),
-                                            initial_value=self.state.design.load.kind)
-            h["preset"] = g.add_dropdown("preset", PRESET_NAMES, initial_value=self.state.preset)
-            h["reading"] = g.add_dropdown("reading", READINGS, initial_value=self.state.reading)
-            h["reset"] = g.add_button("Reset to preset")
-        h["load_case"].on_update(lambda e: self._set_case(e.target.value, e.client))
-        h["preset"].on_update(lambda e: self._set_preset(e.target.value, self.state.reading,
-                                                          e.client))
-        h["reading"].on_update(lambda e: self._set_preset(self.state.preset, e.target.value,
-                                                           e.client))
-        h["reset"].on_click(lambda e: self._set_preset(self.state.preset, self.state.reading,
-                                                        e.client))
-        for group, names in CONTROL_GROUPS.items():
-            with g.add_folder(group, expand_by_default=group in ("Actuation", "Protocol")):
-                if group == "Actuation":
-                    g.add_markdown("*Chamber pressure is an illustrative extension, not in the "
-                                   "paper (the a_k / c_int split is arbitrary until measured).*")
-                for name in names:
-                    h[name] = self._control(name)
-                if group == "Geometry":
-                    straight = math.isinf(value(self.state, "r_0"))
-                    h["straight"] = g.add_checkbox("straight module (r_0 = inf)",
-                                                   initial_value=straight)
-                    h["straight"].on_update(lambda e: self._set_straight(e.target.value,
-                                                                         e.client))
-        with g.add_folder("Model options", expand_by_default=False):
-            for name, enum in ModelOptions.names().items():
-                cur = getattr(self.state.design.options, name).value
-                h[f"opt:{name}"] = g.add_dropdown(name, tuple(m.value for m in enum),
-                                                  initial_value=cur)
-                h[f"opt:{name}"].on_update(functools.partial(self._on_option, name))
-        with g.add_folder("Animation"):
+    # --- layout ------------------------------------------------------------------------------
+    def _build(self) -> None:
+        g, h = self._gui, self.handles
+        try:
+            g.main_panel.dock_left()
+            g.main_panel.set_width(340)
+        except AttributeError:  # a GUI API without panels (tests' stand-ins)
+            pass
+        h["busy"] = g.add_progress_bar(100.0, animated=True, visible=True)
+        with g.add_folder("Edit", expand_by_default=True):
+            h["undo"] = g.add_button("Undo", disabled=True,
+                                     hint="Back one change (Ctrl+Z outside a text box).")
+            h["redo"] = g.add_button("Redo", disabled=True,
+                                     hint="Forward one change (Ctrl+Shift+Z).")
+        h["undo"].on_click(lambda e: self.undo(e.client))
+        h["redo"].on_click(lambda e: self.redo(e.client))
+        self.controls = Controls(g, self, self.state)
+        h.update(self.controls.handles)
+        with g.add_folder("Compare (pins)", expand_by_default=False):
+            h["pin"] = g.add_button("Pin as A", hint="Keep the current design as a pin: its "
+                                    "curves overlay the plots and its metrics get a column.")
+            h["pin_pick"] = g.add_dropdown("pin", ("(none)",), initial_value="(none)",
+                                           hint="The pin to rename, unpin or show in 3D.")
+            h["pin_name"] = g.add_text("pin name", initial_value="", hint="Rename the pin "
+                                       f"(at most {40} characters; Enter to apply).")
+            h["unpin"] = g.add_button("Unpin", disabled=True)
+            h["pin_3d"] = g.add_checkbox("show the pin in 3D (behind)", initial_value=False)
+        h["pin"].on_click(lambda e: self.pin(e.client))
+        h["unpin"].on_click(lambda e: self.unpin(h["pin_pick"].value, e.client))
+        h["pin_name"].on_update(lambda e: self.rename_pin(h["pin_pick"].value,
+                                                          e.target.value, e.client))
+        h["pin_pick"].on_update(lambda e: self._sync_pins())
+        h["pin_3d"].on_update(lambda e: self._show_instant())
+        with g.add_folder("Share", expand_by_default=False):
+            h["link"] = g.add_text("link to this state", initial_value="", disabled=True,
+                                   hint="The page's address carries the scenario: open it in "
+                                        "another tab or send it. It never holds the token.")
+            h["copy"] = g.add_button("Copy link")
+        h["copy"].on_click(lambda e: self._copy_link(e.client))
+        with g.add_folder("View", expand_by_default=False):
             h["play"] = g.add_button("Play")
-            h["speed"] = g.add_slider("speed [x]", min=0.25, max=4.0, step=0.25,
+            h["speed"] = g.add_slider("playback speed [x]", min=0.25, max=4.0, step=0.25,
                                       initial_value=1.0)
             h["time"] = g.add_slider("time step", min=0, max=self.state.protocol.n_samples - 1,
-                                     step=1, initial_value=0)
+                                     step=1, initial_value=0, hint="The instant the 3D shows.")
+            h["dark"] = g.add_checkbox("dark theme", initial_value=False,
+                                       hint="Dark panel, plots and scene.")
+            h["quality"] = g.add_checkbox(
+                "high-quality rendering", initial_value=not self.fast,
+                hint="Environment map and shadows. Off by default in a software renderer "
+                     "(no GPU), where they make every frame about ten times slower.")
+            h["key"] = g.add_markdown(color_key_markdown())
         h["play"].on_click(lambda _: self._toggle_play())
-        h["speed"].on_update(lambda e: setattr(self, "speed", float(e.target.value)))
+        h["speed"].on_update(lambda e: setattr(self.animator, "speed", float(e.target.value)))
         h["time"].on_update(lambda e: self._scrub(e.target.value))
-        h["metrics"] = g.add_markdown("computing...")
-        h["plot:hysteresis"] = g.add_plotly(plots.make_figure("hysteresis", []), aspect=1.3)
-        h["plot:time"] = g.add_plotly(plots.make_figure("time", []), aspect=1.6)
-        h["plot:antagonistic"] = g.add_plotly(plots.make_figure("antagonistic", []), aspect=1.3,
-                                              visible=False)
+        h["dark"].on_update(lambda e: self.set_theme(dark=bool(e.target.value)))
+        h["quality"].on_update(lambda e: self.set_render(fast=not e.target.value))
         with g.add_folder("Export", expand_by_default=False):
             for key, label in (("csv", "Download curves (CSV)"),
-                               ("json", "Download parameters (JSON)"),
+                               ("json", "Download parameters and pins (JSON)"),
                                ("html", "Download plots (HTML, offline)"),
                                ("stl", "Download one scale (STL, mm)")):
                 h[f"export:{key}"] = g.add_button(label)
-                h[f"export:{key}"].on_click(functools.partial(self._export, key))
-            h["upload"] = g.add_upload_button("Load parameters (JSON)")
+                h[f"export:{key}"].on_click(lambda e, k=key: self.export(k, e.client))
+            h["upload"] = g.add_upload_button(
+                "Load parameters (JSON)", hint="A file saved by 'Download parameters' or "
+                "`scalejam simulate --save-params`; its pins come with it.")
             h["upload"].on_upload(self._on_upload)
-        self._sync_enabled()
+        self._build_results()
 
-    def _control(self, name: str) -> Any:
-        q = quantity(name)
-        unit = f" [{q.display_unit}]" if q.display_unit else ""
-        label = f"{q.symbol}{unit}"
-        v = value(self.state, name)
-        lo, hi = q.ui
-        init = min(max(v if math.isfinite(v) else hi, lo), hi)
-        if name == "v_0":
-            handle = self._gui.add_number(label, initial_value=init, min=lo, max=hi,
-                                          step=q.step, hint=q.description)
-        else:
-            step = q.step if name != "steps_per_cycle" else 100
-            handle = self._gui.add_slider(label, min=lo, max=hi, step=step, initial_value=init,
-                                          hint=q.description)
-        handle.on_update(functools.partial(self._on_value, name))
-        return handle
+    def _build_results(self) -> None:
+        g, h = self._gui, self.handles
+        panel = g.add_panel() if hasattr(g, "add_panel") else None
+        if panel is not None:  # placed before it has content: moving it later remounts plots
+            panel.dock_right()
+            panel.set_width(430)
+        tabs = panel if panel is not None else g.add_tab_group()
+        with tabs.add_tab("Hysteresis"):
+            h["plot:hysteresis"] = g.add_plotly(plots.make_figure("hysteresis", []),
+                                                aspect=0.85)
+            h["metrics"] = g.add_markdown("*computing...*")
+        with tabs.add_tab("Force vs time"):
+            h["plot:time"] = g.add_plotly(plots.make_figure("time", []), aspect=0.75)
+        with tabs.add_tab("Compare"):
+            h["compare"] = g.add_markdown(NO_PINS)
+        with tabs.add_tab("Antagonistic"):
+            h["ant_note"] = g.add_markdown("")
+            h["plot:antagonistic"] = g.add_plotly(plots.make_figure("antagonistic", []),
+                                                  aspect=0.85, visible=False)
+        self.results_panel = panel
 
-    def _sync_enabled(self) -> None:
-        tension = self.state.design.load.kind == "tension"
-        straight = math.isinf(self.state.design.module.r_0)
-        self.handles["pressure"].disabled = tension
-        self.handles["r_0"].disabled = tension or straight
-        self.handles["straight"].disabled = tension
+    # --- startup: the tab's link, renderer and pins ------------------------------------------
+    def _start(self) -> None:
+        got: list[Hello] = []
+        done = threading.Event()
 
-    def _sync_controls(self) -> None:
-        """Show the current state in every control, without triggering recomputation."""
-        self._local.syncing = True
-        try:
-            h = self.handles
-            for names in CONTROL_GROUPS.values():
-                for name in names:
-                    v = value(self.state, name)
-                    if math.isfinite(v):
-                        h[name].min = min(h[name].min, v)
-                        h[name].max = max(h[name].max, v)
-                        h[name].value = v
-            h["straight"].value = math.isinf(self.state.design.module.r_0)
-            h["preset"].value = self.state.preset
-            h["reading"].value = self.state.reading
-            h["load_case"].value = self.state.design.load.kind
-            for name in ModelOptions.names():
-                h[f"opt:{name}"].value = getattr(self.state.design.options, name).value
-            self._sync_enabled()
-        finally:
-            self._local.syncing = False
+        def ask() -> None:
+            try:
+                got.append(self.page.hello())
+            finally:
+                done.set()
 
-    # --- changes -----------------------------------------------------------------------------
-    def _syncing(self) -> bool:
-        return getattr(self._local, "syncing", False)
-
-    def _propose(self, make: Callable[[], Scenario], client: Any,
-                 revert: Callable[[], None] | None = None) -> None:
-        if self._syncing():
+        threading.Thread(target=ask, name="scalejam-hello-wait", daemon=True).start()
+        if done.wait(HELLO_FIRST_WAIT):
+            self._greet(got[0] if got else Hello())
             return
+        self._submit()  # the tab is slow to answer: show the preset meanwhile
+        if done.wait(60.0) and got and not self._closed.is_set():
+            self._greet(got[0])
+
+    def _greet(self, hello: Hello) -> None:
+        self.tab = hello.tab
+        self.origin = hello.origin
+        if hello.software and not self.fast:
+            self.set_render(fast=True, announce=False)
+            self.page.notify("Software rendering", f"No GPU found ({hello.renderer or 'unknown'}"
+                             "): the explorer uses its fast path (no environment map or "
+                             "shadows, coarser meshes). 'High-quality rendering' under View "
+                             "turns it back on.", "info")
+        if hello.dark:
+            self.set_theme(dark=True)
+        pins: list[Pin] = []
+        stored = self.page.load(STORAGE_PINS + hello.tab) if hello.tab else None
+        if stored:
+            try:
+                pins = list(load_parameter_file(stored).pins)
+            except ValueError:
+                pins = []
+        state = self.state
+        if hello.query.strip("?"):
+            state, errors = Scenario.from_query(hello.query, default_preset=self.state.preset)
+            if errors:
+                self.page.notify("Some of the link was refused", "; ".join(errors[:5])
+                                 + ("; ..." if len(errors) > 5 else "")
+                                 + ". The preset's values stand for those.", "warning")
+        with self._state_lock:
+            self.pins = pins
+            self.history = History(state)
+            self.state = state
+            self.controls.show(state)
+        self._sync_pins()
+        self._submit()
+
+    # --- the Handler interface for app.controls ----------------------------------------------
+    def on_setting(self, name: str, value: float, client: Any) -> None:
+        self._edit(name, lambda s: s.with_values({name: float(value)}), client, value)
+
+    def on_setting_text(self, name: str, text: str, client: Any) -> None:
+        try:
+            v = parse_number(name, text)
+        except ValueError as e:
+            self._refuse(name, str(e), client)
+            return
+        self._edit(name, lambda s: s.with_values({name: v}), client, v)
+
+    def on_option(self, name: str, value: str, client: Any) -> None:
+        self._change(lambda s: s.with_options(**{name: value}), client)
+
+    def on_preset(self, name: str, client: Any) -> None:
+        self._change(lambda s: s.with_preset(name), client, reset=True)
+
+    def on_load_case(self, case: str, client: Any) -> None:
+        if case != self.state.design.load.kind:
+            self._change(lambda s: s.with_preset(DEFAULT_PRESET_OF_CASE[case]), client,
+                         reset=True)
+
+    def on_reading(self, reading: str, client: Any) -> None:
+        self._change(lambda s: s.with_reading(reading), client)  # type: ignore[arg-type]
+
+    def on_straight(self, straight: bool, client: Any) -> None:
+        if straight:
+            self._change(lambda s: s.with_values({"r_0": math.inf}), client)
+        else:
+            r_0 = float(self.handles["r_0"].value)
+            self._change(lambda s: s.with_values({"r_0": r_0}), client)
+
+    def on_auto_steps(self, auto: bool, client: Any) -> None:
+        steps = int(self.handles["steps"].value)
+        self._change(lambda s: s.with_steps(None if auto else steps), client)
+
+    def on_steps(self, steps: float, client: Any) -> None:
+        self._change(lambda s: s.with_steps(round(steps)), client)
+
+    def on_reset(self, client: Any) -> None:
+        self._change(lambda s: s.with_preset(s.preset), client, reset=True)
+
+    # --- changing the state ------------------------------------------------------------------
+    def _refuse(self, name: str, why: str, client: Any) -> None:
+        self.page.notify(f"{label_of(name)}: refused", f"{why}. The last good value "
+                         f"({shown(name, self.state.value(name)):g} "
+                         f"{quantity(name).display_unit}) stays.".replace(" )", ")"),
+                         "error", client)
+        self.controls.restore(name, self.state)
+
+    def _edit(self, name: str, make: Callable[[Scenario], Scenario], client: Any,
+              typed: float) -> None:
+        """A numeric setting: refused with its reason, widened and flagged if unusual."""
         with self._state_lock:
             try:
-                new = make()
-            except (ValueError, TypeError) as e:
-                self._notify("Invalid input", str(e), client)
-                if revert is not None:
-                    self._local.syncing = True
-                    try:
-                        revert()
-                    finally:
-                        self._local.syncing = False
+                new = make(self.state)
+            except ValueError as e:
+                self._refuse(name, str(e), client)
                 return
-            self.state = new
-            self._sync_enabled()
-            self.runner.submit(new)
+            if new.protocol.n_samples > self.max_samples:
+                self._refuse(name, f"the run would have {new.protocol.n_samples:,} samples; "
+                             f"this server allows {self.max_samples:,} per run", client)
+                return
+            self._accept(new, client)
+        q = quantity(name)
+        widened = self.controls.widen(name, shown(name, typed))
+        if q.ui and math.isfinite(typed) and not q.ui[0] <= typed <= q.ui[1]:
+            self.page.notify(f"{label_of(name)} = {typed:g}: unusual value",
+                             f"The usual range is {q.ui[0]:g} to {q.ui[1]:g} "
+                             f"{q.display_unit}; the model runs it"
+                             + (" (the slider now reaches it)" if widened else "")
+                             + ", but check the value.", "warning", client)
 
-    def _on_value(self, name: str, event: Any) -> None:
-        good = value(self.state, name)
-        new = event.target.value
+    def _change(self, make: Callable[[Scenario], Scenario], client: Any, *,
+                reset: bool = False) -> None:
+        with self._state_lock:
+            try:
+                new = make(self.state)
+            except ValueError as e:
+                self.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
+                self.controls.show(self.state)
+                return
+            self._accept(new, client)
+            self.controls.show(new)
+        if reset:
+            self.page.notify(f"Preset {new.preset}", "Every parameter and option is the "
+                             f"preset's ({new.reading} reading). Undo brings your values "
+                             "back.", "info", client)
 
-        def revert() -> None:
-            if math.isfinite(good):
-                event.target.value = good
+    def _accept(self, new: Scenario, client: Any) -> None:
+        self.state = new
+        self.history.push(new)
+        self.controls.enable(new)
+        self._submit()
 
-        self._propose(lambda: with_value(self.state, name, new), event.client, revert)
-
-    def _on_option(self, name: str, event: Any) -> None:
-        good = getattr(self.state.design.options, name).value
-        new = event.target.value
-        self._propose(lambda: self.state.with_options(**{name: new}), event.client,
-                      lambda: setattr(event.target, "value", good))
-
-    def _set_straight(self, straight: bool, client: Any) -> None:
-        r_0 = math.inf if straight else float(self.handles["r_0"].value)
-        self._propose(lambda: self.state.with_values({"r_0": r_0}), client)
-
-    def _set_preset(self, name: str, reading: str, client: Any) -> None:
-        if self._syncing():
-            return
-        try:
-            state = Scenario.from_preset(name, reading)  # type: ignore[arg-type]
-        except ValueError as e:
-            self._notify("Invalid preset", str(e), client)
-            return
-        self.apply_state(state)
-
-    def _set_case(self, case: str, client: Any) -> None:
-        if not self._syncing() and case != self.state.design.load.kind:
-            self._set_preset(DEFAULT_PRESET_OF_CASE.get(case, "tension"), self.state.reading,
-                             client)
-
-    def apply_state(self, state: Scenario) -> None:
-        """Replace the whole state (a preset, a file): controls follow, then one computation."""
+    def apply_state(self, state: Scenario, pins: tuple[Pin, ...] | None = None) -> None:
+        """Replace the whole state (a file, undo, redo): controls follow, then one computation."""
         with self._state_lock:
             self.state = state
-            self._sync_controls()
-            self.runner.submit(state)
+            if pins is not None:
+                self.pins = list(pins)
+            self.controls.show(state)
+        self._sync_pins()
+        self._submit()
 
-    # --- results -----------------------------------------------------------------------------
+    def undo(self, client: Any = None) -> None:
+        with self._state_lock:
+            s = self.history.undo()
+            if s is not None:
+                self.apply_state(s)
+
+    def redo(self, client: Any = None) -> None:
+        with self._state_lock:
+            s = self.history.redo()
+            if s is not None:
+                self.apply_state(s)
+
+    # --- pins --------------------------------------------------------------------------------
+    def pin(self, client: Any = None) -> None:
+        with self._state_lock:
+            if len(self.pins) >= MAX_PINS:
+                self.page.notify("Four pins already", "Unpin one first (at most A-D).",
+                                 "warning", client)
+                return
+            used = {p.name for p in self.pins}
+            name = next(n for n in PIN_NAMES if n not in used) if len(used) < 4 else "D"
+            self.pins.append(Pin(name, self.state))
+        self._sync_pins(select=name)
+        self._save_pins()
+        self._submit()
+
+    def unpin(self, name: str, client: Any = None) -> None:
+        with self._state_lock:
+            self.pins = [p for p in self.pins if p.name != name]
+        self._sync_pins()
+        self._save_pins()
+        self._submit()
+
+    def rename_pin(self, old: str, new: str, client: Any = None) -> None:
+        new = new.strip()
+        if not new or new == old:
+            return
+        with self._state_lock:
+            if any(p.name == new for p in self.pins):
+                self.page.notify("Pin not renamed", f"a pin is already called {new!r}",
+                                 "error", client)
+                return
+            try:
+                self.pins = [Pin(new, p.scenario) if p.name == old else p for p in self.pins]
+            except ValueError as e:
+                self.page.notify("Pin not renamed", str(e), "error", client)
+                return
+        self._sync_pins(select=new)
+        self._save_pins()
+        self._submit()
+
+    def _sync_pins(self, select: str | None = None) -> None:
+        h = self.handles
+        names = tuple(p.name for p in self.pins)
+        with self.controls.quiet():
+            h["pin_pick"].options = names or ("(none)",)
+            pick = select if select in names else (h["pin_pick"].value if h["pin_pick"].value
+                                                   in names else (names[0] if names
+                                                                  else "(none)"))
+            h["pin_pick"].value = pick
+            h["pin_name"].value = pick if names else ""
+            h["unpin"].disabled = not names
+            h["pin"].disabled = len(names) >= MAX_PINS
+            free = [n for n in PIN_NAMES if n not in names]
+            h["pin"].label = f"Pin as {free[0]}" if free else "Pin (four already)"
+
+    def _save_pins(self) -> None:
+        if self.tab:
+            self.page.store(STORAGE_PINS + self.tab,
+                            dump_parameter_file(self.state, tuple(self.pins)).decode())
+
+    # --- running -----------------------------------------------------------------------------
+    def _compute(self, request: Request) -> Computed:
+        return compute(request, max_samples=self.max_samples, geometry=self._geometry,
+                       pin_cache=self._pin_cache)
+
+    def _submit(self) -> None:
+        if self._closed.is_set():
+            return
+        self.handles["busy"].visible = True
+        self.runner.submit(Request(self.state, tuple(self.pins), self.fast))
+        self._started.set()
+
     def _failed(self, error: BaseException) -> None:
-        self._notify("Not computed", f"{error} (the last good result stays on screen)", None)
+        if not self.runner.pending:
+            self.handles["busy"].visible = False
+        self.page.notify("Not computed", f"{error}. The last good result stays on screen.",
+                         "error")
 
     def _publish(self, c: Computed) -> None:
         if self._closed.is_set():  # the tab is gone: nothing to show it on
             return
-        with self._view_lock, self._atomic():  # one flush for the whole update
+        with self._view_lock:
+            first = self.latest is None
             self.latest = c
             n = c.comparison.jammed.t.size
             self.index = min(self.index, n - 1)
-            h = self.handles
-            self._local.syncing = True
-            try:
-                if h["time"].max != n - 1:  # each assignment is a message: send changes only
-                    h["time"].max = n - 1
-                h["time"].value = self.index
-            finally:
-                self._local.syncing = False
-            h["metrics"].content = metrics_markdown(c)
-            if c.geometry is not self._geom_shown:
-                self.view.build(c.geometry, _labels(c.state))
-                self._geom_shown = c.geometry
-            else:
-                self.view.set_labels(_labels(c.state))
-            self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index))
-            self._plot("time", plots.force_time_traces(c.comparison, self.index))
-            if c.antagonism is not None:
-                self._plot("antagonistic", plots.antagonistic_traces(c.antagonism))
-            h["plot:antagonistic"].visible = c.antagonism is not None
-            self._show_instant(force_markers=False)
+            query = c.state.to_query()
+            # 1. The panel and the plots, as one GUI-only batch: viser's client applies such a
+            # batch at once, without waiting for a 3D frame (which takes a second in software).
+            with self._atomic():
+                self._publish_panel(c, n, query)
+            self._flush()
+            # 2. The scene, in a batch of its own.
+            with self._atomic():
+                if c.geometry is not self._geom_shown:
+                    self.view.build(c.geometry, _labels(c.state))
+                    self._geom_shown = c.geometry
+                    first = True
+                else:
+                    self.view.set_labels(_labels(c.state))
+                self._show_scene(c)
+                if first:
+                    self._frame(c.geometry)
+                self.page.call("setQuery", query)
+                self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
+
+    def _publish_panel(self, c: Computed, n: int, query: str) -> None:
+        h = self.handles
+        with self.controls.quiet():
+            if h["time"].max != n - 1:  # each assignment is a message: send changes only
+                h["time"].max = n - 1
+            h["time"].value = self.index
+        h["metrics"].content = metrics_markdown(c)
+        h["compare"].content = compare_markdown(c)
+        self._plots(c)
+        ant = c.antagonism is not None
+        h["plot:antagonistic"].visible = ant
+        h["ant_note"].content = ("" if ant else "*The antagonistic comparison needs chamber "
+                                 "pressure in a bending case: try the antagonistic preset (an "
+                                 "illustrative extension).*")
+        self._note_reading(c.state)
+        h["undo"].disabled = not self.history.can_undo
+        h["redo"].disabled = not self.history.can_redo
+        link = link_for(self.origin, query) if self.origin else f"?{query}"
+        if h["link"].value != link:
+            h["link"].value = link
+        if not self.runner.pending:
+            h["busy"].visible = False
+
+    def _note_reading(self, s: Scenario) -> None:
+        ratio = spring_softening(s.design)
+        self.controls.set_note(
+            "reading_note",
+            f"*Physics-corrected section constants make the bare spring {ratio:.3g}× softer "
+            f"than as published ({s.design.load.kind}), so jammed/unjammed ratios are far "
+            "larger there.*")
+
+    def _frame(self, geom: Geometry) -> None:
+        self.page.frame(bounds(geom, self.view.offset))
+
+    def _plots(self, c: Computed) -> None:
+        self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index, pins=c.pins,
+                                                         dark=self.dark))
+        self._plot("time", plots.force_time_traces(c.comparison, self.index, dark=self.dark))
+        if c.antagonism is not None:
+            self._plot("antagonistic", plots.antagonistic_traces(c.antagonism))
 
     def _plot(self, kind: str, traces: list[dict[str, Any]]) -> None:
         # viser's GuiPlotlyHandle.figure setter validates a go.Figure and serialises it (tens
         # of ms); the JSON it sends is the handle's ``_plotly_json_str`` prop, which we set
         # directly. tests/test_viser_internals.py fails if a viser upgrade renames it.
-        self.figures[kind] = plots.figure_dict(kind, traces)
-        self.handles[f"plot:{kind}"]._plotly_json_str = plots.figure_json(kind, traces)
+        self.figures[kind] = plots.figure_dict(kind, traces, dark=self.dark)
+        self.handles[f"plot:{kind}"]._plotly_json_str = plots.figure_json(kind, traces,
+                                                                          dark=self.dark)
 
-    def poses(self) -> tuple[Any, Any] | None:
+    # --- the instant on screen ---------------------------------------------------------------
+    def _show_instant(self, force_markers: bool = True) -> None:
+        """The current instant: the 3D poses (paced on the fast path) and the plot markers."""
         c = self.latest
         if c is None:
-            return None
-        return (pose_from_result(c.geometry, c.comparison.jammed, self.index),
-                pose_from_result(c.geometry, c.comparison.unjammed, self.index))
+            return
+        self._request_scene()
+        now = time.monotonic()
+        if force_markers and (not self.animator.playing
+                              or now - self._last_marker >= MARKER_PERIOD):
+            self._last_marker = now
+            with self._view_lock, self._atomic():
+                self._plots(c)
+            self._flush()
 
-    def _show_instant(self, force_markers: bool = True) -> None:
-        with self._view_lock:
-            p = self.poses()
-            if p is None:
-                return
-            self.view.show(*p)
+    def _request_scene(self) -> None:
+        """Send the poses now, or, on the software path, at most every SCENE_PERIOD_FAST.
+
+        A software rasteriser draws a frame in a fraction of a second; poses sent faster
+        than that only queue frames it cannot draw. The last request always arrives.
+        """
+        with self._scene_lock:
             now = time.monotonic()
-            if force_markers and (not self.playing or now - self._last_marker >= MARKER_PERIOD):
-                self._last_marker = now
-                c = self.latest
-                assert c is not None
-                self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index))
-                self._plot("time", plots.force_time_traces(c.comparison, self.index))
+            wait = self._scene_next - now
+            if not self.fast or wait <= 0.0:
+                self._scene_next = now + (SCENE_PERIOD_FAST if self.fast else 0.0)
+                send = True
+            else:
+                send = False
+                if not self._scene_deferred:
+                    self._scene_deferred = True
+                    t = threading.Timer(wait, self._deferred_scene)
+                    t.daemon = True
+                    t.start()
+        if send:
+            c = self.latest
+            if c is not None:
+                with self._view_lock, self._atomic():
+                    self._show_scene(c)
+
+    def _deferred_scene(self) -> None:
+        with self._scene_lock:
+            self._scene_deferred = False
+        if not self._closed.is_set():
+            self._request_scene()
+
+    def _show_scene(self, c: Computed) -> None:
+        with self._view_lock:
+            j = pose_from_result(c.geometry, c.comparison.jammed, self.index)
+            u = pose_from_result(c.geometry, c.comparison.unjammed, self.index)
+            self.view.show(j, u, tensions=(c.comparison.jammed.wire_tension_N,
+                                           c.comparison.unjammed.wire_tension_N))
+
+    def _samples(self) -> int:
+        c = self.latest
+        return 0 if c is None else int(c.comparison.jammed.t.size)
+
+    def _advance(self, step: int) -> None:
+        n = self._samples()
+        if n == 0:
+            return
+        self.index = (self.index + step) % n
+        with self.controls.quiet():
+            self.handles["time"].value = self.index
+        self._show_instant()
 
     def _scrub(self, value: Any) -> None:
-        if self._syncing() or self.latest is None:
+        if self.controls.writing or self.latest is None:
             return
         n = self.latest.comparison.jammed.t.size
         self.index = int(min(max(int(value), 0), n - 1))
         self._show_instant()
 
     def _toggle_play(self) -> None:
-        self.playing = not self.playing
-        if self.playing:
-            self._play.set()
-        else:
-            self._play.clear()
-        self.handles["play"].label = "Pause" if self.playing else "Play"
+        self.animator.play(not self.animator.playing)
+        self.handles["play"].label = "Pause" if self.animator.playing else "Play"
 
-    def _animate(self) -> None:
-        carry = 0.0
-        while not self._closed.is_set():
-            if not self._play.wait(timeout=1.0):  # idle sessions cost no wake-ups
-                continue
-            if self._closed.wait(1.0 / ANIMATION_HZ) or self.latest is None:
-                continue
-            try:
-                carry = self._tick(carry)
-            except Exception:  # a failed frame must not stop the animation
-                traceback.print_exc()
-
-    def _tick(self, carry: float) -> float:
-        """Advance the animation by one frame; returns the fractional step carried over."""
+    # --- view preferences --------------------------------------------------------------------
+    def set_theme(self, *, dark: bool) -> None:
+        self.dark = dark
+        self.page.set_dark(dark)
+        self.view.configure(fast=self.fast, dark=dark)
+        with self.controls.quiet():
+            self.handles["dark"].value = dark
         c = self.latest
-        assert c is not None
-        n = c.comparison.jammed.t.size
-        carry += self.speed * (n - 1) / (CYCLE_SECONDS_AT_1X * ANIMATION_HZ)
-        step = int(carry)
-        if step:
-            self.index = (self.index + step) % n
-            self._local.syncing = True
-            try:
-                self.handles["time"].value = self.index
-            finally:
-                self._local.syncing = False
-            self._show_instant()
-        return carry - step
+        if c is not None:
+            with self._view_lock:
+                self._plots(c)
+
+    def set_render(self, *, fast: bool, announce: bool = True) -> None:
+        if self.fast == fast:
+            return
+        self.fast = fast
+        self.view.configure(fast=fast, dark=self.dark)
+        with self.controls.quiet():
+            self.handles["quality"].value = not fast
+        self._submit()  # meshes of the new detail
+
+    def _copy_link(self, client: Any) -> None:
+        self.page.call("copy", self.handles["link"].value)
+        self.page.notify("Link copied", "Paste it anywhere: it reopens this state (the token, "
+                         "if the server needs one, is not in it).", "success", client)
 
     # --- files -------------------------------------------------------------------------------
-    def _export(self, key: str, event: Any) -> None:
+    def export(self, key: str, client: Any = None) -> None:
+        if not self._export_lock.acquire(blocking=False):
+            self.page.notify("Export already running", "One export at a time: wait for the "
+                             "file before asking for another.", "warning", client)
+            return
+        try:
+            self._export(key, client)
+        finally:
+            self._export_lock.release()
+
+    def _export(self, key: str, client: Any) -> None:
         c = self.latest
         if c is None:
-            self._notify("Nothing to export yet", "wait for the first result", event.client)
+            self.page.notify("Nothing to export yet", "wait for the first result", "warning",
+                             client)
             return
         name = c.state.preset
         if key == "csv":
-            self._download(f"scalejam-{name}.csv", comparison_csv(c.comparison), event.client)
+            self.page.download(f"scalejam-{name}.csv", comparison_csv(c.comparison), client)
         elif key == "json":
-            data = dump_parameter_file(c.state)
-            self._download(f"scalejam-{name}.json", data, event.client)
+            data = dump_parameter_file(c.state, tuple(self.pins))
+            self.page.download(f"scalejam-{name}.json", data, client)
         elif key == "html":
             figs = {k: f for k, f in self.figures.items()
                     if f["data"] and (k != "antagonistic" or c.antagonism is not None)}
-            self._download(f"scalejam-{name}-plots.html", plots.plots_html(figs).encode(),
-                           event.client)
+            self.page.download(f"scalejam-{name}-plots.html", plots.plots_html(figs).encode(),
+                               client)
+        elif key == "stl":
+            self.page.download(f"scalejam-{name}-scale.stl",
+                               export_bytes(c.geometry, "scale", "stl"), client)
         else:
-            self._download(f"scalejam-{name}-scale.stl",
-                           export_bytes(c.geometry, "scale", "stl"), event.client)
+            raise ValueError(f"export {key!r} is not one of: csv, json, html, stl")
 
     def _on_upload(self, event: Any) -> None:
         f = event.target.value
         content = bytes(getattr(f, "content", b""))
         if len(content) > MAX_PARAMETER_FILE_BYTES:
-            self._notify("File refused", f"{f.name} is {len(content)} bytes; the limit is 1 MiB",
-                         event.client)
+            self.page.notify("File refused", f"{f.name} is {len(content):,} bytes; the limit "
+                             f"is {MAX_PARAMETER_FILE_BYTES:,} bytes (1 MiB)", "error",
+                             event.client)
             return
         try:
             loaded = load_parameter_file(content)
         except ValueError as e:
-            self._notify("File refused", str(e), event.client)
+            self.page.notify("File refused", f"{f.name}: {e}", "error", event.client)
             return
-        self.apply_state(loaded.scenario)
+        if loaded.scenario.protocol.n_samples > self.max_samples:
+            self.page.notify("File refused", f"{f.name}: the run would have "
+                             f"{loaded.scenario.protocol.n_samples:,} samples; this server "
+                             f"allows {self.max_samples:,} per run", "error", event.client)
+            return
+        with self._state_lock:
+            self.history.push(loaded.scenario)
+            self.apply_state(loaded.scenario, loaded.pins)
+        self._save_pins()
+        self.page.notify("File loaded", f"{f.name}: {loaded.scenario.preset} "
+                         f"({loaded.scenario.reading})"
+                         + (f", pins {', '.join(p.name for p in loaded.pins)}"
+                            if loaded.pins else ""), "success", event.client)
 
     def close(self) -> None:
         self._closed.set()
-        self._play.set()
+        self.animator.close()
         self.runner.close()
+

@@ -11,10 +11,16 @@ Figures (medians and 95th percentiles; the machines are shared and noisy):
 * server work per change: the session's compute + publish, in-process; the same-run baseline
   is the same publish through viser's ``GuiPlotlyHandle.figure`` (a validated ``go.Figure``);
 * page load: headless Chromium (SwiftShader) from navigation to the first frame that draws
-  the assemblies (more than 50,000 triangles).
+  the assemblies;
+* typed value to plot, in Chromium under SwiftShader (no GPU): type a wire tension into its box,
+  press Enter, and wait until the page's hysteresis plot holds the new curve; and a drag of
+  the slider's thumb (10 moves), until the plot holds the drag's last value. Measured on the
+  software-renderer fast path the explorer switches a tab to on its own, against the same tab
+  forced back to high quality (environment map, shadows, full meshes) in the same run.
 
 Targets (issue 4): round trip median <= 50 ms and p95 <= 100 ms with one client, p95 <= 150 ms
-with 8; server work median <= 16 ms; page load <= 5 s.
+with 8; server work median <= 16 ms; page load <= 5 s. Issue 10: typed value to plot under
+SwiftShader under 1 s.
 """
 
 from __future__ import annotations
@@ -32,12 +38,19 @@ import viser
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from browser import MAX_TRIANGLES, chromium_page, unavailable_reason  # noqa: E402
+from browser import (  # noqa: E402
+    FIND_INPUT,
+    MAX_TRIANGLES,
+    PLOTS_READY,
+    chromium_page,
+    unavailable_reason,
+)
 from viser_client import ViserTestClient  # noqa: E402
 
 from app import plots  # noqa: E402
+from app.page import RecordingPage  # noqa: E402
 from app.server import Explorer  # noqa: E402
-from app.session import Session, compute  # noqa: E402
+from app.session import Request, Session  # noqa: E402
 
 
 def p95(xs: list[float]) -> float:
@@ -48,7 +61,7 @@ def round_trips(port: int, n: int, offset: float, out: list[float]) -> None:
     c = ViserTestClient(port)
     try:
         h = c.wait_ready()
-        slider = c.find("f_t [N]")
+        slider = c.find("wire tension f_t [N]")
         for i in range(n):
             v = round(offset + 0.01 * (i + 1), 4)
             want = f'"jammed ({v:g} N)"'
@@ -76,31 +89,22 @@ def bench_round_trip(n: int, clients: int) -> list[float]:
         ex.stop()
 
 
-class _Quiet:
-    def notify(self, *a: object) -> None:
-        pass
-
-    def download(self, *a: object) -> None:
-        pass
-
-
 def bench_server_work(n: int) -> dict[str, float]:
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    q = _Quiet()
-    s = Session(server.gui, server.scene, server.atomic, notify=q.notify, download=q.download,
-                fast_render=True)
+    s = Session(server.gui, server.scene, server.atomic, RecordingPage(), fast_render=True)
+    s._started.wait(60)
     s.runner.wait_idle(60)
     try:
         ours, base = [], []
         for i in range(n):
             st = s.state.with_values({"f_t": 2.0 + 0.01 * i})
             t0 = time.perf_counter()
-            c = compute(st)
+            c = s._compute(Request(st))
             s._publish(c)
             ours.append(time.perf_counter() - t0)
             # baseline: the same figures through viser's validated go.Figure path
             t0 = time.perf_counter()
-            c = compute(st)
+            c = s._compute(Request(st))
             s._publish(c)
             for kind, traces in (("hysteresis", plots.hysteresis_traces(c.comparison, 0)),
                                  ("time", plots.force_time_traces(c.comparison, 0))):
@@ -112,6 +116,54 @@ def bench_server_work(n: int) -> dict[str, float]:
         server.stop()
 
 
+SHOWS = "(v) => document.querySelector('.js-plotly-plot').data[0].name.includes(`(${v} N)`)"
+
+
+def bench_typed_and_dragged(repeats: int, quality: bool) -> dict[str, list[float]]:
+    """Typed value -> plot, and a 10-move drag -> plot, in Chromium (SwiftShader)."""
+    ex = Explorer(host="127.0.0.1", port=0)  # not --fast-render: the tab detects the renderer
+    typed, dragged = [], []
+    try:
+        with chromium_page((1600, 1000)) as page:
+            page.goto(ex.url)
+            page.wait_for_function(PLOTS_READY, timeout=120_000)
+            session = next(iter(ex.sessions.values()))
+            session._started.wait(60)
+            if quality:  # the baseline: this tab forced back to the GPU path
+                session.set_render(fast=False)
+            session.runner.wait_idle(60)
+            assert page.evaluate(FIND_INPUT, "wire tension f_t [N]")
+            box = page.locator("[data-test='wire tension f_t [N]']")
+            for i in range(repeats):
+                v = 11 + i
+                box.click()
+                box.press("Control+a")
+                box.type(str(v))
+                t0 = time.perf_counter()
+                box.press("Enter")
+                page.wait_for_function(SHOWS, arg=v, timeout=120_000)
+                typed.append(time.perf_counter() - t0)
+            thumb = page.locator("[role=slider]").first
+            b = thumb.bounding_box()
+            assert b is not None
+            for i in range(max(1, repeats // 2)):
+                x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+                page.mouse.move(x, y)
+                page.mouse.down()
+                t0 = time.perf_counter()
+                for k in range(10):
+                    page.mouse.move(x + 4 * (k + 1) * (1 if i % 2 == 0 else -1), y)
+                page.mouse.up()
+                last = float(session.handles["f_t"].value)
+                page.wait_for_function(SHOWS, arg=f"{last:g}", timeout=120_000)
+                dragged.append(time.perf_counter() - t0)
+                b = thumb.bounding_box()
+                assert b is not None
+    finally:
+        ex.stop()
+    return {"typed": typed, "dragged": dragged}
+
+
 def bench_page_load(repeats: int) -> list[float]:
     ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
     out = []
@@ -121,7 +173,7 @@ def bench_page_load(repeats: int) -> list[float]:
                 t0 = time.perf_counter()
                 page.goto(ex.url)
                 page.wait_for_function("() => !!window.__viserTestpoints", timeout=120_000)
-                if page.evaluate(MAX_TRIANGLES, [50_000, 120_000]) <= 50_000:
+                if page.evaluate(MAX_TRIANGLES, [20_000, 120_000]) <= 20_000:
                     raise RuntimeError("the assemblies were never drawn")
                 out.append(time.perf_counter() - t0)
     finally:
@@ -154,6 +206,14 @@ def main(argv: list[str] | None = None) -> int:
     loads = bench_page_load(2 if args.quick else 5)
     print(f"page load to first rendered frame (Chromium, SwiftShader), {len(loads)} loads: "
           f"median {statistics.median(loads):.2f} s, max {max(loads):.2f} s")
+    k = 3 if args.quick else 8
+    fast = bench_typed_and_dragged(k, quality=False)
+    slow = bench_typed_and_dragged(max(2, k // 2), quality=True)
+    for what in ("typed", "dragged"):
+        f, q = statistics.median(fast[what]), statistics.median(slow[what])
+        print(f"{what} value to plot (SwiftShader): fast path (auto-detected) median {f:.2f} s, "
+              f"max {max(fast[what]):.2f} s ({len(fast[what])}); high quality median "
+              f"{q:.2f} s ({len(slow[what])}): {q / f:.1f}x slower")
     return 0
 
 

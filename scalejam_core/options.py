@@ -16,8 +16,11 @@ from enum import Enum
 from typing import Literal
 
 __all__ = [
+    "OPTION_HELP",
     "PHYSICS_CORRECTED",
     "READINGS",
+    "READING_HELP",
+    "VALUE_HELP",
     "CoulombBase",
     "EffectiveRadius",
     "ForceArm",
@@ -137,6 +140,61 @@ class PressureCoupling(str, Enum):
     JAMMED_ONLY = "jammed-only"  # as additive, but only while the wire is tensioned (f_t > 0)
 
 
+# What each option means, in words, with the equation it reads (for help texts and hints).
+OPTION_HELP: dict[str, str] = {
+    "r_eff": "effective friction radius of a scale's end face (Eq. 1)",
+    "wire_torsion": "torsion constant j_s of the flat spring wire (Eq. 3)",
+    "scale_section": "annulus moments j_sc, I_sc of a scale (Eqs. 3, 12-13)",
+    "spring_bending_rate": "bending rate of the bare spring about its axis (Eq. 17)",
+    "coulomb_base": "base Coulomb force f_Cb of the backlash correction (Eqs. 5, 8)",
+    "slip_speed": "slip speed fed to the Stribeck curve (Eqs. 1, 10)",
+    "stribeck_velocity_unit": "unit in which Table 1's v_0 = 1e-4 is read (Eq. 6)",
+    "return_limit": "flank force below which a ridden-up scale slides back (Eqs. 4-5)",
+    "scale_law": "how the scale element is integrated (Eqs. 4, 5, 8)",
+    "kinematics": "how the tip displacement maps to the bending angle (Eq. 10)",
+    "force_arm": "arm that turns the bending torque into the tip force (Eq. 18)",
+    "module_damping": "sign of the STIFF-FLOP module's viscous term (Eq. 20)",
+    "pressure_coupling": "how chamber pressure raises the scales' load (illustrative extension)",
+}
+
+VALUE_HELP: dict[Enum, str] = {
+    EffectiveRadius.AS_PUBLISHED: "r_i + j_sc/a_sc with lengths in mm (2.341 mm)",
+    EffectiveRadius.SI_LITERAL: "r_i + j_sc/a_sc in metres (0.80 mm)",
+    EffectiveRadius.UNIFORM_PRESSURE: "2/3 (r_o^3 - r_i^3)/(r_o^2 - r_i^2), textbook (1.70 mm)",
+    EffectiveRadius.UNIFORM_WEAR: "(r_o + r_i)/2 (1.575 mm)",
+    EffectiveRadius.GYRATION: "radius of gyration of the annulus (1.755 mm)",
+    WireTorsion.AS_PUBLISHED: "w h (w^2 + h^2)/3, a polar moment about a corner",
+    WireTorsion.CENTROIDAL: "w h (w^2 + h^2)/12, the centroidal polar moment",
+    WireTorsion.SAINT_VENANT: "beta b t^3, the textbook torsion constant (Roark)",
+    ScaleSection.AS_PUBLISHED: "j_sc = pi(r_o^4 - r_i^4)/4 (the fitted moduli go with it)",
+    ScaleSection.CORRECTED: "j_sc = pi(r_o^4 - r_i^4)/2, I_sc = /4 (textbook)",
+    SpringBendingRate.AS_PRINTED: "k_t + k_b + k_b, one term repeated as printed",
+    SpringBendingRate.DEDUPLICATED: "k_t + k_b",
+    SpringBendingRate.SERIES: "1/(1/k_t + 1/k_b): torsion and bending compliances add",
+    SpringBendingRate.WITH_SCALE_BENDING: "as printed, plus the scales' k_b(I_sc, E_sc)",
+    CoulombBase.DOUBLED: "2 r_eff f_t mu_c / d_s, consistent with f_s",
+    CoulombBase.AS_PRINTED: "r_eff f_t mu_c / d_s, as printed",
+    SlipSpeed.SPRING: "the spring's rate through Eq. 1 / Eq. 10",
+    SlipSpeed.PER_CONTACT: "divided by the scales per turn",
+    StribeckVelocityUnit.M_PER_S: "m/s",
+    StribeckVelocityUnit.MM_PER_S: "mm/s",
+    ReturnLimit.BACKLASH: "ride-up limit minus 2 f_Cb, the paper's correction",
+    ReturnLimit.CONE: "K f_j(-|C|): Eq. 4 with the motion reversed",
+    ScaleLaw.SEATED: "a Jenkins element with a seat: loops close",
+    ScaleLaw.LITERAL: "Eqs. 4, 5, 8 as printed: no seat, a residual force (demonstration)",
+    Kinematics.PAPER: "dtheta/dx_e = 1/(r sin theta), integrated exactly",
+    Kinematics.ARC_TIP: "x_e is the arc tip's sideways offset",
+    Kinematics.LEVER: "x_e = r_e dtheta",
+    Kinematics.ARC_TIP_PATH: "x_e is the length of the path the arc's tip travels",
+    ForceArm.WORK_CONJUGATE: "dx_e/dtheta: tip work equals stored + dissipated energy",
+    ForceArm.R: "r = l_s0/theta, Eq. 18 as printed",
+    ForceArm.R_E: "the external force radius r_e of Eq. 11",
+    ModuleDamping.DISSIPATIVE: "|sigma_B|: the module dissipates",
+    ModuleDamping.AS_PRINTED: "sigma_B as printed (negative: the module generates energy)",
+    PressureCoupling.ADDITIVE: "f_t,eff = f_t + c_int p_hat at any wire tension",
+    PressureCoupling.JAMMED_ONLY: "as additive, only while the wire is tensioned",
+}
+
 Reading = Literal["as-published", "physics-corrected"]
 READINGS: tuple[Reading, ...] = ("as-published", "physics-corrected")
 
@@ -213,6 +271,15 @@ PHYSICS_CORRECTED = ModelOptions(
     scale_section=ScaleSection.CORRECTED,
     spring_bending_rate=SpringBendingRate.SERIES,
 )
+
+
+READING_HELP: dict[str, str] = {
+    "as-published": "the paper's equations as printed, with MODEL.md's reading of each typo "
+                    "(Table 1's fitted scale moduli go with these constants)",
+    "physics-corrected": "textbook section constants: uniform-pressure friction radius, "
+                         "Saint-Venant wire torsion, corrected annulus moments, series coil "
+                         "compliance (MODEL.md section 9)",
+}
 
 
 def options_for_reading(reading: Reading) -> ModelOptions:

@@ -10,9 +10,11 @@ the CLI its ``--set`` names from the same metadata.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any, Literal
 
 import numpy as np
@@ -55,10 +57,13 @@ class Quantity:
     step: float = 0.0  # a sensible UI step, in display units (0: let the UI choose)
     allow_inf: bool = False  # +inf is a meaningful value (a straight module, r_0 = inf)
     ui: tuple[float, float] = ()  # slider range for exploration, display units (() = none)
+    short: str = ""  # a few words for a control's label (default: the description)
 
     def __post_init__(self) -> None:
         if not self.display_unit:
             object.__setattr__(self, "display_unit", self.unit)
+        if not self.short:
+            object.__setattr__(self, "short", self.description)
 
     def range_text(self, display: bool = False) -> str:
         s = self.scale if display else 1.0
@@ -135,18 +140,20 @@ class SpringParams(_Group):
     GROUP = "spring"
     E_s: float = _q(
         symbol="E_s", description="spring wire Young modulus", unit="Pa",
+        short="wire Young modulus",
         source=f"{T1}: 'Es: Spring wire Young modulus, 60.7 [GPa]'",
         lo=1e3, hi=1e12, step=0.1, **GPA)
     G_s: float = _q(
         symbol="G_s", description="spring wire shear modulus", unit="Pa",
+        short="wire shear modulus",
         source=f"{T1}: 'Gs: Spring wire Shear modulus, 23.8 [GPa]'",
         lo=1e3, hi=1e12, step=0.1, **GPA)
     w: float = _q(
-        symbol="w", description="wire cross-section width", unit="m",
+        symbol="w", short="wire width", description="wire cross-section width", unit="m",
         source=f"{T1}: 'w: Cross section width, 1.2 [mm]'",
         lo=1e-6, hi=0.05, step=0.01, **MM, ui=(0.3, 3.0))
     h: float = _q(
-        symbol="h", description="wire cross-section height", unit="m",
+        symbol="h", short="wire height", description="wire cross-section height", unit="m",
         source=f"{T1}: 'h: Cross section height, 0.2 [mm]'",
         lo=1e-6, hi=0.05, step=0.01, **MM, ui=(0.05, 1.0))
     d_s: float = _q(
@@ -158,7 +165,7 @@ class SpringParams(_Group):
         source=f"{T1}: 'n_c: Coil turns, tension: 3, bending: 5'",
         lo=0.1, hi=100.0, step=0.5, ui=(1.0, 10.0))
     l_s0: float = _q(
-        symbol="l_s0", description="spring initial length", unit="m",
+        symbol="l_s0", short="spring length", description="spring initial length", unit="m",
         source=f"{T1}: 'ls0: Spring initial length in tension, 17.1 [mm]; in torsion, 35 [mm]'",
         lo=1e-4, hi=1.0, step=0.1, **MM, ui=(10.0, 80.0))
 
@@ -169,27 +176,30 @@ class ScaleParams(_Group):
 
     GROUP = "scales"
     E_sc: float = _q(
-        symbol="E_sc", description="scale Young modulus", unit="Pa",
+        symbol="E_sc", short="scale Young modulus", description="scale Young modulus", unit="Pa",
         source=f"{T1}: 'Esc: for simulation, tension: 5.39, bending: 0.15x5.39; experiments 1.28'",
         lo=1e3, hi=1e12, step=0.01, **GPA)
     G_sc: float = _q(
-        symbol="G_sc", description="scale shear modulus", unit="Pa",
+        symbol="G_sc", short="scale shear modulus", description="scale shear modulus", unit="Pa",
         source=f"{T1}: 'Gsc: for simulation, tension: 1.33, bending: 0.15x1.33; experiments 0.32'",
         lo=1e3, hi=1e12, step=0.01, **GPA)
     r_o: float = _q(
         symbol="r_o", description="scale end-face outer radius", unit="m",
+        short="face outer radius",
         source=f"{T1}: 'ro: Scale end surface outer radius, 2.35 [mm]'",
         lo=1e-6, hi=0.05, step=0.05, **MM, ui=(1.0, 6.0))
     r_i: float = _q(
         symbol="r_i", description="scale end-face inner radius", unit="m",
+        short="face inner radius",
         source=f"{T1}: 'ri: Scale end surface inner radius, 0.8 [mm]'",
         lo=0.0, hi=0.05, hi_open=True, step=0.05, **MM, ui=(0.0, 4.0))
     phi_sc: float = _q(
         symbol="phi_sc", description="helix angle spanned by one scale", unit="rad",
+        short="scale span",
         source=f"{T1}: 'phi_sc: Scale curvature angle, 30 [deg]'",
         lo=math.pi / 180.0, hi=2.0 * math.pi, step=1.0, **DEG, ui=(10.0, 90.0))
     alpha: float = _q(
-        symbol="alpha", description="jagged face flank slope", unit="rad",
+        symbol="alpha", short="flank slope", description="jagged face flank slope", unit="rad",
         source=f"{T1}: 'alpha: Jagged surface slope angle, 50 [deg]'",
         lo=0.1 * math.pi / 180.0, hi=math.pi / 2.0, step=0.5, **DEG, ui=(10.0, 90.0))
 
@@ -207,11 +217,12 @@ class FrictionParams(_Group):
 
     GROUP = "friction"
     mu_s: float = _q(
-        symbol="mu_s", description="static friction coefficient", unit="",
+        symbol="mu_s", short="static friction", description="static friction coefficient", unit="",
         source=f"{T1}: 'mu_s: Static friction coefficient, 0.03'",
         lo=0.0, hi=2.0, step=0.001, ui=(0.0, 0.3))
     mu_c: float = _q(
         symbol="mu_c", description="Coulomb friction coefficient", unit="",
+        short="Coulomb friction",
         source=f"{T1}: 'mu_c: Coulomb friction coefficient, 0.01'",
         lo=0.0, hi=2.0, step=0.001, ui=(0.0, 0.3))
     v_0: float = _q(
@@ -220,6 +231,7 @@ class FrictionParams(_Group):
         lo=1e-9, hi=10.0, step=1e-5, ui=(1e-06, 0.001))
     sigma_s: float = _q(
         symbol="sigma_s", description="viscous friction coefficient", unit="s/m",
+        short="viscous friction",
         source=f"{T1}: 'sigma_s: Viscosity coefficient, -2e-3'",
         lo=-100.0, hi=100.0, step=1e-4, ui=(-0.01, 0.01))
 
@@ -238,34 +250,42 @@ class ModuleParams(_Group):
     GROUP = "module"
     k_B: float = _q(
         symbol="k_B", description="STIFF-FLOP module stiffness", unit="N/m",
+        short="module stiffness",
         source=f"{T1}: 'k_B: STIFF-FLOP module stiffness constant, 33.8 [N/m]'",
         lo=0.0, hi=1e4, step=0.1)
     sigma_B: float = _q(
         symbol="sigma_B", description="STIFF-FLOP module viscosity", unit="N m s/rad",
+        short="module viscosity",
         source=f"{T1}: 'sigma_B: STIFF-FLOP module viscosity coefficient, -2e-2'",
         lo=-10.0, hi=10.0, step=1e-3)
     r_0: float = _q(
         symbol="r_0", description="initial bend radius of the module (inf: straight)", unit="m",
+        short="initial bend radius",
         source=f"{T1}: 'r_0: for initially straight 1000, initially bent 30 [mm]'",
         lo=0.0, hi=math.inf, lo_open=True, allow_inf=True, step=1.0, **MM, ui=(10.0, 2000.0))
     r_e: float = _q(
         symbol="r_e", description="external force action radius in bending", unit="m",
+        short="force radius",
         source=f"{T1}: 'r_e: External force action radius in bending, 50 [mm]'",
         lo=1e-4, hi=1.0, step=1.0, **MM)
     p_max: float = _q(
         symbol="p_max", description="chamber pressure that normalises p_hat", unit="Pa",
+        short="pressure scale",
         source="assumption: illustrative extension (MODEL.md section 7); the paper gives none",
         lo=1.0, hi=1e6, step=1.0, **KPA)
     a_k: float = _q(
         symbol="a_k", description="module stiffness gain at p_max (extension)", unit="",
+        short="stiffness gain",
         source="assumption: illustrative extension (MODEL.md section 7); 0 = the paper",
         lo=0.0, hi=100.0, step=0.1)
     a_s: float = _q(
         symbol="a_s", description="module viscosity gain at p_max (extension)", unit="",
+        short="viscosity gain",
         source="assumption: illustrative extension (MODEL.md section 7); 0 = the paper",
         lo=0.0, hi=100.0, step=0.1)
     c_int: float = _q(
         symbol="c_int", description="scale normal force added at p_max (extension)", unit="N",
+        short="added normal force",
         source="assumption: illustrative extension (MODEL.md section 7); 0 = the paper",
         lo=0.0, hi=1000.0, step=0.1)
 
@@ -278,14 +298,17 @@ class LoadCase(_Group):
     kind: LoadCaseKind = "tension"
     f_t: float = _q(
         default=0.0, symbol="f_t", description="jammed wire tension", unit="N",
+        short="wire tension",
         source=f"{T1}/Figs. 4-7: 10 N in tension, 1.5 N in bending",
         lo=0.0, hi=1000.0, step=0.1, ui=(0.0, 30.0))
     f_t_unjammed: float = _q(
         default=0.0, symbol="f_t,u", description="unjammed wire tension", unit="N",
+        short="unjammed tension",
         source="MODEL.md section 8: 'unjammed' means 0 N by default",
         lo=0.0, hi=1000.0, step=0.1, ui=(0.0, 30.0))
     pressure: float = _q(
         default=0.0, symbol="p", description="chamber pressure (illustrative extension)",
+        short="chamber pressure",
         unit="Pa", source="assumption: illustrative extension (MODEL.md section 7)",
         lo=0.0, hi=1e6, step=1.0, **KPA, ui=(0.0, 100.0))
 
@@ -363,6 +386,10 @@ def iter_quantities() -> Iterator[tuple[str, str, Quantity]]:
                 yield group, f.name, q
 
 
-def parameter_index() -> dict[str, tuple[str, Quantity]]:
-    """Flat parameter name -> (group, Quantity). Names are unique across groups."""
-    return {name: (group, q) for group, name, q in iter_quantities()}
+@functools.cache
+def parameter_index() -> Mapping[str, tuple[str, Quantity]]:
+    """Flat parameter name -> (group, Quantity). Names are unique across groups.
+
+    Built once (the groups are fixed at import) and read-only, so it is safe to share.
+    """
+    return MappingProxyType({name: (group, q) for group, name, q in iter_quantities()})

@@ -38,6 +38,7 @@ def check_sample_budget(n_samples: int, budget: int, *, cycles: int | None = Non
 
 _AMPLITUDE = Quantity(
     symbol="a", description="half the stroke of the Eq. (19) sinusoid", unit="m",
+    short="amplitude",
     source="Section 3: a = 10 mm (tension), 7.5 mm (straight bending), 5 mm (bent)",
     lo=-0.5, hi=0.5, display_unit="mm", scale=1e-3, step=0.1, ui=(0.5, 20.0))
 _PERIOD = Quantity(
@@ -45,10 +46,10 @@ _PERIOD = Quantity(
     source="Table 1: 't_f: Simulation and Experiment cycle time, 120 [s]'",
     lo=0.0, hi=1e6, lo_open=True, step=1.0, ui=(10.0, 300.0))
 _CYCLES = Quantity(
-    symbol="n_cyc", description="number of cycles", unit="",
+    symbol="n_cyc", description="number of cycles", unit="", short="cycles",
     source="assumption: one cycle, as in the paper's figures", lo=1, hi=1000, step=1)
 _STEPS = Quantity(
-    symbol="N", description="time steps per cycle", unit="",
+    symbol="N", description="time steps per cycle", unit="", short="steps per cycle",
     source="assumption: 2,000 steps per cycle converge peak force and loop energy to 0.5%",
     lo=8, hi=1_000_000, step=100, ui=(200.0, 20000.0))
 

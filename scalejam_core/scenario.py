@@ -17,6 +17,7 @@ user changed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -43,6 +44,7 @@ _QUERY_KEYS = ("preset", "reading", "steps")
 _NEIGHBOURS = 8  # ulps searched each way for display text that reproduces an SI value exactly
 
 
+@functools.cache
 def setting_names() -> tuple[str, ...]:
     """Every name ``--set`` accepts, in declaration order: parameters, then protocol fields."""
     return (*parameter_index(), *PROTOCOL_SETTINGS)

@@ -16,6 +16,8 @@ import trimesh
 import viser
 
 from app import plots
+from app.controls import label_of
+from app.page import RecordingPage
 from app.runner import LatestWins
 from app.session import Session
 from scalejam_core.geometry import pose_from_result
@@ -30,25 +32,21 @@ def server():
     s.stop()
 
 
-class Recorder:
-    def __init__(self) -> None:
-        self.notes: list[tuple[str, str]] = []
-        self.files: dict[str, bytes] = {}
+@pytest.fixture
+def page():
+    return RecordingPage()
 
-    def notify(self, title, body, client=None):
-        self.notes.append((title, body))
 
-    def download(self, name, data, client=None):
-        self.files[name] = data
+def _session(server, page, preset="tension"):
+    s = Session(server.gui, server.scene, server.atomic, page, preset=preset, fast_render=True)
+    assert s._started.wait(30) and s.runner.wait_idle(60)
+    return s
 
 
 @pytest.fixture
-def session(server):
-    rec = Recorder()
-    s = Session(server.gui, server.scene, server.atomic, notify=rec.notify,
-                download=rec.download, preset="tension", fast_render=True)
-    assert s.runner.wait_idle(60)
-    s.rec = rec
+def session(server, page):
+    s = _session(server, page)
+    s.rec = page
     yield s
     s.close()
 
@@ -99,8 +97,9 @@ def test_invalid_value_is_refused_and_the_last_good_result_stays(session, name, 
     assert session.state == before_state
     assert session.runner.published == published
     assert session.handles["plot:hysteresis"]._plotly_json_str == before_fig
-    assert session.rec.notes and session.rec.notes[-1][0] == "Invalid input"
-    assert name in session.rec.notes[-1][1]
+    kind, title, body = session.rec.notes[-1]
+    assert kind == "error" and title == f"{label_of(name)}: refused"
+    assert name in body and "stays" in body
     good = before_state.value(name)
     assert session.handles[name].value == pytest.approx(good)  # the control shows the good value
 
@@ -112,8 +111,8 @@ def test_a_state_the_model_refuses_keeps_the_last_good_result(session):
     session.handles["amplitude"].value = 19.0  # past pi for the bent module
     _settle(session)
     assert session.latest is last
-    assert session.rec.notes[-1][0] == "Not computed"
-    assert "amplitude must be in" in session.rec.notes[-1][1]
+    assert session.rec.notes[-1][1] == "Not computed"
+    assert "amplitude must be in" in session.rec.notes[-1][2]
     assert "NaN" not in session.handles["plot:hysteresis"]._plotly_json_str
 
 
@@ -121,6 +120,7 @@ def test_presets_options_reset_and_antagonistic_plot(session):
     session.handles["preset"].value = "antagonistic"
     _settle(session)
     assert session.handles["plot:antagonistic"].visible
+    assert session.rec.notes[-1][:2] == ("info", "Preset antagonistic")  # a reset says so
     names = [t["name"] for t in json.loads(
         session.handles["plot:antagonistic"]._plotly_json_str)["data"]]
     assert names == ["neither", "jammed only", "pressurized only", "jammed + pressurized",
@@ -131,6 +131,7 @@ def test_presets_options_reset_and_antagonistic_plot(session):
     session.handles["reset"].value = True  # a button press
     _settle(session)
     assert session.state == Scenario.from_preset("antagonistic")
+    assert session.rec.notes[-1][:2] == ("info", "Preset antagonistic")
     assert session.handles["opt:return_limit"].value == "backlash"
     session.handles["load_case"].value = "tension"
     _settle(session)
@@ -157,6 +158,8 @@ def test_exports(session):
     for key in ("csv", "json", "html", "stl"):
         session.handles[f"export:{key}"].value = True
     files = session.rec.files
+    assert set(files) == {"scalejam-tension.csv", "scalejam-tension.json",
+                          "scalejam-tension-plots.html", "scalejam-tension-scale.stl"}
     csv_text = files["scalejam-tension.csv"].decode()
     assert csv_text.startswith("t_s,displacement_m,jammed_force_N")
     assert len(csv_text.splitlines()) == 1 + session.latest.comparison.jammed.t.size
@@ -180,20 +183,34 @@ def test_upload_applies_a_file_and_refuses_bad_ones(session):
     _settle(session)
     assert session.state == st and session.handles["f_t"].value == 2.5
     assert session.handles["preset"].value == "bending-bent"
+    assert session.rec.notes[-1][:2] == ("success", "File loaded")
     upload("big.json", b" " * (2 << 20))
-    assert "1 MiB" in session.rec.notes[-1][1]
+    assert "1 MiB" in session.rec.notes[-1][2]
     upload("bad.json", good.replace(b'"f_t": 2.5', b'"f_t": -1'))
-    assert "load.f_t" in session.rec.notes[-1][1]
+    assert session.rec.notes[-1][:2] == ("error", "File refused")
+    assert "load.f_t" in session.rec.notes[-1][2]
+    # a run over the server's sample budget is refused before it is computed (issue 8.2)
+    huge = dumps(Scenario.from_preset("tension").with_values({"cycles": 100}).with_steps(20000))
+    upload("huge.json", huge)
+    assert "samples" in session.rec.notes[-1][2] and "allows 200,000" in session.rec.notes[-1][2]
     assert session.state == st
 
 
 def test_animation_advances_and_wraps(session):
-    session.speed = 4.0
+    moved = threading.Event()
+    real = session._advance
+    session._advance = lambda step: (real(step), moved.set())  # type: ignore[method-assign]
+    session.animator._advance = session._advance
+    session.animator.speed = 4.0
     session._toggle_play()
-    time.sleep(0.8)
+    assert session.handles["play"].label == "Pause"
+    assert moved.wait(30)  # an event, not a sleep: the frame arrives when it arrives
     session._toggle_play()
     assert session.index > 0 and session.handles["play"].label == "Play"
     assert session.handles["time"].value == session.index
+    n = session.latest.comparison.jammed.t.size
+    session._advance(n)  # a whole cycle comes back to the same instant
+    assert 0 <= session.index < n
 
 
 def test_latest_wins_drops_stale_requests_and_never_shows_them_late():

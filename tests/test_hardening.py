@@ -19,15 +19,14 @@ import websockets
 from serverproc import healthz, rss_mb, served
 from viser_client import ViserTestClient
 
+from app.controls import FOLDERS
 from app.server import Explorer
-from app.state import CONTROL_GROUPS
-from app.state import value as control_value
 
 CI = bool(os.environ.get("CI"))
 
 
 def _round_trip(c: ViserTestClient, h: str, value: float, timeout: float = 20.0) -> bool:
-    c.set_value(c.find("f_t [N]"), value)
+    c.set_value(c.find("wire tension f_t [N]"), value)
     return c.wait_for(lambda: f'"jammed ({value:g} N)"' in c.plot_json(h), timeout)
 
 
@@ -39,8 +38,12 @@ def explorer():
 
 
 def _props(handle) -> tuple:
-    keys = ("label", "min", "max", "step", "disabled", "visible", "options", "hint")
-    return (*(repr(getattr(handle, k, None)) for k in keys), len(handle._impl.update_cb))
+    # Props a client could try to set. The session itself changes some in answer to values it
+    # accepts (a slider widens to a typed value, a button's label names the next pin, the load
+    # case enables controls): those are not compared; the callbacks and fixed props are.
+    keys = ("step", "hint")
+    return (*(repr(getattr(handle, k, None)) for k in keys), len(handle._impl.update_cb),
+            type(handle).__name__)
 
 
 def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(explorer):
@@ -74,12 +77,12 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
         after = {k: _props(v) for k, v in session.handles.items() if k != "time"}
         assert after == before  # nothing but values changed
         for st in submitted:  # every state the model saw is finite and inside the controls
-            for names in CONTROL_GROUPS.values():
+            for names in FOLDERS.values():
                 for name in names:
-                    v = control_value(st, name)
+                    v = st.value(name)
                     assert math.isfinite(v) or (name == "r_0" and v == math.inf)
-                    if math.isfinite(v) and name in session.handles:
-                        hd = session.handles[name]
+                    hd = session.handles[name]
+                    if math.isfinite(v) and hasattr(hd, "min"):  # a slider, widened if typed
                         assert hd.min - 1e-9 <= v <= hd.max + 1e-9, (name, v)
         counts = explorer.guard.counts
         assert counts["refused: not a value"] > 1000 and counts["refused: bad value"] > 1000
@@ -95,7 +98,7 @@ def test_a_disabled_control_cannot_be_changed(explorer):
         c.wait_ready()
         session = next(iter(explorer.sessions.values()))
         assert session.handles["pressure"].disabled  # tension: no module to pressurize
-        c.set_value(c.find("p [kPa]"), 50.0)
+        c.set_value(c.find("chamber pressure p [kPa]"), 50.0)
         time.sleep(0.5)
         assert session.state.design.load.pressure == 0.0
         assert explorer.guard.counts["refused: disabled"] >= 1
@@ -235,7 +238,7 @@ def test_a_slow_or_failing_session_never_blocks_another(explorer, monkeypatch):
             raise RuntimeError("boom")
 
         slow.runner._fn = slow_fn
-        a.set_value(a.find("f_t [N]"), 3.0)
+        a.set_value(a.find("wire tension f_t [N]"), 3.0)
         time.sleep(0.2)
         t0 = time.perf_counter()
         assert _round_trip(b, hb, 8.0, 10)
@@ -262,7 +265,7 @@ def drive_load(clients: list[ViserTestClient], plots: list[str], seconds: float,
 
     def drive(k: int) -> None:
         c, h = clients[k], plots[k]
-        slider = c.find("f_t [N]")
+        slider = c.find("wire tension f_t [N]")
         end = time.monotonic() + seconds
         i = 0
         while time.monotonic() < end:

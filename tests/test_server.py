@@ -31,7 +31,7 @@ def test_slider_change_updates_only_that_tabs_figure(explorer):
     try:
         ha, hb = a.wait_ready(), b.wait_ready()
         before_b = b.plot_json(hb)
-        a.set_value(a.find("f_t [N]"), 6.0)
+        a.set_value(a.find("wire tension f_t [N]"), 6.0)
         assert a.wait_for(lambda: '"jammed (6 N)"' in a.plot_json(ha), 20)
         time.sleep(0.5)
         assert b.plot_json(hb) == before_b  # the other tab is untouched
@@ -51,7 +51,7 @@ def test_shared_mode_shows_one_state_to_every_viewer():
     try:
         a, b = ViserTestClient(ex.port), ViserTestClient(ex.port)
         ha, hb = a.wait_ready(), b.wait_ready()
-        a.set_value(a.find("f_t [N]"), 7.0)
+        a.set_value(a.find("wire tension f_t [N]"), 7.0)
         assert b.wait_for(lambda: '"jammed (7 N)"' in b.plot_json(hb), 20)
         assert a.wait_for(lambda: '"jammed (7 N)"' in a.plot_json(ha), 20)
     finally:
@@ -66,7 +66,7 @@ def test_nan_from_a_client_never_reaches_the_page(explorer):
     try:
         h = c.wait_ready()
         before = c.plot_json(h)
-        c.set_value(c.find("f_t [N]"), float("nan"))
+        c.set_value(c.find("wire tension f_t [N]"), float("nan"))
         time.sleep(1.0)
         assert c.plot_json(h) == before
         assert "NaN" not in before

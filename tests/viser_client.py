@@ -78,6 +78,12 @@ class ViserTestClient:
 
     def _apply(self, m: dict[str, Any]) -> None:
         t = m.get("type", "")
+        if t == "LocalStorageGetItemRequestMessage":
+            # A browser answers from its storage; this client runs no page script, so it has
+            # nothing stored: the explorer then uses its defaults (no link, no renderer).
+            self.send(vm.LocalStorageGetItemResponseMessage(
+                value=None, error=None, request_uuid=m["request_uuid"]))
+            return
         if t.startswith("Gui") and t.endswith("Message") and "props" in m and "uuid" in m:
             self.gui[m["uuid"]] = {"type": t, "props": dict(m["props"]), "value": m.get("value")}
         elif t == "GuiUpdateMessage" and m["uuid"] in self.gui:

@@ -20,7 +20,9 @@ from .parts import Geometry, module_vertices, scale_frames, spring_vertices
 __all__ = ["STATE_COLORS", "Pose", "pose_at", "pose_from_result"]
 
 # sRGB per scale state; sticking scales blend from STICK_LOW to STICK_HIGH as they near the break.
-STICK_LOW = np.array([70, 130, 200], dtype=np.float64)
+# (a saturated blue: the pale 70, 130, 200 washed out against the grey spring under the
+# environment map)
+STICK_LOW = np.array([25, 90, 200], dtype=np.float64)
 STICK_HIGH = np.array([245, 170, 40], dtype=np.float64)
 STATE_COLORS = {
     ScaleState.RIDE_UP: np.array([220, 40, 40], dtype=np.uint8),

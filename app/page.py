@@ -1,0 +1,248 @@
+"""The page a session draws on: one browser tab, every tab at once (presenter mode), or a test.
+
+A session never talks to viser's client API directly; it asks its :class:`Page` to notify,
+hand over a file, run the page script's functions, read what the tab reported, move the camera
+or change the theme. :class:`TabPage` is one viser client; :class:`SharedPage` is the server
+(every viewer); :class:`RecordingPage` keeps everything in lists for tests.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+from typing import Any, Literal, Protocol
+
+import viser
+import viser._messages as vm
+
+from .scene import Bounds, frame_camera
+
+__all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_script"]
+
+Kind = Literal["error", "warning", "info", "success"]
+_COLORS = {"error": "red", "warning": "yellow", "info": "blue", "success": "green"}
+HELLO_TIMEOUT = 15.0  # [s] to wait for a tab's report; a tab that never answers gets defaults
+
+
+@cache
+def page_script() -> str:
+    """The explorer's page script (``app/web/explorer.js``)."""
+    return resources.files("app").joinpath("web/explorer.js").read_text(encoding="utf-8")
+
+
+@dataclass(frozen=True)
+class Hello:
+    """What a tab reports when it opens."""
+
+    query: str = ""  # the page's ?query, which may carry a scenario link
+    origin: str = ""  # scheme://host:port the tab sees (for the shareable link)
+    tab: str = ""  # a per-tab id that survives reloads (sessionStorage)
+    renderer: str = ""  # the WebGL renderer's name
+    software: bool = False  # a software rasteriser (SwiftShader, llvmpipe): use the fast path
+    dark: bool = False  # the browser prefers a dark theme
+
+    @classmethod
+    def parse(cls, text: str | None) -> Hello:
+        try:
+            d = json.loads(text) if text else {}
+        except ValueError:
+            d = {}
+        if not isinstance(d, dict):
+            d = {}
+        r = d.get("renderer") if isinstance(d.get("renderer"), dict) else {}
+        as_str = lambda v: v[:2000] if isinstance(v, str) else ""  # noqa: E731
+        origin = as_str(d.get("origin"))
+        if not origin.startswith(("http://", "https://")) or any(c in origin for c in "/?#"
+                                                                 if c in origin[8:]):
+            origin = ""
+        return cls(query=as_str(d.get("query")), origin=origin, tab=as_str(d.get("tab"))[:64],
+                   renderer=as_str(r.get("name"))[:200], software=r.get("software") is True,
+                   dark=d.get("dark") is True)
+
+
+class Page(Protocol):
+    def notify(self, title: str, body: str, kind: Kind = "error",
+               client: Any = None) -> None: ...
+    def download(self, name: str, data: bytes, client: Any = None) -> None: ...
+    def call(self, function: str, *args: Any) -> None: ...
+    def hello(self) -> Hello: ...
+    def store(self, key: str, value: str) -> None: ...
+    def load(self, key: str) -> str | None: ...
+    def frame(self, b: Bounds) -> None: ...
+    def set_dark(self, dark: bool) -> None: ...
+
+
+def _js_call(function: str, args: tuple[Any, ...]) -> str:
+    """``window.scalejam.<function>(<args as JSON>)``: arguments are data, never code."""
+    if not function.isidentifier():
+        raise ValueError(f"function = {function!r} is not a name")
+    params = ", ".join(json.dumps(a, allow_nan=False) for a in args)
+    return f"window.scalejam && window.scalejam.{function}({params});"
+
+
+def _theme(gui: Any, dark: bool) -> None:
+    gui.configure_theme(show_share_button=False, control_width="large", dark_mode=dark,
+                        show_logo=False)
+
+
+def _aim(client: Any, position: tuple[float, float, float],
+         look_at: tuple[float, float, float]) -> None:
+    cam = client.camera
+    with client.atomic():
+        cam.up_direction = (0.0, 0.0, 1.0)
+        cam.position = position
+        cam.look_at = look_at
+
+
+@dataclass
+class TabPage:
+    """One browser tab (a viser client)."""
+
+    client: viser.ClientHandle
+    _waiting: Bounds | None = None
+
+    def __post_init__(self) -> None:
+        self._run(page_script())
+
+    def _run(self, source: str) -> None:
+        # viser's own channel for plotly.js; tests/test_viser_internals.py checks it exists
+        self.client.gui._websock_interface.queue_message(vm.RunJavascriptMessage(source=source))
+
+    def notify(self, title: str, body: str, kind: Kind = "error", client: Any = None) -> None:
+        self.client.add_notification(title, body, color=_COLORS[kind],
+                                     auto_close_seconds=10.0 if kind == "error" else 6.0)
+
+    def download(self, name: str, data: bytes, client: Any = None) -> None:
+        self.client.send_file_download(name, data, save_immediately=True)
+
+    def call(self, function: str, *args: Any) -> None:
+        self._run(_js_call(function, args))
+
+    def hello(self) -> Hello:
+        nonce = secrets.token_hex(8)
+        self.call("hello", nonce)
+        key = f"scalejam.hello.{nonce}"
+        try:
+            text = self.client.local_storage.get_item(key, timeout=HELLO_TIMEOUT)
+        except (RuntimeError, TimeoutError):
+            return Hello()
+        self.client.local_storage.remove_item(key)
+        return Hello.parse(text)
+
+    def store(self, key: str, value: str) -> None:
+        self.client.local_storage.set_item(key, value)
+
+    def load(self, key: str) -> str | None:
+        try:
+            return self.client.local_storage.get_item(key, timeout=HELLO_TIMEOUT)
+        except (RuntimeError, TimeoutError):
+            return None
+
+    def frame(self, b: Bounds) -> None:
+        """Point this tab's camera at the bounds, for its own canvas shape.
+
+        A tab reports its canvas size with its first camera message; until then, frame on
+        that message.
+        """
+        cam = self.client.camera
+        if cam._state.update_timestamp == 0.0:  # no camera message yet
+            if not self._waiting:
+                self._waiting = b
+                cam.on_update(self._first_camera)
+            self._waiting = b
+            return
+        _aim(self.client, *frame_camera(b, cam.aspect, cam.fov))
+
+    def _first_camera(self, cam: Any) -> None:
+        b, self._waiting = self._waiting, None
+        if b is not None:
+            _aim(self.client, *frame_camera(b, cam.aspect, cam.fov))
+
+    def set_dark(self, dark: bool) -> None:
+        _theme(self.client.gui, dark)
+
+
+@dataclass
+class SharedPage:
+    """Every tab at once: presenter mode (``serve --shared``)."""
+
+    server: viser.ViserServer
+
+    def __post_init__(self) -> None:
+        self._run(page_script())
+
+    def _run(self, source: str) -> None:
+        self.server.gui._websock_interface.queue_message(vm.RunJavascriptMessage(source=source))
+
+    def notify(self, title: str, body: str, kind: Kind = "error", client: Any = None) -> None:
+        targets = [client] if client is not None else list(self.server.get_clients().values())
+        for c in targets:
+            c.add_notification(title, body, color=_COLORS[kind], auto_close_seconds=8.0)
+
+    def download(self, name: str, data: bytes, client: Any = None) -> None:
+        if client is not None:
+            client.send_file_download(name, data, save_immediately=True)
+
+    def call(self, function: str, *args: Any) -> None:
+        self._run(_js_call(function, args))
+
+    def hello(self) -> Hello:
+        return Hello()  # one state for everyone: no tab's link or renderer decides it
+
+    def store(self, key: str, value: str) -> None:
+        """Presenter mode keeps no per-tab state."""
+
+    def load(self, key: str) -> str | None:
+        return None
+
+    def frame(self, b: Bounds) -> None:
+        pos, look = frame_camera(b, 1.0, 1.0)  # new viewers: a safe, square-ish framing
+        cam = self.server.initial_camera
+        cam.position, cam.look_at, cam.up = pos, look, (0.0, 0.0, 1.0)
+        for c in self.server.get_clients().values():
+            if c.camera._state.update_timestamp != 0.0:  # a viewer whose canvas is known
+                _aim(c, *frame_camera(b, c.camera.aspect, c.camera.fov))
+
+    def set_dark(self, dark: bool) -> None:
+        _theme(self.server.gui, dark)
+
+
+@dataclass
+class RecordingPage:
+    """A page for tests: every notification, file and call is kept."""
+
+    hello_reply: Hello = field(default_factory=Hello)
+    notes: list[tuple[str, str, str]] = field(default_factory=list)
+    files: dict[str, bytes] = field(default_factory=dict)
+    calls: list[tuple[str, tuple[Any, ...]]] = field(default_factory=list)
+    storage: dict[str, str] = field(default_factory=dict)
+    cameras: list[tuple[tuple[float, ...], tuple[float, ...]]] = field(default_factory=list)
+    dark: bool = False
+
+    def notify(self, title: str, body: str, kind: Kind = "error", client: Any = None) -> None:
+        self.notes.append((kind, title, body))
+
+    def download(self, name: str, data: bytes, client: Any = None) -> None:
+        self.files[name] = data
+
+    def call(self, function: str, *args: Any) -> None:
+        _js_call(function, args)  # the same checks as a real page
+        self.calls.append((function, args))
+
+    def hello(self) -> Hello:
+        return self.hello_reply
+
+    def store(self, key: str, value: str) -> None:
+        self.storage[key] = value
+
+    def load(self, key: str) -> str | None:
+        return self.storage.get(key)
+
+    def frame(self, b: Bounds) -> None:
+        self.cameras.append(frame_camera(b, 1.6, 1.0))
+
+    def set_dark(self, dark: bool) -> None:
+        self.dark = dark

@@ -1,0 +1,238 @@
+// scalejam explorer: what the page does that viser's client does not.
+//
+// Sent once per tab by app/page.py through viser's RunJavascriptMessage (the channel viser
+// itself uses for plotly.js), so it runs on the explorer's own origin under its CSP. It:
+//   * commits typed values on Enter, blur or a pause, never keystroke by keystroke (viser's
+//     boxes send every keystroke, and a server reply would rewrite the box under the cursor);
+//   * reports the tab's link query, its WebGL renderer and a per-tab id to the server;
+//   * keeps the address bar's query equal to the scenario, so a reload restores it;
+//   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
+//   * makes folders reachable by Tab, labels sliders for screen readers, raises contrast.
+// Everything is idempotent: a second copy of this script does nothing.
+(() => {
+  if (window.scalejam) return;
+  const HOLD_MS = 700; // a pause this long after the last keystroke commits the value
+  const PREFIX = "viser-user:"; // viser's localStorage namespace (client.local_storage)
+
+  // --- typed values: hold, then commit --------------------------------------------------------
+  const boxOf = (el) =>
+    el && el.tagName === "INPUT" &&
+    el.closest(".mantine-NumberInput-root, .mantine-TextInput-root");
+  const numberBoxOf = (el) =>
+    el && el.tagName === "INPUT" && el.closest(".mantine-NumberInput-root");
+  const held = new Map(); // uuid -> [worker, data]
+  let timer = null;
+  // Enter commits; viser sends a box's value through a 50 ms throttle, so the value typed just
+  // before Enter may reach us after it. Until the next keystroke, such a value goes through.
+  let committed = false;
+  const send = Worker.prototype.postMessage;
+  const flush = () => {
+    if (timer !== null) {
+      clearTimeout(timer);
+      timer = null;
+    }
+    for (const [worker, data] of held.values()) send.call(worker, data);
+    held.clear();
+  };
+  Worker.prototype.postMessage = function (data, transfer) {
+    const m = data && data.type === "send" ? data.message : null;
+    if (m && m.type === "GuiUpdateMessage" && boxOf(document.activeElement) && !committed) {
+      held.set(m.uuid, [this, data]); // the newest value per control wins
+      if (timer !== null) clearTimeout(timer);
+      timer = setTimeout(flush, HOLD_MS);
+      return undefined;
+    }
+    return transfer === undefined ? send.call(this, data) : send.call(this, data, transfer);
+  };
+  const setNative = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
+  const tip = document.createElement("div");
+  tip.setAttribute("role", "status");
+  tip.style.cssText =
+    "position:fixed;z-index:10000;display:none;max-width:16rem;padding:4px 8px;" +
+    "font:12px sans-serif;background:#212529;color:#fff;border-radius:4px;pointer-events:none";
+  const showTip = (el, text) => {
+    const r = el.getBoundingClientRect();
+    tip.textContent = text;
+    tip.style.left = `${Math.max(4, r.left - 120)}px`;
+    tip.style.top = `${r.bottom + 4}px`;
+    tip.style.display = "block";
+    clearTimeout(showTip.t);
+    showTip.t = setTimeout(() => (tip.style.display = "none"), 2500);
+  };
+  document.addEventListener("focusin", (e) => {
+    if (numberBoxOf(e.target)) e.target.dataset.scalejamBefore = e.target.value;
+    if (boxOf(e.target)) committed = false;
+  }, true);
+  document.addEventListener("keydown", (e) => {
+    if (!boxOf(e.target)) return;
+    if (e.key === "Enter") {
+      flush();
+      committed = true;
+    } else if (e.key.length === 1 || e.key === "Backspace" || e.key === "Delete") {
+      committed = false; // typing again: hold until the next commit
+    }
+    if (numberBoxOf(e.target) && (e.key === "e" || e.key === "E")) {
+      // The box would silently drop the "e" ("1e3" became 13): refuse it visibly instead.
+      e.preventDefault();
+      showTip(e.target, "Plain decimals only here: type 1000, not 1e3.");
+    }
+  }, true);
+  document.addEventListener("focusout", (e) => {
+    const box = numberBoxOf(e.target);
+    if (box && e.target.value.trim() === "" && e.target.dataset.scalejamBefore) {
+      // An emptied box sends nothing; show the value that is still in force.
+      setNative.call(e.target, e.target.dataset.scalejamBefore);
+      e.target.dispatchEvent(new Event("input", { bubbles: true }));
+      showTip(e.target, "Empty: the previous value is kept.");
+    }
+    if (boxOf(e.target)) flush();
+    // The box clamps a typed value to the slider's ends on blur and sends the clamped value;
+    // the server decides about ranges (it widens the slider or refuses, and says which).
+    if (box) e.stopPropagation();
+  }, true);
+
+  // --- what the server asks ----------------------------------------------------------------
+  const tabId = (() => {
+    try {
+      let id = sessionStorage.getItem("scalejam.tab");
+      if (!id) {
+        id = Math.random().toString(36).slice(2) + Date.now().toString(36);
+        sessionStorage.setItem("scalejam.tab", id);
+      }
+      return id;
+    } catch (err) {
+      return "";
+    }
+  })();
+  const renderer = () => {
+    try {
+      const gl = document.createElement("canvas").getContext("webgl");
+      if (!gl) return { name: "none", software: true };
+      const ext = gl.getExtension("WEBGL_debug_renderer_info");
+      const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+      return { name, software: /swiftshader|llvmpipe|softpipe|software|basic render/i.test(name) };
+    } catch (err) {
+      return { name: "unknown", software: false };
+    }
+  };
+  const copy = (text) => {
+    const fallback = () => {
+      const ta = document.createElement("textarea");
+      ta.value = text;
+      ta.style.position = "fixed";
+      ta.style.opacity = "0";
+      document.body.appendChild(ta);
+      ta.select();
+      let ok = false;
+      try {
+        ok = document.execCommand("copy");
+      } catch (err) {
+        ok = false;
+      }
+      ta.remove();
+      return ok;
+    };
+    if (navigator.clipboard && window.isSecureContext) {
+      navigator.clipboard.writeText(text).catch(fallback);
+      return true;
+    }
+    return fallback();
+  };
+  window.scalejam = {
+    // The server reads this back with client.local_storage.get_item("scalejam.hello.<nonce>").
+    hello(nonce) {
+      const info = { query: location.search, origin: location.origin, tab: tabId,
+                     renderer: renderer(), dark: matchMedia("(prefers-color-scheme: dark)").matches };
+      try {
+        localStorage.setItem(`${PREFIX}scalejam.hello.${nonce}`, JSON.stringify(info));
+      } catch (err) {
+        // no storage: the server falls back to the defaults after its timeout
+      }
+    },
+    setQuery(query) {
+      const url = location.pathname + (query ? `?${query}` : "");
+      if (url !== location.pathname + location.search) history.replaceState(null, "", url);
+    },
+    setTitle(title) {
+      document.title = title;
+    },
+    link() {
+      return location.origin + "/" + location.search;
+    },
+    copy,
+  };
+
+  // --- keyboard: undo / redo ---------------------------------------------------------------
+  const clickButton = (text) => {
+    for (const b of document.querySelectorAll("button")) {
+      if (b.textContent.trim() === text && !b.disabled) {
+        b.click();
+        return true;
+      }
+    }
+    return false;
+  };
+  document.addEventListener("keydown", (e) => {
+    if (!(e.ctrlKey || e.metaKey) || boxOf(e.target)) return; // a box keeps its own undo
+    const key = e.key.toLowerCase();
+    if (key === "z" || key === "y") {
+      const redo = key === "y" || e.shiftKey;
+      if (clickButton(redo ? "Redo" : "Undo")) e.preventDefault();
+    }
+  });
+
+  // --- accessibility: folders by keyboard, labelled sliders, contrast ------------------------
+  const style = document.createElement("style");
+  style.textContent = [
+    // Mantine's "dimmed" grey is 3.3:1 on white; this is 7.5:1 (WCAG AA needs 4.5:1).
+    ":root{--mantine-color-dimmed:#495057}",
+    "[data-mantine-color-scheme=dark]{--mantine-color-dimmed:#ced4da}",
+    ".mantine-Slider-markLabel{font-size:11px!important}",
+    "[data-scalejam-folder]:focus-visible{outline:2px solid #1c7ed6;outline-offset:1px}",
+  ].join("\n");
+  document.head.appendChild(style);
+  document.body.appendChild(tip);
+  const labelFor = (id) => {
+    const lab = id ? document.querySelector(`label[for="${CSS.escape(id)}"]`) : null;
+    return lab ? lab.textContent.trim() : "";
+  };
+  const enhance = () => {
+    for (const root of document.querySelectorAll(".mantine-Slider-root[id]")) {
+      const name = labelFor(root.id);
+      if (!name) continue;
+      const thumb = root.querySelector("[role=slider]");
+      if (thumb && thumb.getAttribute("aria-label") !== name) thumb.setAttribute("aria-label", name);
+      const box = root.parentElement && root.parentElement.querySelector("input");
+      if (box && box.getAttribute("aria-label") !== name) box.setAttribute("aria-label", name);
+    }
+    // A folder's header is the clickable first child of a folder's outer Paper.
+    for (const head of document.querySelectorAll(".mantine-Paper-root > .mantine-Paper-root")) {
+      if (head.dataset.scalejamFolder || !head.nextElementSibling) continue;
+      if (!head.nextElementSibling.classList.contains("mantine-Collapse-root") &&
+          !head.parentElement.querySelector(":scope > .mantine-Collapse-root")) continue;
+      head.dataset.scalejamFolder = "1";
+      head.tabIndex = 0;
+      head.setAttribute("role", "button");
+      head.addEventListener("keydown", (e) => {
+        if (e.key === "Enter" || e.key === " ") {
+          e.preventDefault();
+          head.click();
+        }
+      });
+    }
+    for (const el of document.querySelectorAll(".mantine-Notification-description")) {
+      // viser's upload button says "success" before the server has read the file.
+      if (el.textContent === "File uploaded successfully.") el.textContent = "Received; checking it...";
+    }
+  };
+  let queued = false;
+  new MutationObserver(() => {
+    if (queued) return;
+    queued = true;
+    requestAnimationFrame(() => {
+      queued = false;
+      enhance();
+    });
+  }).observe(document.body, { childList: true, subtree: true });
+  enhance();
+})();
