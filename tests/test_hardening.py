@@ -76,7 +76,8 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
         assert session.runner.wait_idle(60)
         after = {k: _props(v) for k, v in session.handles.items() if k != "time"}
         assert after == before  # nothing but values changed
-        for st in submitted:  # every state the model saw is finite and inside the controls
+        for req in submitted:  # every state the model saw is finite and inside the controls
+            st = req.scenario
             for names in FOLDERS.values():
                 for name in names:
                     v = st.value(name)
