@@ -17,6 +17,8 @@ from scalejam_core.cli import CliError
 from scalejam_core.cli import main as core_main
 from scalejam_core.presets import PRESET_NAMES
 
+from .report_cli import COMMANDS as REPORT_COMMANDS
+
 __all__ = ["main"]
 
 FAST_RENDER_ENV = "SCALEJAM_FAST_RENDER"
@@ -109,7 +111,7 @@ def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
     return 0
 
 
-COMMANDS = {"serve": (_add_serve, _serve)}
+COMMANDS = {"serve": (_add_serve, _serve), **REPORT_COMMANDS}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -34,9 +34,11 @@ def _rgb(hex_color: str) -> tuple[int, int, int]:
 
 
 SIDES = ("jammed", "unjammed")
-# The springs carry their run's colour, a shade darker than the plot line so the scales'
-# state colours stand out against them.
+# Each assembly stands on a base in its run's colour, the colour of its curves in the plots;
+# the springs (mostly hidden inside the scale chain) carry a darker shade of it.
+BASE_COLORS = {side: _rgb(RUN_COLORS[side]) for side in SIDES}
 SPRING_COLORS = {side: tuple(int(c * 0.8) for c in _rgb(RUN_COLORS[side])) for side in SIDES}
+BASE_THICKNESS = 0.001  # [m]
 MODULE_COLOR = (240, 190, 175)
 WIRE_COLOR = (20, 20, 20)
 ARROW_COLOR = (20, 150, 60)
@@ -89,13 +91,13 @@ def _hexa(c: np.ndarray | tuple[int, ...]) -> str:
 
 
 def color_key_markdown() -> str:
-    """What the 3D colours mean (the scales' state; the springs' run)."""
+    """What the 3D colours mean (the scales' state; the bases' run)."""
     def sw(c: Any) -> str:
         return f"<span style='color:{_hexa(c)}'>&#9632;</span>"
 
     return (
-        f"**Key.** Left: jammed ({sw(SPRING_COLORS['jammed'])} spring), right: unjammed "
-        f"({sw(SPRING_COLORS['unjammed'])} spring), as in the plots. Scales: "
+        f"**Key.** Left: jammed ({sw(BASE_COLORS['jammed'])} base), right: unjammed "
+        f"({sw(BASE_COLORS['unjammed'])} base), the colours of their curves. Scales: "
         f"{sw(STICK_LOW)} sticking, turning {sw(STICK_HIGH)} amber as a scale nears its "
         f"break; {sw(STATE_COLORS[ScaleState.RIDE_UP])} riding up a flank (slipping); "
         f"{sw(STATE_COLORS[ScaleState.SLIDE_DOWN])} sliding back; "
@@ -128,6 +130,17 @@ def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, flo
     dist = 1.12 * max(0.5 * width / math.tan(half_h), 0.5 * height / math.tan(half_v))
     # a little from above and in front, so both the coils and the scales' faces show
     return ((0.0, -dist * 0.94, z_mid + dist * 0.34), (0.0, 0.0, z_mid))
+
+
+def add_base(scene: Any, root: str, geom: Geometry, side: str) -> Any:
+    """The disc an assembly stands on, in its run's colour."""
+    d = geom.design
+    radius = 0.5 * d.spring.d_s + d.scales.r_o + 0.003
+    return scene.add_cylinder(f"{root}/base", radius=radius, height=BASE_THICKNESS,
+                              color=BASE_COLORS[side], radial_segments=48,
+                              wxyz=(math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0),
+                              position=(0.0, 0.0, -0.5 * BASE_THICKNESS - 0.0002),
+                              cast_shadow=False, receive_shadow=False)
 
 
 class SceneView:
@@ -172,6 +185,7 @@ class SceneView:
             root = f"/{side}"
             self._nodes[f"{side}/root"] = sc.add_frame(
                 root, position=(sign * self.offset / 2, 0.0, 0.0), show_axes=False)
+            add_base(sc, root, geom, side)
             n = geom.n_scales
             self._nodes[f"{side}/scales"] = sc.add_batched_meshes_simple(
                 f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),

@@ -75,7 +75,11 @@ class Computed:
     comparison: Comparison
     antagonism: plots.Antagonism | None
     geometry: Geometry
-    pins: tuple[tuple[str, Comparison], ...] = ()
+    pins: tuple[tuple[Pin, Comparison], ...] = ()
+
+    @property
+    def named_pins(self) -> tuple[tuple[str, Comparison], ...]:
+        return tuple((p.name, cmp) for p, cmp in self.pins)
 
 
 def compute(request: Request, *, max_samples: int = MAX_SAMPLES,
@@ -101,7 +105,7 @@ def compute(request: Request, *, max_samples: int = MAX_SAMPLES,
             hit = pin.scenario.run(max_samples=max_samples)
             if pin_cache is not None:
                 pin_cache[key] = hit
-        pins.append((pin.name, hit))
+        pins.append((pin, hit))
     cache = geometry if geometry is not None else GeometryCache()
     return Computed(state, cmp, ant, cache.get(d, fast=request.fast_mesh), tuple(pins))
 
@@ -181,8 +185,8 @@ def compare_markdown(c: Computed) -> str:
     """Current against each pin: one column per pin, and current / A."""
     if not c.pins:
         return NO_PINS
-    runs = [("current", c.comparison), *c.pins]
-    head = "| | " + " | ".join(n for n, _ in runs) + f" | current/{c.pins[0][0]} |"
+    runs = [("current", c.comparison), *c.named_pins]
+    head = "| | " + " | ".join(n for n, _ in runs) + f" | current/{c.pins[0][0].name} |"
     rows = [head, "|---" * (len(runs) + 2) + "|"]
     for side, key, label in _COMPARE_ROWS:
         vals = []
@@ -317,6 +321,7 @@ class Session:
             for key, label in (("csv", "Download curves (CSV)"),
                                ("json", "Download parameters and pins (JSON)"),
                                ("html", "Download plots (HTML, offline)"),
+                               ("review", "Download review (one HTML file)"),
                                ("stl", "Download one scale (STL, mm)")):
                 h[f"export:{key}"] = g.add_button(label)
                 h[f"export:{key}"].on_click(lambda e, k=key: self.export(k, e.client))
@@ -657,8 +662,8 @@ class Session:
         self.page.frame(bounds(geom, self.view.offset))
 
     def _plots(self, c: Computed) -> None:
-        self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index, pins=c.pins,
-                                                         dark=self.dark))
+        self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index,
+                                                         pins=c.named_pins, dark=self.dark))
         self._plot("time", plots.force_time_traces(c.comparison, self.index, dark=self.dark))
         if c.antagonism is not None:
             self._plot("antagonistic", plots.antagonistic_traces(c.antagonism))
@@ -802,11 +807,16 @@ class Session:
                     if f["data"] and (k != "antagonistic" or c.antagonism is not None)}
             self.page.download(f"scalejam-{name}-plots.html", plots.plots_html(figs).encode(),
                                client)
+        elif key == "review":
+            from .report import Review, build_review  # noqa: PLC0415  (only when asked)
+
+            text = build_review(Review(c.state, c.comparison, c.pins, origin=self.origin))
+            self.page.download(f"scalejam-{name}-review.html", text.encode(), client)
         elif key == "stl":
             self.page.download(f"scalejam-{name}-scale.stl",
                                export_bytes(c.geometry, "scale", "stl"), client)
         else:
-            raise ValueError(f"export {key!r} is not one of: csv, json, html, stl")
+            raise ValueError(f"export {key!r} is not one of: csv, json, html, review, stl")
 
     def _on_upload(self, event: Any) -> None:
         f = event.target.value

@@ -185,11 +185,15 @@ _ROUND_OFF_ENERGY = 1e-12
 
 
 def _snap_round_off(metrics: np.ndarray, protocol: Protocol) -> None:
-    """Metrics rows (runs x slots) with round-off loop energies set to 0, in place."""
+    """Metrics rows (runs x slots) with round-off loop energies and end/start forces set to 0,
+    in place (a closed cycle ends at 1e-16 N, which is 0, not a figure to print)."""
     stroke = float(np.ptp(protocol.x))
     for row in metrics:
         if abs(row[K.M_LOOP]) <= _ROUND_OFF_ENERGY * abs(row[K.M_PEAK_F]) * stroke:
             row[K.M_LOOP] = 0.0
+        for slot in (K.M_END_F, K.M_START_F):
+            if abs(row[slot]) <= _ROUND_OFF_ENERGY * abs(row[K.M_PEAK_F]):
+                row[slot] = 0.0
 
 
 def _self_locking(design: Design) -> bool:

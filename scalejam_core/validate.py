@@ -14,7 +14,7 @@ from .loadcases import compare
 from .presets import get_preset
 from .results import Comparison
 
-__all__ = ["VERDICTS", "Claim", "summary_counts", "validate_claims"]
+__all__ = ["VERDICTS", "Claim", "claims_for", "summary_counts", "validate_claims"]
 
 Verdict = Literal["reproduced", "partly", "not", "n/a"]
 VERDICTS: tuple[Verdict, ...] = ("reproduced", "partly", "not", "n/a")
@@ -140,3 +140,17 @@ def summary_counts(claims: list[Claim]) -> str:
     if n["n/a"]:
         text = text[:-1] + f"; {n['n/a']} n/a (an input of the model, not a prediction)."
     return text
+
+
+# The presets each claim is about (claim number -> presets).
+_CLAIM_PRESETS: dict[int, tuple[str, ...]] = {
+    1: ("bending-bent",), 2: ("bending-straight", "bending-bent"), 3: ("tension",),
+    4: ("tension",), 5: ("bending-straight", "bending-bent"), 6: ("antagonistic",),
+    7: ("bending-straight",), 8: ("bending-straight",), 9: ("tension",),
+}
+
+
+def claims_for(preset: str, steps_per_cycle: int = 2000) -> list[Claim]:
+    """The claims about one preset's load case (the review report shows these)."""
+    return [c for c in validate_claims(steps_per_cycle)
+            if preset in _CLAIM_PRESETS.get(c.number, ())]

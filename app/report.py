@@ -1,0 +1,331 @@
+"""The one-file design review: ``scalejam report`` and the explorer's "Download review".
+
+One HTML file that opens offline, from disk, with no server: the jammed and unjammed
+assemblies animated over the cycle (a viser scene recording in viser's own client, with play,
+pause and scrub), the interactive plots (plotly.js embedded once) with every pin overlaid, the
+metrics with the paper's figures and ``validate``'s verdicts, every parameter with its unit,
+value and source, and a provenance stamp with the command and link that reproduce it.
+
+The recording sends each mesh once and only poses per frame: the scales are one batched mesh
+(a pose and colour per scale), the STIFF-FLOP module is cut into rigid slices posed along the
+bent axis, and the spring, hidden inside the scale chain, is left out.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import html
+import io
+import json
+import platform
+import shlex
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import plotly
+import plotly.offline
+import viser
+
+import scalejam_core
+from scalejam_core import Comparison
+from scalejam_core.geometry import Geometry, pose_from_result
+from scalejam_core.geometry.frames import axis_frame, matrix_to_wxyz
+from scalejam_core.options import OPTION_HELP, READING_HELP
+from scalejam_core.paramfile import Pin
+from scalejam_core.results import comparison_json, metric_rows
+from scalejam_core.scenario import Scenario, quantity, setting_names
+
+from . import plots
+from .controls import label_of, shown
+from .scene import (
+    ARROW_COLOR,
+    ARROW_M_PER_N,
+    ARROW_MAX,
+    MODULE_COLOR,
+    SIDES,
+    WIRE_COLOR,
+    GeometryCache,
+    add_base,
+    bounds,
+    color_key_markdown,
+    frame_camera,
+)
+
+__all__ = ["Review", "build_review", "record_scene"]
+
+FRAMES = 72  # animation frames over one cycle
+CYCLE_SECONDS = 8.0  # one cycle plays in this many seconds
+MODULE_PIECES = 16  # rigid slices of the module in the recording
+
+
+@dataclass(frozen=True, eq=False)
+class Review:
+    scenario: Scenario
+    comparison: Comparison
+    pins: tuple[tuple[Pin, Comparison], ...] = ()
+    origin: str = ""  # scheme://host:port for a full link, when known
+    command: str = ""  # how it was made (the CLI line), when known
+
+
+def _git_commit() -> str:
+    root = Path(scalejam_core.__file__).resolve().parents[1]
+    try:
+        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                           text=True, timeout=5, check=False)
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+    out = r.stdout.strip()
+    return out if r.returncode == 0 and len(out) == 40 else "unknown (not a git checkout)"
+
+
+def _module_pieces(geom: Geometry, pieces: int) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """The rest module mesh cut across its axis: (vertices around the piece's centre, faces,
+    the centre's arc length [m]) per piece."""
+    mod = geom.module
+    assert mod is not None
+    v, f = mod.rest_vertices, mod.faces
+    length = geom.design.spring.l_s0
+    edges = np.linspace(0.0, length, pieces + 1)
+    z_face = v[f].mean(axis=1)[:, 2]
+    out = []
+    for k in range(pieces):
+        sel = f[(z_face >= edges[k]) & (z_face < edges[k + 1] + (k == pieces - 1) * 1e-9)]
+        used, inverse = np.unique(sel, return_inverse=True)
+        s_mid = 0.5 * (edges[k] + edges[k + 1])
+        local = v[used] - np.array([0.0, 0.0, s_mid])
+        out.append((local.astype(np.float32), inverse.reshape(-1, 3).astype(np.uint32), s_mid))
+    return out
+
+
+def record_scene(r: Review, frames: int = FRAMES) -> str:
+    """The animated 3D as a standalone viser page (its client with the recording inside)."""
+    d = r.scenario.design
+    geom = GeometryCache(size=1).get(d, fast=True)
+    offset = 1.4 * d.spring.d_s
+    # A server of its own on loopback, only to record with viser's scene serializer (no
+    # browser ever connects); its banner is not the user's business.
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        sc = server.scene
+        sc.configure_environment_map(None)
+        sc.configure_default_lights(enabled=True, cast_shadow=False)
+        sc.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01, section_size=0.05,
+                    plane="xy")
+        cam = server.initial_camera
+        # the review's 3D frame is about 1090 x 540 px
+        cam.position, cam.look_at = frame_camera(bounds(geom, offset), 2.0, cam.fov)
+        cam.up = (0.0, 0.0, 1.0)
+        nodes: dict[str, Any] = {}
+        pieces = _module_pieces(geom, MODULE_PIECES) if geom.module is not None else []
+        runs = (r.comparison.jammed, r.comparison.unjammed)
+        for side, sign, run in zip(SIDES, (-1.0, 1.0), runs, strict=True):
+            root = f"/{side}"
+            sc.add_frame(root, position=(sign * offset / 2, 0.0, 0.0), show_axes=False)
+            add_base(sc, root, geom, side)
+            n = geom.n_scales
+            nodes[f"{side}/scales"] = sc.add_batched_meshes_simple(
+                f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),
+                geom.scale.faces.astype(np.uint32), batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
+                batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 128, np.uint8),
+                lod="off", cast_shadow=False, receive_shadow=False)
+            for k, (verts, faces, _) in enumerate(pieces):
+                nodes[f"{side}/piece{k}"] = sc.add_frame(f"{root}/module{k}", show_axes=False)
+                sc.add_mesh_simple(f"{root}/module{k}/mesh", verts, faces, color=MODULE_COLOR,
+                                   opacity=0.55, side="double", cast_shadow=False,
+                                   receive_shadow=False)
+            nodes[f"{side}/wire"] = sc.add_line_segments(
+                f"{root}/wire", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
+                thickness=3.0, thickness_units="screen")
+            nodes[f"{side}/arrow"] = sc.add_arrows(
+                f"{root}/arrow", np.zeros((1, 2, 3), np.float32), colors=ARROW_COLOR,
+                shaft_radius=0.0008, head_radius=0.002, head_length=0.004)
+            sc.add_label(f"{root}/label", f"{side} ({run.wire_tension_N:g} N)",
+                         position=(0.0, 0.0, d.spring.l_s0 + 0.012))
+        rec = server.get_scene_serializer()
+        n_samples = r.comparison.jammed.t.size
+        for i in np.linspace(0, n_samples - 1, frames).round().astype(int):
+            for side, run in zip(SIDES, runs, strict=True):
+                pose = pose_from_result(geom, run, int(i))
+                h = nodes[f"{side}/scales"]
+                h.batched_positions = pose.scale_positions.astype(np.float32)
+                h.batched_wxyzs = pose.scale_wxyzs.astype(np.float32)
+                h.batched_colors = pose.scale_colors
+                if pieces:
+                    s_mid = np.array([p[2] for p in pieces])
+                    p, T, N, B = axis_frame(s_mid, pose.axis_length, pose.bending_angle)
+                    R = np.stack([N, B, T], axis=-1)  # columns: local x, y, z in the world
+                    q = matrix_to_wxyz(R)
+                    for k in range(len(pieces)):
+                        fr = nodes[f"{side}/piece{k}"]
+                        fr.position = p[k]
+                        fr.wxyz = q[k]
+                w = pose.wire_points.astype(np.float32)
+                below = np.array([w[0, 0], w[0, 1], -0.004], np.float32)
+                nodes[f"{side}/wire"].points = np.stack(
+                    [np.stack([w[0], below]), *np.stack([w[:-1], w[1:]], axis=1)])
+                length = min(ARROW_MAX, ARROW_M_PER_N * pose.force_N)
+                tip = pose.force_origin + pose.force_direction * max(length, 1e-4)
+                nodes[f"{side}/arrow"].points = np.array([[pose.force_origin, tip]],
+                                                         dtype=np.float32)
+            rec.insert_sleep(CYCLE_SECONDS / frames)
+        return rec.as_html()
+    finally:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+
+
+def _table(head: list[str], rows: list[list[str]]) -> str:
+    h = "".join(f"<th>{html.escape(c)}</th>" for c in head)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>"
+                   for r in rows)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _fmt(v: float | bool | None, unit: str = "") -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return f"{v:.4g} {unit}".rstrip()
+
+
+def _metrics(cmp: Comparison) -> str:
+    rows = []
+    for m in metric_rows(cmp):
+        rows.append([m.label + (f" [{m.unit}]" if m.unit else ""), _fmt(m.jammed),
+                     _fmt(m.unjammed), _fmt(m.ratio) if m.ratio_key else ""])
+    return _table(["metric", "jammed", "unjammed", "ratio"], rows)
+
+
+def _claims(s: Scenario) -> str:
+    from scalejam_core.validate import claims_for  # noqa: PLC0415
+
+    claims = claims_for(s.preset)
+    if not claims:
+        return "<p>No claim of the paper is about this load case.</p>"
+    rows = [[str(c.number), c.claim, c.paper, c.model, c.verdict, c.note] for c in claims]
+    return ("<p>The paper's claims for this load case, measured on the preset (as-published "
+            "reading; your changes are in the metrics above):</p>"
+            + _table(["#", "claim", "paper", "model", "verdict", "note"], rows))
+
+
+def _parameters(s: Scenario) -> str:
+    base = s.base()
+    rows = []
+    for name in setting_names():
+        q = quantity(name)
+        rows.append([label_of(name), f"{shown(name, s.value(name)):g}", q.display_unit or "-",
+                     "changed" if s.si(name) != base.si(name) else "", q.source])
+    opts = s.design.options.as_strings()
+    base_opts = base.design.options.as_strings()
+    orows = [[name, value, "changed" if value != base_opts[name] else "", OPTION_HELP[name]]
+             for name, value in opts.items()]
+    steps = ("automatic (refined until the metrics settle)" if s.auto_steps
+             else f"{s.protocol.steps_per_cycle} per cycle")
+    return (f"<p>Preset <b>{html.escape(s.preset)}</b>, reading <b>{html.escape(s.reading)}"
+            f"</b> ({html.escape(READING_HELP[s.reading])}); steps {html.escape(steps)}.</p>"
+            + _table(["parameter", "value", "unit", "vs preset", "source"], rows)
+            + "<h3>Model options</h3>"
+            + _table(["option", "value", "vs reading", "what it reads"], orows))
+
+
+def _figures(r: Review) -> list[tuple[str, dict[str, Any]]]:
+    cmp = r.comparison
+    pins = tuple((p.name, c) for p, c in r.pins)
+    figs = [("hysteresis", plots.figure_dict("hysteresis", plots.hysteresis_traces(
+        cmp, 0, pins=pins))),
+        ("time", plots.figure_dict("time", plots.force_time_traces(cmp, 0)))]
+    s = r.scenario
+    if s.design.load.kind == "bending" and s.design.load.pressure > 0:
+        off = s.with_values({"pressure": 0.0}).run()
+        ant = plots.Antagonism(neither=off.unjammed, jammed_only=off.jammed,
+                               pressurized_only=cmp.unjammed, both=cmp.jammed)
+        figs.append(("antagonistic",
+                     plots.figure_dict("antagonistic", plots.antagonistic_traces(ant))))
+    for _, f in figs:  # no "current instant" markers in a static file
+        f["data"] = [t for t in f["data"] if t.get("name") != "now"]
+    return figs
+
+
+def _json_block(doc: Any) -> str:
+    return json.dumps(doc, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
+
+
+STYLE = """
+body{font:14px/1.45 system-ui,sans-serif;color:#212529;max-width:1180px;margin:1.5rem auto;
+padding:0 1rem}h1{font-size:1.5rem}h2{font-size:1.15rem;margin-top:2rem;border-bottom:1px solid
+#dee2e6}table{border-collapse:collapse;margin:.5rem 0;font-size:13px}td,th{border:1px solid
+#dee2e6;padding:3px 7px;text-align:left;vertical-align:top}th{background:#f1f3f5}
+iframe{width:100%;height:540px;border:1px solid #dee2e6}.plots{display:grid;
+grid-template-columns:repeat(auto-fit,minmax(460px,1fr));gap:1rem}code{font-size:12px}
+.note{color:#495057}
+"""
+
+
+def build_review(r: Review, *, frames: int = FRAMES) -> str:
+    """The review as one HTML document (a string)."""
+    s, cmp = r.scenario, r.comparison
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    query = s.to_query()
+    link = f"{r.origin.rstrip('/')}/?{query}" if r.origin else f"?{query}"
+    command = r.command or "scalejam report " + shlex.join(s.cli_args()) + " --out review.html"
+    scene = record_scene(r, frames)
+    figs = _figures(r)
+    plot_divs = "".join(f'<div id="plot-{k}" class="plot"></div>' for k, _ in figs)
+    plot_js = "".join(
+        f"Plotly.newPlot('plot-{k}',{_json_block(f['data'])},{_json_block(f['layout'])},"
+        "{responsive:true,displaylogo:false});" for k, f in figs)
+    pins = ""
+    if r.pins:
+        rows = []
+        for p, pc in r.pins:
+            rows.append([p.name, p.scenario.preset, p.scenario.reading, _fmt(
+                pc.jammed.metrics.peak_force_N * 1e3, "mN"), _fmt(pc.ratios.peak_force),
+                _fmt(pc.ratios.elastic_stiffness), "?" + p.scenario.to_query()])
+        pins = ("<h2 id='pins'>Pinned designs</h2><p>Overlaid on the hysteresis plot in "
+                "their own dash.</p>" + _table(["pin", "preset", "reading",
+                                                 "jammed peak", "peak ratio",
+                                                 "elastic ratio", "link query"], rows))
+    data = {"simulate": {"preset": s.preset, "reading": s.reading, **comparison_json(cmp)},
+            "scenario": s.to_dict(), "digest": s.digest(),
+            "pins": [{"name": p.name, "scenario": p.scenario.to_dict(),
+                      "simulate": {"preset": p.scenario.preset, "reading": p.scenario.reading,
+                                   **comparison_json(pc)}} for p, pc in r.pins]}
+    provenance = [
+        ["scalejam", scalejam_core.__version__], ["git commit", _git_commit()], ["made", now],
+        ["scenario digest (SHA-256)", s.digest()],
+        ["Python", platform.python_version()], ["numpy", np.__version__],
+        ["viser", viser.__version__], ["plotly", plotly.__version__],
+        ["reproduce (CLI)", command], ["reproduce (explorer link)", link],
+    ]
+    key = color_key_markdown().replace("**Key.**", "<b>Key.</b>")
+    title = f"scalejam review: {s.preset} ({s.reading})"
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<meta name="viewport" content="width=device-width,initial-scale=1"><style>{STYLE}</style>
+<script>{plotly.offline.get_plotlyjs()}</script></head><body>
+<h1>{html.escape(title)}</h1>
+<p class="note">Scale-jamming explorer review. Model: <i>Stiffness Control of Soft Robotic
+Manipulator for MIS Using Scale Jamming</i>, as read in the project's model document.
+Made {html.escape(now)}; scenario {s.digest()[:12]}.</p>
+<h2 id="scene">Jammed against unjammed, over the cycle</h2>
+<iframe title="3D: jammed and unjammed assemblies" srcdoc="{html.escape(scene, quote=True)}">
+</iframe>
+<p class="note">{key} The spring runs inside the scale chain and is not drawn here. Use the
+player under the 3D to pause, scrub and change speed.</p>
+<h2 id="plots">Plots</h2><div class="plots">{plot_divs}</div>
+<h2 id="metrics">Metrics</h2>{_metrics(cmp)}
+{"".join(f"<p><b>Warning:</b> {html.escape(w)}</p>" for w in cmp.warnings)}
+<h3>The paper's figures</h3>{_claims(s)}
+{pins}
+<h2 id="parameters">Every parameter</h2>{_parameters(s)}
+<h2 id="provenance">Provenance</h2>{_table(["", ""], provenance)}
+<script type="application/json" id="scalejam-data">{_json_block(data)}</script>
+<script>{plot_js}</script>
+</body></html>
+"""
