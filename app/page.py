@@ -15,6 +15,7 @@ from functools import cache
 from importlib import resources
 from typing import Any, Literal, Protocol
 
+import numpy as np
 import viser
 import viser._messages as vm
 
@@ -102,7 +103,9 @@ class TabPage:
     """One browser tab (a viser client)."""
 
     client: viser.ClientHandle
-    _waiting: Bounds | None = None
+    _bounds: Bounds | None = None
+    _aimed: tuple[Any, float] | None = None  # the position we set, and for which aspect
+    _watching: bool = False
 
     def __post_init__(self) -> None:
         self._run(page_script())
@@ -144,22 +147,34 @@ class TabPage:
     def frame(self, b: Bounds) -> None:
         """Point this tab's camera at the bounds, for its own canvas shape.
 
-        A tab reports its canvas size with its first camera message; until then, frame on
-        that message.
+        The tab reports its canvas with its camera messages: until the first arrives, and
+        whenever the canvas changes shape (the panels dock, the window is resized) while
+        the camera is still where we put it, the camera is aimed again. Once the user moves
+        the camera, it is theirs.
         """
+        self._bounds = b
         cam = self.client.camera
-        if cam._state.update_timestamp == 0.0:  # no camera message yet
-            if not self._waiting:
-                self._waiting = b
-                cam.on_update(self._first_camera)
-            self._waiting = b
-            return
-        _aim(self.client, *frame_camera(b, cam.aspect, cam.fov))
+        if not self._watching:
+            self._watching = True
+            cam.on_update(self._camera_moved)
+        if cam._state.update_timestamp != 0.0:  # the canvas is known
+            self._aim(cam)
 
-    def _first_camera(self, cam: Any) -> None:
-        b, self._waiting = self._waiting, None
-        if b is not None:
-            _aim(self.client, *frame_camera(b, cam.aspect, cam.fov))
+    def _aim(self, cam: Any) -> None:
+        if self._bounds is None:
+            return
+        pos, look = frame_camera(self._bounds, cam.aspect, cam.fov)
+        self._aimed = (np.asarray(pos, dtype=float), cam.aspect)
+        _aim(self.client, pos, look)
+
+    def _camera_moved(self, cam: Any) -> None:
+        if self._aimed is None:
+            self._aim(cam)
+            return
+        pos, aspect = self._aimed
+        untouched = np.allclose(np.asarray(cam.position, dtype=float), pos, atol=1e-6)
+        if untouched and abs(cam.aspect - aspect) > 0.02 * aspect:
+            self._aim(cam)
 
     def set_dark(self, dark: bool) -> None:
         _theme(self.client.gui, dark)

@@ -138,7 +138,6 @@ def add_base(scene: Any, root: str, geom: Geometry, side: str) -> Any:
     radius = 0.5 * d.spring.d_s + d.scales.r_o + 0.003
     return scene.add_cylinder(f"{root}/base", radius=radius, height=BASE_THICKNESS,
                               color=BASE_COLORS[side], radial_segments=48,
-                              wxyz=(math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0),
                               position=(0.0, 0.0, -0.5 * BASE_THICKNESS - 0.0002),
                               cast_shadow=False, receive_shadow=False)
 

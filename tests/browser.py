@@ -23,8 +23,9 @@ ENABLE_HINT = ("browser tests need Debian's Chromium and Playwright: "
 FIND_INPUT = """(label) => {
   const lab = [...document.querySelectorAll('label')].find(l => l.textContent.trim() === label);
   if (!lab) return false;
-  let a = document.getElementById(lab.htmlFor);
-  for (let i = 0; i < 5 && a; i++) {
+  // a slider's id is on its track; a text box has none: then climb from the label itself
+  let a = document.getElementById(lab.htmlFor) || lab;
+  for (let i = 0; i < 6 && a; i++) {
     a = a.parentElement;
     const inp = a && a.querySelector('input:not([type=hidden])');
     if (inp) { inp.setAttribute('data-test', label); return true; }

@@ -71,14 +71,63 @@
     } else if (e.key.length === 1 || e.key === "Backspace" || e.key === "Delete") {
       committed = false; // typing again: hold until the next commit
     }
-    if (numberBoxOf(e.target) && (e.key === "e" || e.key === "E")) {
-      // The box would silently drop the "e" ("1e3" became 13): refuse it visibly instead.
-      e.preventDefault();
-      showTip(e.target, "Plain decimals only here: type 1000, not 1e3.");
-    }
+    if (numberBoxOf(e.target)) exponent(e);
   }, true);
+  // Scientific notation in number boxes. The box drops an "e" ("1e3" became 13), so from the
+  // "e" on the keys are collected here and shown ("1e3 = 1000, Enter applies"); Enter puts
+  // the value into the box as a plain decimal and commits it; Escape or leaving the box drops
+  // the exponent and keeps what the box shows.
+  let expo = null; // {box, mantissa, exp}
+  const decimal = (v) => {
+    if (v === 0 || !Number.isFinite(v)) return String(v);
+    const places = Math.min(20, Math.max(0, 7 - Math.floor(Math.log10(Math.abs(v)))));
+    return v.toFixed(places).replace(/\.?0+$/, "");
+  };
+  const expoText = () => {
+    const v = Number(`${expo.mantissa}e${expo.exp}`);
+    const tail = Number.isFinite(v) && expo.exp.replace(/[-+]/, "") !== ""
+      ? ` = ${decimal(v)}; Enter applies it` : ": type the exponent";
+    return `${expo.mantissa}e${expo.exp}${tail}`;
+  };
+  function exponent(e) {
+    const box = e.target;
+    if (expo && expo.box !== box) expo = null;
+    if (!expo) {
+      if ((e.key === "e" || e.key === "E") && /^-?\d*\.?\d+$/.test(box.value.trim())) {
+        e.preventDefault();
+        expo = { box, mantissa: box.value.trim(), exp: "" };
+        showTip(box, expoText());
+      }
+      return;
+    }
+    if (/^\d$/.test(e.key) || ((e.key === "-" || e.key === "+") && expo.exp === "")) {
+      expo.exp += e.key;
+    } else if (e.key === "Backspace") {
+      if (expo.exp === "") expo = null;
+      else expo.exp = expo.exp.slice(0, -1);
+    } else if (e.key === "Escape") {
+      expo = null;
+    } else if (e.key === "Enter") {
+      const v = Number(`${expo.mantissa}e${expo.exp}`);
+      expo = null;
+      if (Number.isFinite(v)) {
+        setNative.call(box, decimal(v));
+        box.dispatchEvent(new Event("input", { bubbles: true }));
+        committed = true;
+        flush();
+      }
+      tip.style.display = "none";
+      return;
+    } else {
+      return;
+    }
+    e.preventDefault();
+    if (expo) showTip(box, expoText());
+    else tip.style.display = "none";
+  }
   document.addEventListener("focusout", (e) => {
     const box = numberBoxOf(e.target);
+    if (expo && expo.box === e.target) expo = null;
     if (box && e.target.value.trim() === "" && e.target.dataset.scalejamBefore) {
       // An emptied box sends nothing; show the value that is still in force.
       setNative.call(e.target, e.target.dataset.scalejamBefore);
@@ -86,10 +135,37 @@
       showTip(e.target, "Empty: the previous value is kept.");
     }
     if (boxOf(e.target)) flush();
-    // The box clamps a typed value to the slider's ends on blur and sends the clamped value;
-    // the server decides about ranges (it widens the slider or refuses, and says which).
-    if (box) e.stopPropagation();
+    // On blur the box clamps a typed value to the slider's ends and sends the clamped value;
+    // the server decides about ranges (it widens the slider, or refuses and says why). So a
+    // value beyond the ends keeps its blur from the box until the slider has room for it,
+    // or the server has put the value in force back.
+    if (box && outOfRange(e.target)) {
+      e.stopPropagation();
+      releaseWhenInRange(e.target);
+    }
   }, true);
+  const rangeOf = (input) => {
+    const row = input.closest(".mantine-Flex-root");
+    const thumb = row && row.querySelector("[role=slider]");
+    if (!thumb) return null;
+    return [Number(thumb.getAttribute("aria-valuemin")),
+            Number(thumb.getAttribute("aria-valuemax"))];
+  };
+  const outOfRange = (input) => {
+    const r = rangeOf(input);
+    const v = Number(input.value);
+    return r !== null && Number.isFinite(v) && (v < r[0] || v > r[1]);
+  };
+  const releaseWhenInRange = (input) => {
+    let tries = 0;
+    const t = setInterval(() => {
+      if (outOfRange(input) && ++tries < 100) return;
+      clearInterval(t);
+      if (document.activeElement !== input) {
+        input.dispatchEvent(new FocusEvent("focusout", { bubbles: true }));
+      }
+    }, 100);
+  };
 
   // --- what the server asks ----------------------------------------------------------------
   const tabId = (() => {
@@ -185,8 +261,9 @@
   const style = document.createElement("style");
   style.textContent = [
     // Mantine's "dimmed" grey is 3.3:1 on white; this is 7.5:1 (WCAG AA needs 4.5:1).
-    ":root{--mantine-color-dimmed:#495057}",
-    "[data-mantine-color-scheme=dark]{--mantine-color-dimmed:#ced4da}",
+    // (Mantine sets it on :root[data-mantine-color-scheme], hence the selector and !important)
+    ":root,:root[data-mantine-color-scheme=light]{--mantine-color-dimmed:#495057!important}",
+    ":root[data-mantine-color-scheme=dark]{--mantine-color-dimmed:#ced4da!important}",
     ".mantine-Slider-markLabel{font-size:11px!important}",
     "[data-scalejam-folder]:focus-visible{outline:2px solid #1c7ed6;outline-offset:1px}",
   ].join("\n");
@@ -206,10 +283,10 @@
       if (box && box.getAttribute("aria-label") !== name) box.setAttribute("aria-label", name);
     }
     // A folder's header is the clickable first child of a folder's outer Paper.
-    for (const head of document.querySelectorAll(".mantine-Paper-root > .mantine-Paper-root")) {
+    // (viser's Folder: <Paper><Paper onClick=toggle>label</Paper><Collapse>...</Collapse>)
+    for (const head of document.querySelectorAll(
+        ".mantine-Paper-root > .mantine-Paper-root:first-child")) {
       if (head.dataset.scalejamFolder || !head.nextElementSibling) continue;
-      if (!head.nextElementSibling.classList.contains("mantine-Collapse-root") &&
-          !head.parentElement.querySelector(":scope > .mantine-Collapse-root")) continue;
       head.dataset.scalejamFolder = "1";
       head.tabIndex = 0;
       head.setAttribute("role", "button");
