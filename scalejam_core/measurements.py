@@ -1,0 +1,381 @@
+"""Measured force-displacement cycles: the CSV a bench test writes, read strictly.
+
+A measurement file is comma-separated text with one header row; lines starting with ``#`` are
+comments and blank lines are skipped. Column names carry their unit as a suffix, as in
+``scalejam simulate --csv``:
+
+* ``displacement_m`` or ``displacement_mm`` (required): the spring extension in tension, the tip
+  displacement x_e in bending;
+* ``force_N`` or ``force_mN`` (required);
+* ``t_s`` (optional): without it the samples of a curve are taken as evenly spaced over the
+  scenario's protocol duration (cycles x period);
+* ``wire_tension_N`` (optional, per row) and ``curve`` (optional, any label): rows that differ
+  in either belong to different curves of one joint fit.
+
+Every refusal is one ``ValueError`` naming the row (the line number of the file, header and
+comments counted, so that an editor finds it), the column, the value and what is allowed. A
+file over :data:`MAX_MEASUREMENT_BYTES` is refused before it is parsed. Values are SI inside
+(m, N, s); :class:`CurveOverlay` gives the plot units (mm, mN) at the edge.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .loadcases import wire_tensions
+from .protocols import MAX_SAMPLES, SampledProtocol
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = ["MAX_MEASUREMENT_BYTES", "MAX_MEASUREMENT_ROWS", "MIN_CURVE_ROWS", "CurveOverlay",
+           "CurveView", "MeasuredCurve", "Measurement", "overlay_curves", "parse_measurements",
+           "read_measurements"]
+
+# 20 MiB: about a million rows of three numbers, fifty 2,000-point cycles at every tension of a
+# test campaign many times over; the explorer may cap its uploads lower.
+MAX_MEASUREMENT_BYTES = 20 * 1024 * 1024
+# A curve drives one model run, so no file may hold more rows than a run may have samples.
+MAX_MEASUREMENT_ROWS = MAX_SAMPLES
+# Fewer points than this cannot show a loading and an unloading branch.
+MIN_CURVE_ROWS = 10
+_WHAT = "measurement file"
+
+# column base name -> {unit suffix: factor to SI}
+_UNITS: dict[str, dict[str, float]] = {
+    "displacement": {"m": 1.0, "mm": 1e-3},
+    "force": {"N": 1.0, "mN": 1e-3},
+    "t": {"s": 1.0},
+    "wire_tension": {"N": 1.0},
+}
+_REQUIRED = ("displacement", "force")
+_LABEL = "curve"
+# SampledProtocol accepts |x| <= 1 m; the wire tension's range is LoadCase.f_t's.
+_DISPLACEMENT_LIMIT = 1.0  # [m]
+_TENSION_RANGE = (0.0, 1000.0)  # [N]
+
+
+class CurveView(str, Enum):
+    """Which of the explorer's runs a measured curve belongs beside."""
+
+    JAMMED = "jammed"
+    UNJAMMED = "unjammed"
+
+
+def _columns_text() -> str:
+    return ("displacement_m or displacement_mm, force_N or force_mN, and optionally t_s, "
+            "wire_tension_N, curve")
+
+
+@dataclass(frozen=True, eq=False)
+class MeasuredCurve:
+    """One measured cycle (or several): samples in file order, SI units.
+
+    ``wire_tension_N`` is None when the file has no ``wire_tension_N`` column: the curve was
+    measured at the scenario's jammed wire tension. ``t_s`` is None when the file has no time
+    column. ``rows`` are the file's line numbers of the samples (for messages).
+    """
+
+    label: str | None
+    wire_tension_N: float | None
+    displacement_m: np.ndarray = field(repr=False)
+    force_N: np.ndarray = field(repr=False)
+    t_s: np.ndarray | None = field(repr=False)
+    rows: np.ndarray = field(repr=False)
+
+    @property
+    def n_points(self) -> int:
+        return int(self.displacement_m.size)
+
+    @property
+    def name(self) -> str:
+        """A short name for tables and legends: the label, the tension, or both."""
+        tension = None if self.wire_tension_N is None else f"{self.wire_tension_N:g} N"
+        if self.label is not None and tension is not None:
+            return f"{self.label} ({tension})"
+        return self.label or (f"f_t = {tension}" if tension else "measured")
+
+    def times(self, duration: float) -> np.ndarray:
+        """The sample times [s]: measured, or evenly spaced over ``duration`` [s]."""
+        if self.t_s is not None:
+            return self.t_s
+        return np.linspace(0.0, duration, self.n_points)
+
+    def protocol(self, duration: float) -> SampledProtocol:
+        """The measured displacement history as a protocol the model runs over."""
+        return SampledProtocol(self.times(duration), self.displacement_m)
+
+
+@dataclass(frozen=True, eq=False)
+class Measurement:
+    """The curves of one measurement file, in the order they first appear."""
+
+    curves: tuple[MeasuredCurve, ...]
+    columns: tuple[str, ...] = ()  # the header as given
+    source: str = _WHAT
+
+    @property
+    def n_points(self) -> int:
+        return sum(c.n_points for c in self.curves)
+
+    @property
+    def has_time(self) -> bool:
+        return all(c.t_s is not None for c in self.curves)
+
+    @classmethod
+    def from_arrays(cls, displacement_m: Sequence[float] | np.ndarray,
+                    force_N: Sequence[float] | np.ndarray, *,
+                    t_s: Sequence[float] | np.ndarray | None = None,
+                    wire_tension_N: float | Sequence[float] | np.ndarray | None = None,
+                    curve: str | Sequence[str] | None = None,
+                    source: str = "measurement") -> Measurement:
+        """A measurement from arrays in SI, checked as a file is (row N is sample N, from 1).
+
+        ``wire_tension_N`` and ``curve`` may be one value for every sample or one per sample.
+        """
+        x = np.asarray(displacement_m, dtype=np.float64).ravel()
+        n = x.size
+        cols: dict[str, list[float] | list[str]] = {
+            "displacement_m": x.tolist(),
+            "force_N": np.asarray(force_N, dtype=np.float64).ravel().tolist()}
+        if t_s is not None:
+            cols["t_s"] = np.asarray(t_s, dtype=np.float64).ravel().tolist()
+        if wire_tension_N is not None:
+            w = np.broadcast_to(np.asarray(wire_tension_N, dtype=np.float64), (n,))
+            cols["wire_tension_N"] = w.tolist()
+        if curve is not None:
+            labels = [curve] * n if isinstance(curve, str) else [str(c) for c in curve]
+            cols["curve"] = labels
+        for name, values in cols.items():
+            if len(values) != n:
+                raise ValueError(f"{source}: {name} has {len(values)} samples but "
+                                 f"displacement_m has {n}")
+        rows = [[cols[k][i] for k in cols] for i in range(n)]
+        return _build(list(cols), rows, list(range(1, n + 1)), source, numeric=True)
+
+
+def read_measurements(path: str | Path) -> Measurement:
+    """Read a measurement file; the size limit is checked before a byte is parsed."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_MEASUREMENT_BYTES:
+            raise ValueError(f"{p}: {_WHAT} is {size:,} bytes; the limit is "
+                             f"{MAX_MEASUREMENT_BYTES:,} bytes")
+        data = p.read_bytes()
+    except IsADirectoryError:
+        raise ValueError(f"{p}: is a directory; give a {_WHAT} (CSV)") from None
+    except OSError as e:
+        raise ValueError(f"{p}: {e.strerror or e}") from None
+    return parse_measurements(data, source=str(p))
+
+
+def parse_measurements(data: bytes | str, source: str = _WHAT) -> Measurement:
+    """Parse a measurement CSV (bytes or text); see the module docstring for the format."""
+    raw = data.encode() if isinstance(data, str) else bytes(data)
+    if len(raw) > MAX_MEASUREMENT_BYTES:
+        raise ValueError(f"{source} is {len(raw):,} bytes; the limit is "
+                         f"{MAX_MEASUREMENT_BYTES:,} bytes")
+    try:
+        text = raw.decode("utf-8-sig")  # a spreadsheet's byte-order mark is allowed
+    except UnicodeDecodeError as e:
+        line = raw[:e.start].count(b"\n") + 1
+        raise ValueError(f"{source}: row {line} is not UTF-8 text") from None
+    lines: list[str] = []
+    numbers: list[int] = []
+    for i, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if stripped and not stripped.startswith("#"):
+            lines.append(line)
+            numbers.append(i)
+    if not lines:
+        raise ValueError(f"{source}: no header row; the columns are {_columns_text()}")
+    if len(lines) - 1 > MAX_MEASUREMENT_ROWS:
+        raise ValueError(f"{source} has {len(lines) - 1:,} data rows; the limit is "
+                         f"{MAX_MEASUREMENT_ROWS:,}")
+    reader = csv.reader(lines, strict=True)
+    try:
+        parsed = list(reader)
+    except csv.Error as e:
+        line = numbers[min(reader.line_num, len(numbers)) - 1]
+        raise ValueError(f"{source}: row {line} is not valid CSV: {e}") from None
+    if len(parsed) != len(lines):  # a quoted cell spans lines: rows no longer match lines
+        raise ValueError(f"{source}: a quoted cell spans several lines; each row must be "
+                         "one line")
+    header = [h.strip() for h in parsed[0]]
+    return _build(header, parsed[1:], numbers[1:], source, header_row=numbers[0])
+
+
+def _column_kind(name: str, source: str, row: int) -> tuple[str, float]:
+    """(base name, factor to SI) of a header cell, or a ValueError naming it."""
+    if name == _LABEL:
+        return _LABEL, 1.0
+    if name in _UNITS:
+        units = " or ".join(f"{name}_{u}" for u in _UNITS[name])
+        raise ValueError(f"{source}: row {row}, column {name!r} has no unit suffix; "
+                         f"use {units}")
+    base, _, unit = name.rpartition("_")
+    if base in _UNITS:
+        if unit not in _UNITS[base]:
+            raise ValueError(f"{source}: row {row}, column {name!r}: unknown unit {unit!r} "
+                             f"for {base}; known: {', '.join(_UNITS[base])}")
+        return base, _UNITS[base][unit]
+    hint = " (the file must be comma-separated)" if (";" in name or "\t" in name) else ""
+    raise ValueError(f"{source}: row {row}, column {name!r} is not a measurement column"
+                     f"{hint}; the columns are {_columns_text()}")
+
+
+def _build(header: list[str], rows: Sequence[Sequence[object]], numbers: Sequence[int],
+           source: str, header_row: int = 0, numeric: bool = False) -> Measurement:
+    where = f"row {header_row}, " if header_row else ""
+    kinds: dict[str, tuple[int, float, str]] = {}  # base -> (column index, factor, name)
+    for j, name in enumerate(header):
+        if not name:
+            raise ValueError(f"{source}: {where}column {j + 1} of the header is empty")
+        base, factor = _column_kind(name, source, header_row)
+        if base in kinds:
+            first = kinds[base][2]
+            what = (f"column {name!r} appears twice in the header" if first == name else
+                    f"columns {first!r} and {name!r} both give {base}; keep one")
+            raise ValueError(f"{source}: {where}{what} (columns {kinds[base][0] + 1} "
+                             f"and {j + 1})")
+        kinds[base] = (j, factor, name)
+    for base in _REQUIRED:
+        if base not in kinds:
+            units = " or ".join(f"{base}_{u}" for u in _UNITS[base])
+            raise ValueError(f"{source}: {where}the header has no {units} column; the "
+                             f"columns are {_columns_text()}")
+    if not rows:
+        raise ValueError(f"{source}: no data rows after the header")
+    width = len(header)
+    values: dict[str, np.ndarray] = {b: np.empty(len(rows)) for b in kinds if b != _LABEL}
+    labels: list[str] | None = [] if _LABEL in kinds else None
+    for i, (cells, line) in enumerate(zip(rows, numbers, strict=True)):
+        if len(cells) != width:
+            raise ValueError(f"{source}: row {line} has {len(cells)} cells; the header has "
+                             f"{width} columns ({', '.join(header)})")
+        for base, (j, factor, name) in kinds.items():
+            cell = cells[j]
+            if base == _LABEL:
+                assert labels is not None
+                labels.append(str(cell).strip())
+                continue
+            values[base][i] = _number(cell, source, line, name, numeric) * factor
+    x = values["displacement"]
+    _check_range(x, -_DISPLACEMENT_LIMIT, _DISPLACEMENT_LIMIT, kinds["displacement"], numbers,
+                 source)
+    if "wire_tension" in values:
+        _check_range(values["wire_tension"], *_TENSION_RANGE, kinds["wire_tension"], numbers,
+                     source)
+    keys: dict[tuple[str | None, float | None], list[int]] = {}
+    tension = values.get("wire_tension")
+    for i in range(len(rows)):
+        key = (labels[i] if labels is not None else None,
+               float(tension[i]) if tension is not None else None)
+        keys.setdefault(key, []).append(i)
+    lines = np.asarray(numbers, dtype=np.int64)
+    curves = []
+    for (label, ft), idx in keys.items():
+        index = np.asarray(idx)
+        curve = MeasuredCurve(
+            label=label, wire_tension_N=ft, displacement_m=_ro(x[index]),
+            force_N=_ro(values["force"][index]),
+            t_s=_ro(values["t"][index]) if "t" in values else None, rows=_ro(lines[index]))
+        if curve.n_points < MIN_CURVE_ROWS:
+            raise ValueError(f"{source}: curve {curve.name!r} has {curve.n_points} rows (rows "
+                             f"{_row_list(curve.rows)}); at least {MIN_CURVE_ROWS} are needed")
+        if curve.t_s is not None:
+            dt = np.diff(curve.t_s)
+            bad = np.flatnonzero(dt <= 0.0)
+            if bad.size:
+                k = int(bad[0])
+                raise ValueError(
+                    f"{source}: row {curve.rows[k + 1]}, column {kinds['t'][2]!r} = "
+                    f"{curve.t_s[k + 1]:g} s does not increase from row {curve.rows[k]} "
+                    f"({curve.t_s[k]:g} s) in curve {curve.name!r}; time must increase "
+                    "strictly within a curve")
+        curves.append(curve)
+    return Measurement(curves=tuple(curves), columns=tuple(header), source=source)
+
+
+def _number(cell: object, source: str, line: int, name: str, numeric: bool) -> float:
+    if numeric and isinstance(cell, float):
+        v = cell
+    else:
+        text = str(cell).strip()
+        try:
+            v = float(text)
+        except ValueError:
+            raise ValueError(f"{source}: row {line}, column {name!r} = {text!r} is not a "
+                             "number") from None
+        if "_" in text:  # float() takes 1_000; a measurement file should not
+            raise ValueError(f"{source}: row {line}, column {name!r} = {text!r} is not a "
+                             "number")
+    if not math.isfinite(v):
+        raise ValueError(f"{source}: row {line}, column {name!r} = {cell!r} is not a finite "
+                         "number (NaN or infinite)")
+    return v
+
+
+def _check_range(a: np.ndarray, lo: float, hi: float, kind: tuple[int, float, str],
+                 numbers: Sequence[int], source: str) -> None:
+    bad = np.flatnonzero((a < lo) | (a > hi))
+    if bad.size:
+        i = int(bad[0])
+        _, factor, name = kind
+        unit = name.rpartition("_")[2]
+        raise ValueError(f"{source}: row {numbers[i]}, column {name!r} = {a[i] / factor:g} "
+                         f"{unit} is out of range; valid [{lo / factor:g}, {hi / factor:g}] "
+                         f"{unit}")
+
+
+def _row_list(rows: np.ndarray) -> str:
+    shown = ", ".join(str(r) for r in rows[:5])
+    return shown + (", ..." if rows.size > 5 else "")
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class CurveOverlay:
+    """A measured curve ready to draw over the model: plot units, and the run it goes with."""
+
+    name: str
+    wire_tension_N: float  # the tension it was measured at (the scenario's when not given)
+    view: CurveView
+    t_s: np.ndarray = field(repr=False)
+    displacement_mm: np.ndarray = field(repr=False)
+    force_mN: np.ndarray = field(repr=False)
+
+
+def overlay_curves(measurement: Measurement, scenario: Scenario) -> tuple[CurveOverlay, ...]:
+    """Every curve as plot-ready arrays [s, mm, mN], each with the view it belongs in.
+
+    A curve at the scenario's unjammed tension (0 N by default) goes with the unjammed run
+    unless that is also the jammed tension; every other curve goes with the jammed run. A curve
+    without a tension column was measured at the scenario's jammed tension.
+    """
+    jammed, unjammed = wire_tensions(scenario.design)
+    duration = scenario.protocol.period * scenario.protocol.cycles
+    out = []
+    for c in measurement.curves:
+        ft = jammed if c.wire_tension_N is None else c.wire_tension_N
+        view = (CurveView.UNJAMMED if ft in (unjammed, 0.0) and ft != jammed
+                else CurveView.JAMMED)
+        out.append(CurveOverlay(name=c.name, wire_tension_N=float(ft), view=view,
+                                t_s=_ro(np.array(c.times(duration))),
+                                displacement_mm=_ro(c.displacement_m * 1e3),
+                                force_mN=_ro(c.force_N * 1e3)))
+    return tuple(out)
