@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from ._common import CliError, Command
+from .fit import COMMANDS as FIT_COMMANDS
 from .model import COMMANDS as MODEL_COMMANDS
 
 __all__ = ["CliError", "Command", "build_parser", "core_commands", "main"]
@@ -19,7 +20,7 @@ __all__ = ["CliError", "Command", "build_parser", "core_commands", "main"]
 
 def core_commands() -> dict[str, Command]:
     """The model library's commands, in the order ``--help`` lists them."""
-    return dict(MODEL_COMMANDS)
+    return {**MODEL_COMMANDS, **FIT_COMMANDS}
 
 
 def build_parser(extra: dict[str, Command] | None = None) -> argparse.ArgumentParser:
