@@ -7,7 +7,17 @@ preset, reading, design, protocol and steps, and is what files, links and the CL
 write. No part of this package imports the viewer.
 """
 
+from .fit import CurveFit, FitBound, FitResult, IntervalMethod, Loss, ParameterEstimate, fit
 from .loadcases import compare, compare_auto, simulate, simulate_batch, wire_tensions
+from .measurements import (
+    CurveOverlay,
+    CurveView,
+    MeasuredCurve,
+    Measurement,
+    overlay_curves,
+    parse_measurements,
+    read_measurements,
+)
 from .options import PHYSICS_CORRECTED, ModelOptions, options_for_reading
 from .parameters import (
     Design,
@@ -39,13 +49,23 @@ __all__ = [
     "PRESET_NAMES",
     "BatchMetrics",
     "Comparison",
+    "CurveFit",
+    "CurveOverlay",
+    "CurveView",
     "Derived",
     "Design",
+    "FitBound",
+    "FitResult",
     "FrictionParams",
+    "IntervalMethod",
     "LoadCase",
+    "Loss",
+    "MeasuredCurve",
+    "Measurement",
     "Metrics",
     "ModelOptions",
     "ModuleParams",
+    "ParameterEstimate",
     "Preset",
     "Quantity",
     "Ratios",
@@ -60,9 +80,13 @@ __all__ = [
     "compare",
     "compare_auto",
     "derive",
+    "fit",
     "get_preset",
     "list_presets",
     "options_for_reading",
+    "overlay_curves",
+    "parse_measurements",
+    "read_measurements",
     "simulate",
     "simulate_batch",
     "wire_tensions",
