@@ -31,8 +31,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
-from scipy.stats import qmc
 
 from .loadcases import simulate
 from .measurements import CurveView, Measurement, overlay_curves, read_measurements
@@ -487,9 +485,7 @@ def fit(data: Measurement | str | Path, scenario: Scenario, free: str | Sequence
     for z_start in firsts:
         before = prob.evaluations
         try:
-            res = optimize.least_squares(
-                prob, z_start, jac="2-point", bounds=(lo, hi), method="trf", loss=loss.value,
-                f_scale=float(f_scale), diff_step=prob.diff_step, max_nfev=budget)
+            res = _least_squares(prob, prob, z_start, lo, hi, budget)
         except (_Stopped, KeyboardInterrupt) as e:
             stopped = True
             why = "cancelled" if isinstance(e, _Stopped) else "interrupted (Ctrl-C)"
@@ -508,6 +504,16 @@ def fit(data: Measurement | str | Path, scenario: Scenario, free: str | Sequence
     return _finish(prob, best, outcomes, interval, n_bootstrap, seed, budget, warn)
 
 
+def _least_squares(prob: _Problem, fun: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
+                   lo: np.ndarray, hi: np.ndarray, budget: int) -> Any:
+    """scipy's bounded trust-region least squares, with the fit's loss and difference step."""
+    from scipy.optimize import least_squares  # noqa: PLC0415 (imported when a fit runs)
+
+    return least_squares(fun, z0, jac="2-point", bounds=(lo, hi), method="trf",
+                         loss=prob.loss.value, f_scale=prob.f_scale, diff_step=prob.diff_step,
+                         max_nfev=budget)
+
+
 def _disp(prob: _Problem, z: Any) -> tuple[float, ...]:
     return () if z is None else tuple(prob.values(z).values())
 
@@ -517,6 +523,8 @@ def _sobol_starts(prob: _Problem, lo: np.ndarray, hi: np.ndarray, k: int, seed: 
     """``k`` feasible points of a scrambled Sobol sequence in the box (seeded)."""
     if k <= 0:
         return []
+    from scipy.stats import qmc  # noqa: PLC0415 (scipy.stats costs 0.4 s to import)
+
     sampler = qmc.Sobol(d=lo.size, scramble=True, seed=seed)
     out: list[np.ndarray] = []
     for _ in range(8):  # draws of 2^m points; infeasible ones (mu_c > mu_s) are skipped
@@ -608,7 +616,8 @@ def _covariance(jac: np.ndarray, weights: np.ndarray, names: Sequence[str], warn
         else:
             bread = np.linalg.inv(jtj)
         meat = (j * weights[:, None]).T @ j
-        cov[np.ix_(live, live)] = bread @ meat @ bread
+        sandwich = bread @ meat @ bread
+        cov[np.ix_(live, live)] = 0.5 * (sandwich + sandwich.T)  # symmetric to the last bit
     return cov, live
 
 
@@ -661,8 +670,21 @@ def _finish(prob: _Problem, res: Any, outcomes: list[StartOutcome], interval: In
     dvdz = np.array([b.dv_dz(values[b.name]) for b in box])
     cov_z, live = _covariance(np.asarray(res.jac, dtype=float), _row_weights(prob, r, p),
                               names, warn)
+    if not live.all():
+        # a parameter without effect wandered with the starts: put it back where it began, if
+        # the cost does not notice (it has no effect there either)
+        back = z.copy()
+        back[~live] = [b.to_z(prob.scenario.value(b.name)) for b, k in zip(box, live,
+                                                                            strict=True) if not k]
+        r_back = prob(back)
+        if prob.cost_of(r_back) <= cost * (1.0 + 1e-12):
+            z, r, values = back, r_back, prob.values(back)
+            values.update({b.name: prob.scenario.value(b.name)
+                           for b, k in zip(box, live, strict=True) if not k})
     cov = cov_z * np.outer(dvdz, dvdz)
     se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    from scipy import stats  # noqa: PLC0415 (scipy.stats costs 0.4 s to import)
+
     tq = float(stats.t.ppf(0.975, dof))
     converged = bool(res.status > 0)
     if not converged:
@@ -780,9 +802,7 @@ def _refit(prob: _Problem, z0: np.ndarray, fixed: int | None, value: float | Non
         return prob(zz)
 
     start = np.clip(full[keep], lo[keep], hi[keep])
-    res = optimize.least_squares(inner, start, jac="2-point", bounds=(lo[keep], hi[keep]),
-                                 method="trf", loss=prob.loss.value, f_scale=prob.f_scale,
-                                 diff_step=prob.diff_step, max_nfev=budget)
+    res = _least_squares(prob, inner, start, lo[keep], hi[keep], budget)
     out = full.copy()
     out[keep] = res.x
     return 2.0 * float(res.cost), out
