@@ -1,0 +1,169 @@
+"""The measurement file: units from the column names, curves, and one clear error per bad file."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scalejam_core import CurveView, Measurement, Scenario, overlay_curves, parse_measurements
+from scalejam_core import measurements as M
+
+
+def rows(n: int, start: int = 0, tension: float | None = None, label: str | None = None,
+         time: bool = True) -> list[str]:
+    out = []
+    for i in range(start, start + n):
+        cells = [f"{0.5 * i:g}"] if time else []
+        cells += [f"{0.1 * i:g}", f"{2.0 * i:g}"]
+        if tension is not None:
+            cells.append(f"{tension:g}")
+        if label is not None:
+            cells.append(label)
+        out.append(",".join(cells))
+    return out
+
+
+def test_a_good_file_is_read_in_si_with_comments_and_a_bom():
+    text = "\n".join(["# bench test, 2026-12-01", "", "t_s,displacement_mm,force_mN",
+                      "# the first cycle", *rows(12)])
+    m = parse_measurements(("\ufeff" + text).encode())
+    assert m.columns == ("t_s", "displacement_mm", "force_mN")
+    (c,) = m.curves
+    assert c.n_points == 12 and c.wire_tension_N is None and c.label is None
+    np.testing.assert_allclose(c.displacement_m, 0.1e-3 * np.arange(12))
+    np.testing.assert_allclose(c.force_N, 2e-3 * np.arange(12))
+    np.testing.assert_allclose(c.t_s, 0.5 * np.arange(12))
+    assert c.rows[0] == 5 and c.rows[-1] == 16  # file lines: comments and blanks counted
+    assert not c.displacement_m.flags.writeable
+
+
+def test_tensions_and_labels_make_separate_curves_in_file_order():
+    text = "\n".join(["t_s,displacement_mm,force_N,wire_tension_N,curve",
+                      *rows(10, tension=5, label="A"), *rows(10, tension=0, label="A"),
+                      *rows(10, 10, tension=5, label="A"), *rows(10, tension=5, label="B")])
+    m = parse_measurements(text)
+    assert [(c.label, c.wire_tension_N, c.n_points) for c in m.curves] == [
+        ("A", 5.0, 20), ("A", 0.0, 10), ("B", 5.0, 10)]
+    assert [c.name for c in m.curves] == ["A (5 N)", "A (0 N)", "B (5 N)"]
+    assert m.n_points == 40
+
+
+def test_overlay_arrays_per_tension_in_plot_units():
+    sc = Scenario.from_preset("tension")  # jammed at 10 N, unjammed at 0 N, t_f = 120 s
+    text = "\n".join(["displacement_mm,force_N,wire_tension_N", *rows(11, tension=10, time=False),
+                      *rows(11, tension=0, time=False), *rows(11, tension=4, time=False)])
+    overlays = overlay_curves(parse_measurements(text), sc)
+    assert [o.view for o in overlays] == [CurveView.JAMMED, CurveView.UNJAMMED, CurveView.JAMMED]
+    assert [o.wire_tension_N for o in overlays] == [10.0, 0.0, 4.0]
+    o = overlays[0]
+    np.testing.assert_allclose(o.displacement_mm, 0.1 * np.arange(11))
+    np.testing.assert_allclose(o.force_mN, 2000.0 * np.arange(11))
+    # without t_s the samples are evenly spaced over the scenario's cycle time
+    np.testing.assert_allclose(o.t_s, np.linspace(0.0, 120.0, 11))
+    # a file without tensions was measured at the scenario's jammed tension
+    plain = overlay_curves(parse_measurements("\n".join(["displacement_m,force_N",
+                                                         *rows(10, time=False)])), sc)
+    assert plain[0].view is CurveView.JAMMED and plain[0].wire_tension_N == 10.0
+
+
+def test_from_arrays_checks_as_a_file_does():
+    m = Measurement.from_arrays(np.linspace(0, 0.01, 20), np.zeros(20), wire_tension_N=2.0)
+    assert m.curves[0].wire_tension_N == 2.0
+    x = np.linspace(0, 0.01, 20)
+    f = np.zeros(20)
+    f[7] = np.nan
+    with pytest.raises(ValueError, match=r"row 8, column 'force_N' = nan is not a finite"):
+        Measurement.from_arrays(x, f)
+
+
+HEADER = "t_s,displacement_mm,force_N"
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    # missing columns
+    ("t_s,force_N\n" + "\n".join(r.split(",", 1)[1] for r in rows(12)),
+     "row 1, the header has no displacement_m or displacement_mm column"),
+    ("t_s,displacement_mm\n1,2\n", "row 1, the header has no force_N or force_mN column"),
+    # unknown unit suffixes, and a column without one
+    ("t_s,displacement_in,force_N\n", "row 1, column 'displacement_in': unknown unit 'in' for "
+                                      "displacement; known: m, mm"),
+    ("t_ms,displacement_mm,force_N\n", "row 1, column 't_ms': unknown unit 'ms' for t"),
+    ("t_s,displacement_mm,force_kN\n", "row 1, column 'force_kN': unknown unit 'kN' for force; "
+                                       "known: N, mN"),
+    ("t_s,displacement,force_N\n", "row 1, column 'displacement' has no unit suffix; use "
+                                   "displacement_m or displacement_mm"),
+    ("t_s,displacement_mm,force_N,temperature_C\n", "row 1, column 'temperature_C' is not a "
+                                                    "measurement column"),
+    ("t_s;displacement_mm;force_N\n", "(the file must be comma-separated)"),
+    # duplicate headers
+    ("t_s,displacement_mm,force_N,force_N\n", "row 1, column 'force_N' appears twice in the "
+                                              "header (columns 3 and 4)"),
+    ("t_s,displacement_mm,displacement_m,force_N\n", "row 1, columns 'displacement_mm' and "
+                                                     "'displacement_m' both give displacement"),
+    # non-numeric cells, NaN, infinity
+    (HEADER + "\n" + "\n".join(rows(5)) + "\n3,abc,4\n", "row 7, column 'displacement_mm' = "
+                                                        "'abc' is not a number"),
+    (HEADER + "\n" + "\n".join(rows(5)) + "\n3,1,\n", "row 7, column 'force_N' = '' is not a "
+                                                      "number"),
+    (HEADER + "\n" + "\n".join(rows(3)) + "\n3,1,NaN\n", "row 5, column 'force_N' = 'NaN' is not "
+                                                        "a finite number"),
+    (HEADER + "\n" + "\n".join(rows(3)) + "\n3,-inf,1\n", "row 5, column 'displacement_mm' = "
+                                                         "'-inf' is not a finite number"),
+    # fewer than 10 rows per curve
+    (HEADER + "\n" + "\n".join(rows(9)), "curve 'measured' has 9 rows (rows 2, 3, 4, 5, 6, "
+                                         "...); at least 10 are needed"),
+    ("t_s,displacement_mm,force_N,wire_tension_N\n" + "\n".join(rows(12, tension=5) +
+                                                                rows(4, tension=2)),
+     "curve 'f_t = 2 N' has 4 rows (rows 14, 15, 16, 17); at least 10 are needed"),
+    # time that does not increase within a curve
+    (HEADER + "\n" + "\n".join([*rows(6), "2,1,1", *rows(6, 7)]),
+     "row 8, column 't_s' = 2 s does not increase from row 7 (2.5 s) in curve 'measured'"),
+    # ragged rows, out-of-range values, an empty file
+    (HEADER + "\n" + "\n".join(rows(4)) + "\n1,2\n", "row 6 has 2 cells; the header has 3 "
+                                                     "columns"),
+    (HEADER + "\n" + "\n".join(rows(12)) + "\n99,2000,1\n", "row 14, column 'displacement_mm' ="
+                                                            " 2000 mm is out of range; valid "
+                                                            "[-1000, 1000] mm"),
+    ("t_s,displacement_mm,force_N,wire_tension_N\n" + "\n".join(rows(12, tension=-1)),
+     "row 2, column 'wire_tension_N' = -1 N is out of range; valid [0, 1000] N"),
+    ("# only a comment\n\n", "no header row"),
+    (HEADER + "\n# nothing else\n", "no data rows after the header"),
+    ("t_s,displacement_mm,force_N\n1,\"2\n3\",4\n", "a quoted cell spans several lines"),
+    (HEADER + "\n1,1_000,2\n", "row 2, column 'displacement_mm' = '1_000' is not a number"),
+])
+def test_each_bad_file_gives_one_clear_error(text, message):
+    with pytest.raises(ValueError) as e:
+        parse_measurements(text, source="bench.csv")
+    assert str(e.value).startswith("bench.csv: ")
+    assert message in str(e.value), str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_a_file_over_the_size_limit_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
+    path = tmp_path / "huge.csv"
+    with path.open("wb") as fh:  # sparse: no 20 MiB written
+        fh.truncate(M.MAX_MEASUREMENT_BYTES + 1)
+
+    def never(*a, **k):
+        raise AssertionError("the file was read")
+
+    with monkeypatch.context() as mp:
+        mp.setattr(M, "parse_measurements", never)
+        mp.setattr(type(path), "read_bytes", never)
+        with pytest.raises(ValueError, match=r"is 20,971,521 bytes; the limit is 20,971,520"):
+            M.read_measurements(path)
+    # bytes handed over directly (an upload) are measured before they are decoded
+    with pytest.raises(ValueError, match=r"is 20,971,521 bytes; the limit is 20,971,520"):
+        M.parse_measurements(b"\xff" * (M.MAX_MEASUREMENT_BYTES + 1))
+
+
+def test_a_missing_file_and_a_directory_are_named(tmp_path):
+    with pytest.raises(ValueError, match="No such file"):
+        M.read_measurements(tmp_path / "nope.csv")
+    with pytest.raises(ValueError, match="is a directory"):
+        M.read_measurements(tmp_path)
+
+
+def test_non_utf8_is_refused_with_its_row():
+    with pytest.raises(ValueError, match="row 3 is not UTF-8 text"):
+        parse_measurements(HEADER.encode() + b"\n1,2,3\n\xff,1,1\n")
