@@ -1,0 +1,101 @@
+"""Speed of ``scalejam_core.fit``, against the cost of one model evaluation in the same run.
+
+    python benchmarks/bench_fit.py            # full run (about half a minute)
+    python benchmarks/bench_fit.py --quick    # fewer repeats (CI smoke run)
+
+Fits of two free parameters (mu_s, mu_c) and of four (mu_s, mu_c, G_sc, alpha) to one curve
+(10 N) and to three curves (3, 6 and 10 N) of the tension preset, 2,000 points each: the model
+at known values plus 1% noise (seeded), fitted from the preset's values with the default six
+starts. Reports the median wall time over repeats, the model evaluations a fit takes (finite
+differences included; each evaluation runs every curve) and the time per evaluation, beside the
+baseline: one evaluation of the residual function alone (one ``Scenario.with_values`` and one
+``simulate`` per curve) timed on its own. The fit's own overhead (scipy's trust-region steps,
+the statistics) is the difference.
+
+Target (issue: fitting): a two-parameter fit of one curve in under 2 s on this machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from scalejam_core import Measurement, SampledProtocol, Scenario, fit, simulate
+
+TRUTH = {"mu_s": 0.036, "mu_c": 0.02, "G_sc": 1.5, "alpha": 52.0}
+FREE = {2: ["mu_s", "mu_c"], 4: ["mu_s", "mu_c", "G_sc", "alpha"]}
+TENSIONS = {1: (10.0,), 3: (3.0, 6.0, 10.0)}
+POINTS = 2000
+
+
+def measurement(start: Scenario, tensions: tuple[float, ...], seed: int = 0) -> Measurement:
+    truth = start.with_values(TRUTH)
+    p = start.protocol
+    t = np.linspace(0.0, p.period, POINTS)
+    proto = SampledProtocol(t, p.amplitude * (1.0 - np.cos(2.0 * np.pi * t / p.period)))
+    rng = np.random.default_rng(seed)
+    x, f, w = [], [], []
+    for ft in tensions:
+        force = simulate(truth.design, proto, wire_tension=ft).force
+        f.append(force + rng.normal(0.0, 0.01 * np.max(np.abs(force)), force.size))
+        x.append(proto.x)
+        w.append(np.full(POINTS, ft))
+    return Measurement.from_arrays(np.concatenate(x), np.concatenate(f),
+                                   t_s=np.tile(t, len(tensions)),
+                                   wire_tension_N=np.concatenate(w))
+
+
+def evaluation_time(start: Scenario, data: Measurement, repeats: int) -> float:
+    """One residual evaluation: the scenario at new values and the model over every curve."""
+    protos = [c.protocol(start.protocol.period) for c in data.curves]
+    values = {k: start.value(k) * 1.001 for k in ("mu_s", "mu_c")}
+
+    def once() -> None:
+        sc = start.with_values(values)
+        for c, p in zip(data.curves, protos, strict=True):
+            simulate(sc.design, p, wire_tension=c.wire_tension_N)
+
+    once()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        once()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = ap.parse_args(argv)
+    repeats = 2 if args.quick else 7
+    start = Scenario.from_preset("tension")
+    print(f"scalejam fit benchmark ({'quick' if args.quick else 'full'}), {os.cpu_count()} "
+          f"cores, python {sys.version.split()[0]}; tension preset, {POINTS:,} points per "
+          f"curve, median of {repeats}")
+    print(f"{'free':>4} {'curves':>6} {'fit [s]':>9} {'evaluations':>12} "
+          f"{'per eval. [ms]':>15} {'baseline eval. [ms]':>20} {'converged':>10}")
+    for n_curves, tensions in TENSIONS.items():
+        data = measurement(start, tensions)
+        base = evaluation_time(start, data, 50 if args.quick else 200)
+        for p, free in FREE.items():
+            fit(data, start, free)  # compiles and warms the caches
+            times, evals, ok = [], 0, True
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                r = fit(data, start, free)
+                times.append(time.perf_counter() - t0)
+                evals, ok = r.n_evaluations, ok and r.converged
+            t = statistics.median(times)
+            print(f"{p:>4} {n_curves:>6} {t:>9.3f} {evals:>12,} {t / evals * 1e3:>15.3f} "
+                  f"{base * 1e3:>20.3f} {str(ok).lower():>10}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
