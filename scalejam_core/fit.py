@@ -509,9 +509,11 @@ def _least_squares(prob: _Problem, fun: Callable[[np.ndarray], np.ndarray], z0: 
     """scipy's bounded trust-region least squares, with the fit's loss and difference step."""
     from scipy.optimize import least_squares  # noqa: PLC0415 (imported when a fit runs)
 
+    # x_scale="jac": the trust region follows the columns' sizes, which differ by orders of
+    # magnitude when two parameters nearly trade off (mu_s and alpha)
     return least_squares(fun, z0, jac="2-point", bounds=(lo, hi), method="trf",
                          loss=prob.loss.value, f_scale=prob.f_scale, diff_step=prob.diff_step,
-                         max_nfev=budget)
+                         x_scale="jac", max_nfev=budget)
 
 
 def _disp(prob: _Problem, z: Any) -> tuple[float, ...]:
