@@ -1,16 +1,16 @@
 """Speed of ``scalejam_core.fit``, against the cost of one model evaluation in the same run.
 
     python benchmarks/bench_fit.py            # full run (about half a minute)
-    python benchmarks/bench_fit.py --quick    # fewer repeats (CI smoke run)
+    python benchmarks/bench_fit.py --quick    # one repeat, 500 points per curve (smoke run)
 
 Fits of two free parameters (mu_s, mu_c) and of four (mu_s, mu_c, G_sc, alpha) to one curve
 (10 N) and to three curves (3, 6 and 10 N) of the tension preset, 2,000 points each: the model
-at known values plus 1% noise (seeded), fitted from the preset's values with the default six
-starts. Reports the median wall time over repeats, the model evaluations a fit takes (finite
-differences included; each evaluation runs every curve) and the time per evaluation, beside the
-baseline: one evaluation of the residual function alone (one ``Scenario.with_values`` and one
-``simulate`` per curve) timed on its own. The fit's own overhead (scipy's trust-region steps,
-the statistics) is the difference.
+with only the free parameters moved, plus 1% noise (seeded), fitted from the preset's values
+with the default six starts. Reports the median wall time over repeats, the model evaluations a
+fit takes (finite differences included; each evaluation runs every curve) and the time per
+evaluation, beside the baseline: one evaluation of the residual function alone (one
+``Scenario.with_values`` and one ``simulate`` per curve) timed on its own. The fit's own
+overhead (scipy's trust-region steps, the statistics) is the difference.
 
 Target (issue: fitting): a two-parameter fit of one curve in under 2 s on this machine.
 """
@@ -33,10 +33,11 @@ TENSIONS = {1: (10.0,), 3: (3.0, 6.0, 10.0)}
 POINTS = 2000
 
 
-def measurement(start: Scenario, tensions: tuple[float, ...], seed: int = 0) -> Measurement:
-    truth = start.with_values(TRUTH)
+def measurement(start: Scenario, tensions: tuple[float, ...], free: list[str],
+                points: int = POINTS, seed: int = 0) -> Measurement:
+    truth = start.with_values({k: TRUTH[k] for k in free})
     p = start.protocol
-    t = np.linspace(0.0, p.period, POINTS)
+    t = np.linspace(0.0, p.period, points)
     proto = SampledProtocol(t, p.amplitude * (1.0 - np.cos(2.0 * np.pi * t / p.period)))
     rng = np.random.default_rng(seed)
     x, f, w = [], [], []
@@ -44,7 +45,7 @@ def measurement(start: Scenario, tensions: tuple[float, ...], seed: int = 0) -> 
         force = simulate(truth.design, proto, wire_tension=ft).force
         f.append(force + rng.normal(0.0, 0.01 * np.max(np.abs(force)), force.size))
         x.append(proto.x)
-        w.append(np.full(POINTS, ft))
+        w.append(np.full(points, ft))
     return Measurement.from_arrays(np.concatenate(x), np.concatenate(f),
                                    t_s=np.tile(t, len(tensions)),
                                    wire_tension_N=np.concatenate(w))
@@ -71,19 +72,20 @@ def evaluation_time(start: Scenario, data: Measurement, repeats: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--quick", action="store_true", help="one repeat, 500 points per curve")
     args = ap.parse_args(argv)
-    repeats = 2 if args.quick else 7
+    repeats = 1 if args.quick else 7
+    points = 500 if args.quick else POINTS
     start = Scenario.from_preset("tension")
     print(f"scalejam fit benchmark ({'quick' if args.quick else 'full'}), {os.cpu_count()} "
-          f"cores, python {sys.version.split()[0]}; tension preset, {POINTS:,} points per "
+          f"cores, python {sys.version.split()[0]}; tension preset, {points:,} points per "
           f"curve, median of {repeats}")
     print(f"{'free':>4} {'curves':>6} {'fit [s]':>9} {'evaluations':>12} "
           f"{'per eval. [ms]':>15} {'baseline eval. [ms]':>20} {'converged':>10}")
     for n_curves, tensions in TENSIONS.items():
-        data = measurement(start, tensions)
-        base = evaluation_time(start, data, 50 if args.quick else 200)
         for p, free in FREE.items():
+            data = measurement(start, tensions, free, points)
+            base = evaluation_time(start, data, 50 if args.quick else 200)
             fit(data, start, free)  # compiles and warms the caches
             times, evals, ok = [], 0, True
             for _ in range(repeats):
