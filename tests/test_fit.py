@@ -102,7 +102,8 @@ def test_bending_recovery_mu_s_and_k_B():
     2,000-sample cycle leaves mu_s uncertain by 3% (and correlated with k_B, |r| = 0.95, which
     the fit warns about): 5% cannot hold for 20 seeds out of so little. The unjammed cycle
     fixes k_B on its own, and eight jammed cycles bring mu_s to 1.7%. Two starts instead of six
-    keep the twenty 18,000-point fits to seconds (all six agree on this cost's one minimum).
+    keep the twenty 18,000-point fits to seconds (on seeds 0-4 six starts and two gave mu_s
+    within 1.1% of each other, under one standard error).
     """
     start = Scenario.from_preset("bending-bent")
     tensions = {1.5: cycles(start, n_cycles=8), 0.0: cycles(start)}
@@ -212,12 +213,16 @@ def test_a_stopped_fit_returns_the_best_so_far(how):
 
 def test_cancel_with_an_event_set_from_another_thread():
     event = threading.Event()
-    timer = threading.Timer(0.3, event.set)
-    timer.start()
-    try:  # a thousand starts: far longer than 0.3 s
+    timer = threading.Timer(0.2, event.set)
+
+    def progress(n, c):  # the first call comes with the first evaluation: start the clock
+        if not timer.is_alive() and not event.is_set():
+            timer.start()
+
+    try:  # a thousand starts: far longer than 0.2 s
         result, data, start = single_tension_fit(["mu_s", "mu_c"],
                                                  {"mu_s": 0.036, "mu_c": 0.02},
-                                                 cancel=event, starts=1000)
+                                                 cancel=event, progress=progress, starts=1000)
     finally:
         timer.cancel()
     assert result.stopped and result.n_evaluations > 0
@@ -427,3 +432,13 @@ def test_ctrl_c_in_the_cli_stops_with_the_best_so_far(bench_file):
     assert "stopped early (best so far)" in out
     assert "interrupted (Ctrl-C)" in out
     assert "Traceback" not in err
+
+
+def test_fit_benchmark_runs():
+    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_fit.py"), "--quick"],
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines()[2:]]
+    assert [(row[0], row[1]) for row in rows] == [("2", "1"), ("4", "1"), ("2", "3"),
+                                                  ("4", "3")]
+    assert all(int(row[3].replace(",", "")) > 0 for row in rows)
