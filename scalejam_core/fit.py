@@ -36,6 +36,8 @@ from .loadcases import simulate
 from .measurements import CurveView, Measurement, overlay_curves, read_measurements
 from .scenario import Scenario, quantity, setting_names
 
+Vector = Sequence[float] | np.ndarray  # fit coordinates z, one per free parameter
+
 __all__ = ["CORRELATION_LIMIT", "DEFAULT_STARTS", "DIFF_STEP_SAMPLES", "CurveFit", "FitBound",
            "FitResult", "IntervalMethod", "Loss", "ParameterEstimate", "StartOutcome", "fit",
            "fit_bounds"]
@@ -339,7 +341,7 @@ class _Problem:
         shortest = min(c.n_points for c in data.curves)
         self.diff_step = min(max(DIFF_STEP_SAMPLES / shortest, DIFF_STEP_MIN), DIFF_STEP_MAX)
 
-    def values(self, z: Sequence[float]) -> dict[str, float]:
+    def values(self, z: Vector) -> dict[str, float]:
         return {b.name: b.to_value(float(v)) for b, v in zip(self.box, z, strict=True)}
 
     def protocols(self, sc: Scenario) -> list[Any]:
@@ -354,10 +356,10 @@ class _Problem:
         return [simulate(sc.design, p, wire_tension=c.wire_tension_N).force
                 for c, p in zip(self.data.curves, self.protocols(sc), strict=True)]
 
-    def scenario_at(self, z: Sequence[float]) -> Scenario:
+    def scenario_at(self, z: Vector) -> Scenario:
         return self.scenario.with_values(self.values(z))
 
-    def feasible(self, z: Sequence[float]) -> bool:
+    def feasible(self, z: Vector) -> bool:
         """Whether the model accepts the design at z (relations, bending stroke)."""
         try:
             self.model(self.scenario_at(z))
@@ -448,17 +450,17 @@ def fit(data: Measurement | str | Path, scenario: Scenario, free: str | Sequence
     if not isinstance(data, Measurement):
         data = read_measurements(data)
     names = _parse_free(free, scenario)
-    loss = _enum(Loss, loss, "loss")
-    interval = _enum(IntervalMethod, interval, "interval")
+    loss_: Loss = _enum(Loss, loss, "loss")
+    method: IntervalMethod = _enum(IntervalMethod, interval, "interval")
     peak = float(max(np.max(np.abs(c.force_N)) for c in data.curves))
     if f_scale is None:
         f_scale = 0.01 * peak if peak > 0.0 else 1.0
     if not (isinstance(f_scale, (int, float)) and math.isfinite(f_scale) and f_scale > 0.0):
         raise ValueError(f"f_scale = {f_scale!r} N must be a positive number")
-    for what, v, lo, hi in (("starts", starts, 1, 1000), ("n_bootstrap", n_bootstrap, 10,
-                                                           100_000)):
-        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise ValueError(f"{what} = {v!r} must be a whole number in [{lo}, {hi}]")
+    for what, v, least, most in (("starts", starts, 1, 1000),
+                                 ("n_bootstrap", n_bootstrap, 10, 100_000)):
+        if isinstance(v, bool) or not isinstance(v, int) or not least <= v <= most:
+            raise ValueError(f"{what} = {v!r} must be a whole number in [{least}, {most}]")
     p = len(names)
     n = data.n_points
     if n <= p:
@@ -467,7 +469,7 @@ def fit(data: Measurement | str | Path, scenario: Scenario, free: str | Sequence
     if budget < 1:
         raise ValueError(f"max_evaluations = {max_evaluations!r} must be at least 1")
     box = fit_bounds(scenario, names, bounds)
-    prob = _Problem(data, scenario, box, loss, float(f_scale), progress, cancel)
+    prob = _Problem(data, scenario, box, loss_, float(f_scale), progress, cancel)
     try:
         prob.model(scenario)
     except ValueError as e:
@@ -500,8 +502,8 @@ def fit(data: Measurement | str | Path, scenario: Scenario, free: str | Sequence
         if best is None or res.cost < best.cost:
             best = res
     if stopped:
-        return _stopped_result(prob, box, outcomes, warn, interval)
-    return _finish(prob, best, outcomes, interval, n_bootstrap, seed, budget, warn)
+        return _stopped_result(prob, box, outcomes, warn, method)
+    return _finish(prob, best, outcomes, method, n_bootstrap, seed, budget, warn)
 
 
 def _least_squares(prob: _Problem, fun: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
@@ -604,7 +606,7 @@ def _covariance(jac: np.ndarray, weights: np.ndarray, names: Sequence[str], warn
     norms = np.linalg.norm(jac, axis=0)
     live = norms > 1e-10 * max(float(norms.max()), 1e-300)
     for i in np.flatnonzero(~live):
-        warn.append(f"{names[i]} has no effect on the measured curves: it cannot be estimated "
+        warn.append(f"{names[int(i)]} has no effect on the measured curves: it cannot be estimated "
                     "(fix it, or measure what depends on it)")
     cov = np.full((p, p), np.nan)
     if live.any():
@@ -693,17 +695,17 @@ def _finish(prob: _Problem, res: Any, outcomes: list[StartOutcome], interval: In
         warn.append(f"the best start did not converge within {budget} evaluations "
                     f"({res.message})")
     corr = np.full((p, p), np.nan)
-    for a in range(p):
-        for b in range(p):
-            if live[a] and live[b] and se[a] > 0.0 and se[b] > 0.0:
-                corr[a, b] = 1.0 if a == b else float(
-                    np.clip(cov[a, b] / (se[a] * se[b]), -1.0, 1.0))
-    for a in range(p):
-        for b in range(a + 1, p):
-            rab = abs(corr[a, b])
-            if math.isfinite(rab) and rab > CORRELATION_LIMIT:
-                shown = f"{rab:.2f}" if round(rab, 2) > CORRELATION_LIMIT else f"{rab:.4f}"
-                warn.append(f"{names[a]} and {names[b]} cannot be told apart (|r| = "
+    for i in range(p):
+        for k in range(p):
+            if live[i] and live[k] and se[i] > 0.0 and se[k] > 0.0:
+                corr[i, k] = 1.0 if i == k else float(
+                    np.clip(cov[i, k] / (se[i] * se[k]), -1.0, 1.0))
+    for i in range(p):
+        for k in range(i + 1, p):
+            rik = abs(corr[i, k])
+            if math.isfinite(rik) and rik > CORRELATION_LIMIT:
+                shown = f"{rik:.2f}" if round(rik, 2) > CORRELATION_LIMIT else f"{rik:.4f}"
+                warn.append(f"{names[i]} and {names[k]} cannot be told apart (|r| = "
                             f"{shown} > {CORRELATION_LIMIT})")
     at_bound = []
     for b in box:

@@ -187,8 +187,8 @@ def parse_measurements(data: bytes | str, source: str = _WHAT) -> Measurement:
     try:
         text = raw.decode("utf-8-sig")  # a spreadsheet's byte-order mark is allowed
     except UnicodeDecodeError as e:
-        line = raw[:e.start].count(b"\n") + 1
-        raise ValueError(f"{source}: row {line} is not UTF-8 text") from None
+        bad_row = raw[:e.start].count(b"\n") + 1
+        raise ValueError(f"{source}: row {bad_row} is not UTF-8 text") from None
     lines: list[str] = []
     numbers: list[int] = []
     for i, line in enumerate(text.splitlines(), start=1):
@@ -205,8 +205,8 @@ def parse_measurements(data: bytes | str, source: str = _WHAT) -> Measurement:
     try:
         parsed = list(reader)
     except csv.Error as e:
-        line = numbers[min(reader.line_num, len(numbers)) - 1]
-        raise ValueError(f"{source}: row {line} is not valid CSV: {e}") from None
+        bad_row = numbers[min(reader.line_num, len(numbers)) - 1]
+        raise ValueError(f"{source}: row {bad_row} is not valid CSV: {e}") from None
     if len(parsed) != len(lines):  # a quoted cell spans lines: rows no longer match lines
         raise ValueError(f"{source}: a quoted cell spans several lines; each row must be "
                          "one line")
