@@ -464,3 +464,42 @@ def kinematics_table(coef, x, theta_table, rate_table):
     """Row j of the tables: the bending kinematics of coefficient row j, rows in parallel."""
     for j in prange(coef.shape[0]):
         bending_kinematics(coef[j], x, theta_table[j], rate_table[j])
+
+
+# Entry points of the array path (scalejam_core.batch) ---------------------------------------------
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_rows(coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, metrics):
+    """:func:`run_parallel` on the calling thread alone, outside numba's threading layer.
+
+    For a Dask worker whose share of the cores is one thread: several of them may run at once
+    in one process (``nogil``), whatever threading layer numba has.
+    """
+    n_runs = tensions.shape[1]
+    for i in range(coef.shape[0]):
+        e2 = np.empty((n_runs, 0))
+        e2i = np.empty((n_runs, 0), dtype=np.int8)
+        e1 = np.empty(0)
+        if coef[i, C_CASE] == BENDING and kin_row[i] < 0:
+            theta = np.empty(x.size)
+            rate = np.empty(x.size)
+            bending_kinematics(coef[i], x, theta, rate)
+            run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2,
+                       e2, e1, e1, metrics[i])
+        else:
+            row = max(kin_row[i], 0)
+            run_design(coef[i], tensions[i], x, xdot, theta_table[row], rate_table[row], turn,
+                       False, e2, e2i, e2, e2, e1, e1, metrics[i])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def stroke_limits(coef, x_lo, x_hi):
+    """Row i: the open range (x_lo, x_hi) [m] of protocol displacement that keeps the bending
+    angle of coefficient row i inside its kinematics' domain (``loadcases._check_stroke``)."""
+    for i in range(coef.shape[0]):
+        kin, length, r_e = int(coef[i, C_KIN]), coef[i, C_L], coef[i, C_R_E]
+        x0 = tip_path(coef[i, C_THETA0], kin, length, r_e)
+        reach = tip_path(coef[i, C_THETA_MAX], kin, length, r_e)
+        x_lo[i] = -reach - x0
+        x_hi[i] = reach - x0

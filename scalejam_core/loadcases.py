@@ -158,25 +158,13 @@ def _shared_kinematics(coef: np.ndarray, protocol: Protocol
     """Kinematics tables for the distinct bending geometries of a batch, and each row's index.
 
     Index -1 tells the kernel to compute a design's kinematics itself (tension designs, and
-    every design when the batch has more distinct geometries than the tables may hold).
+    every design when the batch has more distinct geometries than the tables may hold). Moved
+    to the array path (:func:`scalejam_core.batch.shared_kinematics`, vectorised); imported
+    there lazily because ``batch`` builds on this module.
     """
-    row = np.full(coef.shape[0], -1, dtype=np.int64)
-    table_row: dict[tuple[float, ...], int] = {}
-    firsts: list[int] = []
-    for i in np.flatnonzero(coef[:, K.C_CASE] == K.BENDING):
-        key = _kin_key(coef[i])
-        if key not in table_row:
-            if len(firsts) == _MAX_SHARED_KINEMATICS:
-                return np.zeros((1, 0)), np.zeros((1, 0)), np.full(coef.shape[0], -1)
-            table_row[key] = len(firsts)
-            firsts.append(int(i))
-        row[i] = table_row[key]
-    n = protocol.n_samples if firsts else 0
-    theta = np.empty((max(len(firsts), 1), n))
-    rate = np.empty_like(theta)
-    if firsts:
-        K.kinematics_table(coef[np.array(firsts)], protocol.x, theta, rate)
-    return theta, rate, row
+    from .batch import shared_kinematics  # noqa: PLC0415  (batch builds on this module)
+
+    return shared_kinematics(coef, protocol)
 
 
 # A loop energy within this share of |peak force| x stroke of zero is the trapezoid sum's
@@ -369,7 +357,12 @@ def simulate_batch(designs: Sequence[Design], protocol: Protocol, *, parallel: b
     """Metrics of every design, jammed (run 0) and unjammed (run 1), without time series.
 
     A pure function of its inputs: ``simulate_batch(a + b)`` equals the two chunks stacked.
+    A thin wrapper over the array path (:mod:`scalejam_core.batch`): the designs are packed one
+    by one here, since they come as Design objects; ``batch.run_columns`` takes parameter
+    columns instead and never builds one.
     """
+    from .batch import run_packed  # noqa: PLC0415  (batch builds on this module)
+
     if len(designs) == 0:
         raise ValueError("designs is empty; give at least one Design")
     coef = np.empty((len(designs), K.N_COEF))
@@ -382,19 +375,5 @@ def simulate_batch(designs: Sequence[Design], protocol: Protocol, *, parallel: b
         _check_stroke(design, coef[i], protocol)
         tensions[i] = wire_tensions(design)
         locking[i] = _self_locking(design)
-    metrics = np.empty((len(designs), 2, K.N_METRICS))
-    if parallel:
-        theta, rate, row = _shared_kinematics(coef, protocol)
-        K.run_parallel(coef, tensions, protocol.x, protocol.xdot, theta, rate, row,
-                       protocol.turn_index, metrics)
-    else:
-        e3 = np.empty((len(designs), 2, 0))
-        e3i = np.empty((len(designs), 2, 0), dtype=np.int8)
-        e2 = np.empty((len(designs), 0))
-        theta = np.empty((len(designs), protocol.n_samples))
-        rate = np.empty((len(designs), protocol.n_samples))
-        for i in range(len(designs)):
-            theta[i], rate[i] = _kinematics_of(coef[i], protocol) if coef[i, K.C_CASE] else (0, 0)
-        K.run_serial(coef, tensions, protocol.x, protocol.xdot, theta, rate,
-                     protocol.turn_index, False, e3, e3i, e3, e3, e2, e2, metrics)
+    metrics = run_packed(coef, tensions, protocol, threads=None if parallel else 1)
     return BatchMetrics.from_array(metrics, tensions, locking)
