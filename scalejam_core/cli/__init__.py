@@ -13,13 +13,14 @@ from collections.abc import Sequence
 
 from ._common import CliError, Command
 from .model import COMMANDS as MODEL_COMMANDS
+from .study import COMMANDS as STUDY_COMMANDS
 
 __all__ = ["CliError", "Command", "build_parser", "core_commands", "main"]
 
 
 def core_commands() -> dict[str, Command]:
     """The model library's commands, in the order ``--help`` lists them."""
-    return dict(MODEL_COMMANDS)
+    return {**MODEL_COMMANDS, **STUDY_COMMANDS}
 
 
 def build_parser(extra: dict[str, Command] | None = None) -> argparse.ArgumentParser:
