@@ -348,7 +348,8 @@ def _layout(plan: SweepPlan, spec: SweepSpec, created: str) -> Layout:
 
 
 def _read_journal(path: Path) -> tuple[dict[str, Any], set[int]]:
-    lines = path.read_text().splitlines()
+    # only lines ended by a newline count: a crash may cut the last one short
+    lines = path.read_text().split("\n")[:-1]
     try:
         head = json.loads(lines[0])
     except (IndexError, json.JSONDecodeError):
@@ -356,9 +357,19 @@ def _read_journal(path: Path) -> tuple[dict[str, Any], set[int]]:
                          "file beside it to start again") from None
     done = set()
     for line in lines[1:]:
-        if line.strip().isdigit():  # a line cut short by a crash is not counted
+        if line.isdigit():
             done.add(int(line))
     return head, done
+
+
+def _write_journal(path: Path, head: dict[str, Any], done: list[int]) -> None:
+    text = json.dumps(head) + "\n" + "".join(f"{k}\n" for k in done)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
 
 
 def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | None = None,
@@ -396,6 +407,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
             if fh.read(len(nc.header)) != nc.header:
                 nc.close()
                 raise ValueError(f"{str(partial)!r} does not have this sweep's header")
+        # rewritten whole, so that a line a crash cut short is not continued by the next one
+        _write_journal(journal, head, sorted(done))
     else:
         created = utc_now()
         lay = _layout(plan, spec, created)
@@ -406,11 +419,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
             for j, name in enumerate(plan.sample_names):
                 nc.write(name, 0, plan.sample[:, j])
         nc.sync()
-        with open(journal, "w") as fh:
-            fh.write(json.dumps({"digest": digest, "created_utc": created,
-                                 "n_chunks": plan.n_chunks}) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
+        _write_journal(journal, {"digest": digest, "created_utc": created,
+                                 "n_chunks": plan.n_chunks}, [])
     own = executor is None
     ex: Executor = InProcess() if executor is None else executor
     todo = [k for k in range(plan.n_chunks) if k not in done]
