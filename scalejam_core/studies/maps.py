@@ -234,7 +234,7 @@ def robustness(scenario: Scenario, band: float | Mapping[str, float] = 0.2, *,
                      True, sc, st, ind, off, spring, module, met)
         _snap(met, float(np.ptp(protocol.x)))
         metrics[rows] = met
-        force = sc + (spring + module)[:, None, :]  # (m, 2, n_samples)
+        force = sc + spring[:, None, :] + module[:, None, :]  # (m, 2, n_samples), as _run
         for j, tag in enumerate(("jammed", "unjammed")):
             band_out[tag] = np.percentile(force[:, j, :], pcts, axis=0)
     steps_used = np.where(reason == 0, protocol.steps_per_cycle, 0)
