@@ -7,6 +7,7 @@ preset, reading, design, protocol and steps, and is what files, links and the CL
 write. No part of this package imports the viewer.
 """
 
+from .batch import ColumnResult, run_columns
 from .loadcases import compare, compare_auto, simulate, simulate_batch, wire_tensions
 from .options import PHYSICS_CORRECTED, ModelOptions, options_for_reading
 from .parameters import (
@@ -38,6 +39,7 @@ __all__ = [
     "PHYSICS_CORRECTED",
     "PRESET_NAMES",
     "BatchMetrics",
+    "ColumnResult",
     "Comparison",
     "Derived",
     "Design",
@@ -63,6 +65,7 @@ __all__ = [
     "get_preset",
     "list_presets",
     "options_for_reading",
+    "run_columns",
     "simulate",
     "simulate_batch",
     "wire_tensions",

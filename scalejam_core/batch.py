@@ -485,8 +485,11 @@ def run_columns(base: Scenario, columns: Mapping[str, Any], *, steps: int | str 
     used = np.zeros(n, dtype=np.int64)
     converged = np.zeros(n, dtype=bool) if auto else None
     keys = packed.protocol_keys
-    uniq, inv = np.unique(keys, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    if any(k in cols for k in PROTOCOL_SETTINGS):
+        uniq, inv = np.unique(keys, axis=0, return_inverse=True)
+        inv = inv.reshape(-1)
+    else:  # one protocol: no need to sort the designs by it
+        uniq, inv = keys[:1], np.zeros(n, dtype=np.int64)
     bending = base.design.load.kind == "bending"
     for g, (amplitude, period, cycles_f) in enumerate(uniq.tolist()):
         rows = np.flatnonzero((inv == g) & (reason == 0))

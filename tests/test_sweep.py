@@ -404,3 +404,18 @@ def test_sweep_plan_numbers_designs_row_major():
     np.testing.assert_array_equal(cols["mu_s"][:8], plan.sample[:, 0])
     si = plan.columns(0, 96)
     np.testing.assert_array_equal(si["alpha"], cols["alpha"] * (math.pi / 180.0))
+
+
+def test_sweep_benchmark_runs(tmp_path):
+    """The benchmark's smoke run (its figures are quoted from full runs, not asserted)."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "bench.json"
+    r = subprocess.run([sys.executable, str(root / "benchmarks" / "bench_sweep.py"), "--quick",
+                        "--json", str(out)], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    assert "simulate_batch" in r.stdout and "peak RSS" in r.stdout and "design map" in r.stdout
+    doc = json.loads(out.read_text())
+    assert set(doc) == {"throughput", "sweep", "map"} and "dask" in doc["sweep"]
