@@ -76,7 +76,7 @@ _RANGE, _RI_RO, _MU, _RO_DS, _THETA0, _P_TENSION, _P_MAX, _STROKE, _BUDGET = ran
 _DERIVE_INPUTS = ("E_s", "G_s", "w", "h", "d_s", "n_c", "l_s0", "E_sc", "G_sc", "r_o", "r_i",
                   "r_0")
 _DERIVED = ("r_eff", "lever", "k_element", "k_spring", "theta_0")
-_KIN_COLS = [K.C_KIN, K.C_L, K.C_R_E, K.C_THETA0, K.C_THETA_MAX]
+_KIN_COLS = np.array([K.C_KIN, K.C_L, K.C_R_E, K.C_THETA0, K.C_THETA_MAX])
 
 # Metric key of the CLI's JSON -> kernel metric slot (wire tension and self-locking aside).
 _SLOTS = {"peak_force_N": K.M_PEAK_F, "break_force_N": K.M_BREAK_F,
@@ -411,7 +411,8 @@ def run_packed(coef: np.ndarray, tensions: np.ndarray, protocol: SinusoidProtoco
         return metrics
     old = numba.get_num_threads()
     if threads is not None:
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        ceiling = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+        numba.set_num_threads(max(1, min(threads, ceiling)))
     try:
         K.run_parallel(*args)
     finally:

@@ -200,9 +200,9 @@ def robustness(scenario: Scenario, band: float | Mapping[str, float] = 0.2, *,
     protocol = fixed.protocol
     u = qmc.Sobol(len(names), scramble=True, rng=np.random.default_rng(seed)).random_base2(
         int(math.log2(n)))
-    lo = np.array([bounds[k][0] for k in names])
-    hi = np.array([bounds[k][1] for k in names])
-    sample = lo + u * (hi - lo)
+    lows = np.array([bounds[k][0] for k in names])
+    highs = np.array([bounds[k][1] for k in names])
+    sample = lows + u * (highs - lows)
     cols = {k: sample[:, j] * quantity(k).scale for j, k in enumerate(names)}
     packed = pack_columns(fixed, cols)
     reason = packed.reason.copy()

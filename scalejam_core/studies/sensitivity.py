@@ -114,8 +114,8 @@ def run_sensitivity(spec: SweepSpec, metric: str, method: str = "sobol", *,
                      chunk=max(min(chunk, chunk_range[1]), chunk_range[0]))
     ex: Executor = InProcess() if executor is None else executor
     values: dict[str, np.ndarray] = {}
-    for k, arrays in ex.map_unordered(plan, range(plan.n_chunks)):
-        start, stop = plan.bounds(k)
+    for chunk_k, arrays in ex.map_unordered(plan, range(plan.n_chunks)):
+        start, stop = plan.bounds(chunk_k)
         for name, a in arrays.items():
             values.setdefault(name, np.empty(plan.n_designs, dtype=a.dtype))[start:stop] = a
     y = values[metric]
@@ -139,7 +139,7 @@ def run_sensitivity(spec: SweepSpec, metric: str, method: str = "sobol", *,
         keys = ("mu_star", "mu_star_conf", "sigma", "mu")
     indices = {k: np.asarray(r[k], dtype=np.float64) for k in keys}
     lay = _layout(plan, spec, utc_now())
-    coords = {n: plan.sample[:, j] for j, n in enumerate(plan.sample_names)}
+    coords = {n: x[:, j] for j, n in enumerate(plan.sample_names)}
     ds = to_dataset(lay, coords, values)
     words = {"S1": "first-order Sobol index", "ST": "total Sobol index",
              "mu_star": "Morris mean absolute elementary effect",
