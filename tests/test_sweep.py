@@ -290,8 +290,7 @@ def test_cli_sweep_writes_the_file_with_progress(tmp_path):
 
 @pytest.mark.parametrize(("argv", "match"), [
     (["--chunk", "10"], r"chunk = 10 designs is out of range; valid \[10,000, 100,000\]"),
-    (["--out", "r.zarr"], r"zarr output is not supported yet"),
-    (["--out", "r.csv"], r"the result is netCDF; give a file name ending in .nc"),
+    (["--out", "r.csv"], r"give a file name ending in .nc \(netCDF\) or .zarr"),
     (["--out", "no/such/dir/r.nc"], r"directory 'no/such/dir' does not exist"),
     (["--scheduler", "http://x"], r"must be an address such as tcp://127.0.0.1:8786"),
 ])
@@ -419,3 +418,31 @@ def test_sweep_benchmark_runs(tmp_path):
     assert "simulate_batch" in r.stdout and "peak RSS" in r.stdout and "design map" in r.stdout
     doc = json.loads(out.read_text())
     assert set(doc) == {"throughput", "sweep", "map"} and "dask" in doc["sweep"]
+
+
+def test_zarr_result_or_how_to_install_it(tmp_path, monkeypatch):
+    """With the zarr extra the store holds the netCDF's values; without it, one clear line."""
+    import importlib.util
+
+    monkeypatch.chdir(tmp_path)
+    Path("s.json").write_text(json.dumps({"preset": "tension", "grid": {"f_t": [0, 20, 50]},
+                                          "steps": 32}))
+    code, text, err = _cli(["sweep", "s.json", "--out", "r.zarr", "--no-progress"])
+    assert code != 0 or "50 designs" in text
+    if importlib.util.find_spec("zarr") is None:
+        assert code == 2 and "pip install 'scalejam[zarr,cluster]'" in err
+        return
+    assert code == 0, err
+    assert not Path("r.zarr.partial").exists() and not Path("r.zarr.journal").exists()
+    assert _cli(["sweep", "s.json", "--out", "r.nc", "--no-progress"])[0] == 0
+    with xr.open_dataset("r.zarr", engine="zarr") as z, xr.open_dataset("r.nc",
+                                                                        engine="scipy") as n:
+        assert z.attrs["spec"] == n.attrs["spec"]
+        for name in (*metric_names(), "valid", "f_t"):
+            np.testing.assert_array_equal(z[name].values, n[name].values)
+    code, _, err = _cli(["plot", "r.zarr", "--x", "f_t", "--metric", "ratio_peak_force",
+                         "--out", "p.html"])
+    assert code == 0, err
+    Path("notzarr.zarr").mkdir()
+    code, _, err = _cli(["sweep", "s.json", "--out", "notzarr.zarr"])
+    assert code == 2 and "exists and is not a zarr store" in err

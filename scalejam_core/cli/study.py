@@ -65,7 +65,8 @@ def _add_sweep(sub: Any) -> None:
                     "a netCDF file (one dimension per grid parameter, plus 'sample'). An "
                     "interrupted sweep is finished with --resume.")
     p.add_argument("spec", metavar="SPEC", help=_SPEC_HELP)
-    p.add_argument("--out", required=True, metavar="RESULT.nc", help="netCDF file to write")
+    p.add_argument("--out", required=True, metavar="RESULT.nc|RESULT.zarr",
+                   help="netCDF file to write (or a zarr store: pip install 'scalejam[zarr]')")
     p.add_argument("--resume", action="store_true",
                    help="finish the unfinished sweep at --out (skip the chunks already written)")
     _add_engine(p)
@@ -75,9 +76,6 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from ..studies.sweep import run_sweep  # noqa: PLC0415
 
     spec = _spec(args.spec)
-    if args.out.lower().endswith(".zarr"):
-        raise CliError(f"--out {args.out}: zarr output is not supported yet; write .nc "
-                       "(xarray.open_dataset(...).to_zarr(...) converts it)")
     executor = _executor(args)
     try:
         summary = run_sweep(spec, args.out, executor=executor, chunk=args.chunk,
@@ -171,12 +169,13 @@ def _run_plot(args: argparse.Namespace) -> int:
         if not sep:
             raise CliError(f"--at {item!r}: expected NAME=VALUE with a number")
     path = Path(args.result)
-    if not path.is_file():
+    zarr_store = path.suffix.lower() == ".zarr"
+    if not (path.is_dir() if zarr_store else path.is_file()):
         raise CliError(f"{args.result}: no such file")
     try:
-        ds = xr.open_dataset(path, engine="scipy")
-    except (OSError, ValueError, TypeError) as e:
-        raise CliError(f"{args.result}: not a netCDF file that scalejam wrote ({e})") from None
+        ds = xr.open_dataset(path, engine="zarr" if zarr_store else "scipy")
+    except (OSError, ValueError, TypeError, ImportError) as e:
+        raise CliError(f"{args.result}: not a result that scalejam wrote ({e})") from None
     with ds:
         try:
             fig = study_figure(ds, args.metric, args.x, args.y, reduce=args.reduce, at=at)

@@ -14,7 +14,8 @@ are written in place as it finishes (:mod:`.netcdf3`); a journal beside it
 Memory is one chunk per worker in flight, whatever the sweep's size. When every chunk is in,
 the file is renamed to ``RESULT.nc`` and the journal removed. **Resume**: with ``resume`` the
 journal's chunks are skipped (a chunk written but not yet journaled is simply run again);
-Ctrl-C or a crash leaves the pair, which the same command with ``--resume`` finishes.
+Ctrl-C or a crash leaves the pair, which the same command with ``--resume`` finishes. A
+``.zarr`` result streams the same way and is converted from the finished netCDF at the end.
 """
 
 from __future__ import annotations
@@ -376,15 +377,17 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
               chunk: int = DEFAULT_CHUNK, resume: bool = False,
               progress: TextIO | None = sys.stderr,
               chunk_range: tuple[int, int] = CHUNK_RANGE) -> SweepSummary:
-    """Run ``spec`` and write its result to ``out`` (netCDF, ``.nc``), streaming chunk by chunk.
+    """Run ``spec`` and write its result to ``out``, streaming chunk by chunk.
+
+    ``out``: a netCDF file (``.nc``), or a zarr store (``.zarr``, the zarr extra): the same
+    netCDF streams into ``out.partial`` and is converted when it is complete, a dask chunk at a
+    time.
 
     ``executor``: :class:`InProcess` (the default) or :class:`DaskExecutor`: the same chunks,
     the same numbers. ``resume``: finish the unfinished sweep left at ``out`` (see the module's
     docstring); without it an unfinished one is an error, so no work is thrown away unasked.
     """
-    out = check_output_path(out)
-    if out.suffix.lower() != ".nc":
-        raise ValueError(f"{str(out)!r}: the result is netCDF; give a file name ending in .nc")
+    out = _check_out(out)
     plan = SweepPlan.from_spec(spec, chunk, chunk_range)
     partial, journal = sidecars(out)
     digest = _digest(plan, spec)
@@ -453,16 +456,63 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
         if own:
             ex.close()
     seconds = time.perf_counter() - t0
-    os.replace(partial, out)
+    reasons = _count_reasons(partial)
+    if out.suffix.lower() == ".zarr":
+        _to_zarr(partial, out)
+        partial.unlink()
+    else:
+        os.replace(partial, out)
     journal.unlink()
-    reasons = _count_reasons(out, plan)
     return SweepSummary(path=out, n_designs=plan.n_designs,
                         n_valid=reasons.pop(INVALID_REASONS[0], 0), invalid=reasons,
                         chunks_run=len(todo), chunks_resumed=len(done), seconds=seconds,
                         executor=ex.description)
 
 
-def _count_reasons(out: Path, plan: SweepPlan) -> dict[str, int]:
+def _check_out(out: str | os.PathLike) -> Path:
+    """The result path: a netCDF file (.nc), or a zarr store (.zarr, needs the zarr extra)."""
+    text = os.fspath(out)
+    p = Path(text)
+    suffix = p.suffix.lower()
+    if suffix == ".nc":
+        return check_output_path(p)
+    if suffix != ".zarr":
+        raise ValueError(f"{text!r}: give a file name ending in .nc (netCDF) or .zarr")
+    try:
+        import dask.array  # noqa: PLC0415, F401  (converts the netCDF a chunk at a time)
+        import zarr  # noqa: PLC0415, F401  (an optional extra)
+    except ImportError:
+        raise ValueError(f"{text!r}: zarr output needs zarr and dask: pip install "
+                         "'scalejam[zarr,cluster]'; or write .nc") from None
+    if not p.parent.is_dir():
+        raise ValueError(f"{text!r}: directory {str(p.parent)!r} does not exist")
+    if p.exists() and not _is_zarr_store(p):
+        raise ValueError(f"{text!r} exists and is not a zarr store; choose another name")
+    return p
+
+
+def _is_zarr_store(p: Path) -> bool:
+    return p.is_dir() and any((p / m).exists() for m in ("zarr.json", ".zgroup", ".zattrs"))
+
+
+def _to_zarr(partial: Path, out: Path) -> None:
+    """The finished netCDF as a zarr store, a dask chunk at a time (memory stays bounded)."""
+    import shutil  # noqa: PLC0415
+
+    import xarray as xr  # noqa: PLC0415
+
+    tmp = out.with_name(out.name + ".tmp")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    # zarr format 2 with consolidated metadata: what every zarr reader opens without a warning
+    with xr.open_dataset(partial, engine="scipy", chunks="auto") as ds:
+        ds.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
+    if out.exists():
+        shutil.rmtree(out)
+    os.replace(tmp, out)
+
+
+def _count_reasons(out: Path) -> dict[str, int]:
     """How many designs are valid, and how many fail each check (read back from the file)."""
     from scipy.io import netcdf_file  # noqa: PLC0415
 
