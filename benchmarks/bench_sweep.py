@@ -12,7 +12,8 @@ Reports medians (the machines are shared and noisy) and ratios:
   Python), and the kernel alone (rows packed beforehand); ratio kernel-only / array path
   (issue target: at most 1.3);
 * a 10^6-design tension sweep (``run_sweep`` into a netCDF file) in a fresh process: wall time
-  and peak RSS, in-process and on a local Dask cluster of 2 workers x 1 thread (127.0.0.1);
+  and peak RSS, in-process and on a local Dask cluster of 2 workers x 1 thread (127.0.0.1),
+  and its designs/s against the kernel-only figure above (the same mix of designs);
 * design-map latency: a 25 x 25 map around a preset (explorer target: well under 1 s).
 """
 
@@ -51,7 +52,9 @@ def interleaved(fns: dict[str, object], repeats: int) -> dict[str, float]:
             t0 = time.perf_counter()
             fn()
             times[k].append(time.perf_counter() - t0)
-    return {k: statistics.median(v) for k, v in times.items()}
+    out = {k: statistics.median(v) for k, v in times.items()}
+    out.update({f"{k}_best": min(v) for k, v in times.items()})
+    return out
 
 
 def median_time(fn, repeats: int) -> float:
@@ -98,7 +101,9 @@ def bench_throughput(n: int, repeats: int) -> dict[str, dict[str, float]]:
                                "flat": res.flat}, repeats)
         element_steps = designs_n * 2 * proto.n_samples
         out[preset] = {"designs": designs_n, "sweep_s": t_sweep, "simulate_batch_s": t_old,
-                       "kernel_s": t_kernel,
+                       "kernel_s": t_kernel, "sweep_best_s": t["sweep_best"],
+                       "simulate_batch_best_s": t["simulate_batch_best"],
+                       "kernel_best_s": t["kernel_best"],
                        "sweep_designs_per_s": designs_n / t_sweep,
                        "simulate_batch_designs_per_s": designs_n / t_old,
                        "kernel_designs_per_s": designs_n / t_kernel,
@@ -137,7 +142,7 @@ SWEEP_CODE = textwrap.dedent("""
 
 
 def bench_big_sweep(n_grid: int, n_sample: int, mode: str, chunk: int) -> dict[str, float]:
-    doc = {"preset": "tension", "steps": STEPS, "grid": {"f_t": [0, 20, n_grid]},
+    doc = {"preset": "tension", "steps": STEPS, "grid": {"f_t": [5, 20, n_grid]},
            "sample": {"method": "lhs", "n": n_sample, "seed": 2,
                       "ranges": {"mu_s": [0.03, 0.1], "mu_c": [0.005, 0.03]}}}
     with tempfile.TemporaryDirectory() as d:
@@ -177,11 +182,12 @@ def main(argv: list[str] | None = None) -> int:
           f"python {sys.version.split()[0]}; load average {_load()} (a shared machine: other "
           "processes' load shows in every figure, least in the ratios)")
 
-    n = 1_000 if q else 20_000
-    thr = bench_throughput(n, 2 if q else 5)
+    n = 1_000 if q else 10_000
+    repeats = 2 if q else 11
+    thr = bench_throughput(n, repeats)
     print(f"\nthroughput: {n:,} designs, jammed + unjammed at {STEPS:,} steps per cycle (median)")
     print(f"{'preset':<18}{'array path':>14}{'simulate_batch':>16}{'kernel only':>14}"
-          f"{'kernel/array':>14}{'array/batch':>13}")
+          f"{'array/kernel':>14}{'batch/array':>13}  (time ratios)")
     for name, r in thr.items():
         print(f"{name:<18}{r['sweep_designs_per_s']:>10,.0f} d/s"
               f"{r['simulate_batch_designs_per_s']:>12,.0f} d/s"
@@ -191,6 +197,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['sweep_element_steps_per_s']:.3g}; packing + naming outside the kernel "
               f"{r['outside_kernel_s'] * 1e3:.0f} ms = "
               f"{r['outside_kernel_s'] / r['kernel_s']:.1%} of the kernel's time")
+        print(f"{'':<18}best of {repeats} instead of median: array/kernel "
+              f"{r['sweep_best_s'] / r['kernel_best_s']:.2f}x, simulate_batch/array "
+              f"{r['simulate_batch_best_s'] / r['sweep_best_s']:.2f}x")
 
     n_grid, n_sample = (10, 1000) if q else (1000, 1000)
     chunk = 10_000 if q else 20_000
@@ -207,6 +216,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {r['executor']}: {r['seconds']:.1f} s, {r['designs'] / r['seconds']:,.0f} "
               f"designs/s, peak RSS {r['peak_rss_mb']:.0f} MB{extra}; file {r['file_mb']:.0f} MB"
               f" (load average {r['load']})")
+
+    kernel_rate = thr["tension"]["kernel_designs_per_s"]
+    for r in big.values():
+        r["kernel_over_sweep"] = kernel_rate / (r["designs"] / r["seconds"])
+    print("  end to end against kernel-only (tension, above): "
+          + ", ".join(f"{r['kernel_over_sweep']:.2f}x" for r in big.values())
+          + " (in-process, Dask)")
 
     side = 25
     maps = bench_map(3 if q else 20, side)
