@@ -421,9 +421,14 @@ def run_packed(coef: np.ndarray, tensions: np.ndarray, protocol: SinusoidProtoco
 
 
 def _snap(metrics: np.ndarray, stroke: float) -> None:
-    """loadcases._snap_round_off over many designs: round-off loop energies set to 0."""
+    """loadcases._snap_round_off over many designs, vectorised: round-off loop energies and
+    end/start forces set to 0 (tests/test_batch_arrays.py holds the two equal)."""
+    peak = np.abs(metrics[:, :, K.M_PEAK_F])
     loop = metrics[:, :, K.M_LOOP]
-    loop[np.abs(loop) <= _ROUND_OFF_ENERGY * np.abs(metrics[:, :, K.M_PEAK_F]) * stroke] = 0.0
+    loop[np.abs(loop) <= _ROUND_OFF_ENERGY * peak * stroke] = 0.0
+    for slot in (K.M_END_F, K.M_START_F):
+        v = metrics[:, :, slot]
+        v[np.abs(v) <= _ROUND_OFF_ENERGY * peak] = 0.0
 
 
 def _rel(a: np.ndarray, b: np.ndarray, floor: np.ndarray) -> np.ndarray:

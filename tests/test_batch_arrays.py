@@ -277,3 +277,25 @@ def test_protocol_columns_group_designs():
             cycles=int(cols["cycles"][i]))
         want = lc.compare(s.design, s.protocol).jammed.metrics.loop_energy_J
         assert res.flat()["jammed_loop_energy_J"][i] == pytest.approx(want, rel=1e-12)
+
+
+def test_round_off_snapping_is_the_single_runs():
+    """batch._snap is loadcases._snap_round_off over many rows, at and around its thresholds."""
+    from scalejam_core import _kernel as K
+
+    rng = np.random.default_rng(9)
+    proto = Scenario.from_preset("tension").with_steps(50).protocol
+    stroke = float(np.ptp(proto.x))
+    m = rng.normal(size=(500, 2, K.N_METRICS))
+    scale = np.abs(m[:, :, K.M_PEAK_F])
+    for slot, limit in ((K.M_LOOP, 1e-12 * scale * stroke), (K.M_END_F, 1e-12 * scale),
+                        (K.M_START_F, 1e-12 * scale)):
+        pick = rng.integers(0, 4, size=scale.shape)
+        m[:, :, slot] = np.choose(pick, [m[:, :, slot], limit, -limit,
+                                         np.nextafter(limit, np.inf)])
+    want = m.copy()
+    lc._snap_round_off(want.reshape(-1, K.N_METRICS), proto)
+    got = m.copy()
+    batch._snap(got, stroke)
+    np.testing.assert_array_equal(got, want)
+    assert (got != m).any()  # the thresholds were hit
