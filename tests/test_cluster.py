@@ -81,7 +81,7 @@ def test_shares_split_each_host_between_its_tasks():
         "tcp://a:1": 1, "tcp://a:2": 1, "tcp://b:1": 4, "tcp://c:1": 16}
 
 
-def test_cli_sweep_and_sensitivity_on_the_scheduler(client, tmp_path):
+def test_cli_sweep_on_the_scheduler(client, tmp_path):
     from scalejam_core.cli import main
 
     address = client.scheduler.address
