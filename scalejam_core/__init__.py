@@ -7,6 +7,7 @@ preset, reading, design, protocol and steps, and is what files, links and the CL
 write. No part of this package imports the viewer.
 """
 
+from .batch import ColumnResult, run_columns
 from .fit import CurveFit, FitBound, FitResult, IntervalMethod, Loss, ParameterEstimate, fit
 from .loadcases import compare, compare_auto, simulate, simulate_batch, wire_tensions
 from .measurements import (
@@ -48,6 +49,7 @@ __all__ = [
     "PHYSICS_CORRECTED",
     "PRESET_NAMES",
     "BatchMetrics",
+    "ColumnResult",
     "Comparison",
     "CurveFit",
     "CurveOverlay",
@@ -87,6 +89,7 @@ __all__ = [
     "overlay_curves",
     "parse_measurements",
     "read_measurements",
+    "run_columns",
     "simulate",
     "simulate_batch",
     "wire_tensions",
