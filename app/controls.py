@@ -247,12 +247,15 @@ class Controls:
         if n.kind != "slider" or not math.isfinite(value):
             return False
         h = n.handle
+        q = quantity(name)
+        places = _decimals(q.step) + 2 if q.step > 0 else 6
+        unit = 10.0 ** -places
         changed = False
-        with self.quiet():
+        with self.quiet():  # rounded outward, so the range holds the value exactly
             if value < h.min:
-                h.min, changed = value, True
+                h.min, changed = math.floor(value / unit) * unit, True
             if value > h.max:
-                h.max, changed = value, True
+                h.max, changed = math.ceil(value / unit) * unit, True
         return changed
 
     def show(self, s: Scenario) -> None:

@@ -470,7 +470,7 @@ class Session:
                 return
             self._accept(new, client)
         q = quantity(name)
-        widened = self.controls.widen(name, shown(name, typed))
+        widened = self.controls.widen(name, typed)
         if q.ui and math.isfinite(typed) and not q.ui[0] <= typed <= q.ui[1]:
             self.page.notify(f"{label_of(name)} = {typed:g}: unusual value",
                              f"The usual range is {q.ui[0]:g} to {q.ui[1]:g} "
