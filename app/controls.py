@@ -341,6 +341,12 @@ class Controls:
         if h["pressure_note"].content != note:
             h["pressure_note"].content = note
 
+    def set_label(self, name: str, text: str) -> None:
+        h = self.numeric[name].handle
+        if h.label != text:
+            with self.quiet():
+                h.label = text
+
     def set_note(self, key: str, text: str) -> None:
         if self.handles[key].content != text:
             self.handles[key].content = text

@@ -32,6 +32,7 @@ import viser
 
 import scalejam_core
 from scalejam_core import Comparison
+from scalejam_core.fit import FitResult
 from scalejam_core.geometry import Geometry, pose_from_result
 from scalejam_core.geometry.frames import axis_frame, matrix_to_wxyz
 from scalejam_core.options import OPTION_HELP, READING_HELP
@@ -69,6 +70,7 @@ class Review:
     pins: tuple[tuple[Pin, Comparison], ...] = ()
     origin: str = ""  # scheme://host:port for a full link, when known
     command: str = ""  # how it was made (the CLI line), when known
+    fit: FitResult | None = None  # a fit made in the explorer, with its residuals
 
 
 def _git_commit() -> str:
@@ -247,9 +249,31 @@ def _figures(r: Review) -> list[tuple[str, dict[str, Any]]]:
                                pressurized_only=cmp.unjammed, both=cmp.jammed)
         figs.append(("antagonistic",
                      plots.figure_dict("antagonistic", plots.antagonistic_traces(ant))))
+    if r.fit is not None:
+        from .analysis import residual_figure  # noqa: PLC0415  (the explorer's own figure)
+
+        figs.append(("residuals", residual_figure(r.fit)))
     for _, f in figs:  # no "current instant" markers in a static file
         f["data"] = [t for t in f["data"] if t.get("name") != "now"]
     return figs
+
+
+def _fit(r: Review) -> str:
+    if r.fit is None:
+        return ""
+    res = r.fit
+    rows = [[label_of(p.name), f"{p.value:.5g}", "—" if p.stderr is None else f"{p.stderr:.3g}",
+             "—" if p.ci95 is None else f"{p.ci95[0]:.4g} to {p.ci95[1]:.4g}", p.unit or "-"]
+            for p in res.parameters]
+    curves = [[c.name, f"{c.rmse_N * 1e3:.3g}", "—" if c.r2 is None else f"{c.r2:.4f}"]
+              for c in res.curves]
+    return ("<h2 id='fit'>Fit to the measurement</h2>"
+            f"<p>{res.n_points:,} points; RMSE {res.rmse_N * 1e3:.3g} mN; "
+            f"{'converged' if res.converged else 'not converged'}. The residuals are plotted "
+            "above.</p>"
+            + _table(["parameter", "value", "± std. error", "95% interval", "unit"], rows)
+            + _table(["curve", "RMSE [mN]", "R²"], curves)
+            + "".join(f"<p><b>Warning:</b> {html.escape(w)}</p>" for w in res.warnings))
 
 
 def _json_block(doc: Any) -> str:
@@ -323,6 +347,7 @@ player under the 3D to pause, scrub and change speed.</p>
 {"".join(f"<p><b>Warning:</b> {html.escape(w)}</p>" for w in cmp.warnings)}
 <h3>The paper's figures</h3>{_claims(s)}
 {pins}
+{_fit(r)}
 <h2 id="parameters">Every parameter</h2>{_parameters(s)}
 <h2 id="provenance">Provenance</h2>{_table(["", ""], provenance)}
 <script type="application/json" id="scalejam-data">{_json_block(data)}</script>

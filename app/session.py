@@ -21,6 +21,7 @@ import numpy as np
 
 from scalejam_core import Comparison, Design, derive
 from scalejam_core.fileio import comparison_csv
+from scalejam_core.fit import FitResult
 from scalejam_core.geometry import Geometry, pose_from_result
 from scalejam_core.geometry.export import export_bytes
 from scalejam_core.options import PHYSICS_CORRECTED, options_for_reading
@@ -30,8 +31,10 @@ from scalejam_core.paramfile import loads as load_parameter_file
 from scalejam_core.protocols import MAX_SAMPLES
 from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity
+from scalejam_core.studies import DesignMap, Robustness
 
 from . import plots
+from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
 from .animation import Animator
 from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
 from .links import History, link_for
@@ -60,11 +63,13 @@ def spring_softening(design: Design) -> float:
 
 @dataclass(frozen=True, eq=False)
 class Request:
-    """What one computation needs: the scenario, the pins, and the mesh detail."""
+    """What one computation needs: the scenario, the pins, the mesh detail and the studies."""
 
     scenario: Scenario
     pins: tuple[Pin, ...] = ()
     fast_mesh: bool = False
+    map_spec: MapSpec | None = None
+    robust: RobustSpec | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,6 +81,10 @@ class Computed:
     antagonism: plots.Antagonism | None
     geometry: Geometry
     pins: tuple[tuple[Pin, Comparison], ...] = ()
+    map: DesignMap | None = None
+    map_spec: MapSpec | None = None
+    robust: Robustness | None = None
+    study_error: str | None = None  # a study the core refused; the run itself stands
 
     @property
     def named_pins(self) -> tuple[tuple[str, Comparison], ...]:
@@ -107,7 +116,13 @@ def compute(request: Request, *, max_samples: int = MAX_SAMPLES,
                 pin_cache[key] = hit
         pins.append((pin, hit))
     cache = geometry if geometry is not None else GeometryCache()
-    return Computed(state, cmp, ant, cache.get(d, fast=request.fast_mesh), tuple(pins))
+    try:
+        dmap, robust = compute_studies(state, request.map_spec, request.robust)
+        error = None
+    except ValueError as e:
+        dmap, robust, error = None, None, str(e)
+    return Computed(state, cmp, ant, cache.get(d, fast=request.fast_mesh), tuple(pins),
+                    dmap, request.map_spec, robust, error)
 
 
 def _num(v: float | bool | None, unit: str, spec: str = ".3g") -> str:
@@ -278,6 +293,9 @@ class Session:
         h["redo"].on_click(lambda e: self.redo(e.client))
         self.controls = Controls(g, self, self.state)
         h.update(self.controls.handles)
+        self.analysis = Analysis(self)
+        self.analysis.build_controls(g)
+        h.update(self.analysis.h)
         with g.add_folder("Compare (pins)", expand_by_default=False):
             h["pin"] = g.add_button("Pin as A", hint="Keep the current design as a pin: its "
                                     "curves overlay the plots and its metrics get a column.")
@@ -350,6 +368,8 @@ class Session:
             h["ant_note"] = g.add_markdown("")
             h["plot:antagonistic"] = g.add_plotly(plots.make_figure("antagonistic", []),
                                                   aspect=0.85, visible=False)
+        self.analysis.build_tabs(g, tabs)
+        h.update(self.analysis.h)
         self.results_panel = panel
 
     # --- startup: the tab's link, renderer and pins ------------------------------------------
@@ -469,6 +489,7 @@ class Session:
                              f"this server allows {self.max_samples:,} per run", client)
                 return
             self._accept(new, client)
+        self.controls.set_label(name, label_of(name))  # a fitted ± no longer holds
         q = quantity(name)
         widened = self.controls.widen(name, typed)
         if q.ui and math.isfinite(typed) and not q.ui[0] <= typed <= q.ui[1]:
@@ -590,7 +611,8 @@ class Session:
         if self._closed.is_set():
             return
         self.handles["busy"].visible = True
-        self.runner.submit(Request(self.state, tuple(self.pins), self.fast))
+        map_spec, robust = self.analysis.specs()
+        self.runner.submit(Request(self.state, tuple(self.pins), self.fast, map_spec, robust))
         self._started.set()
 
     def _failed(self, error: BaseException) -> None:
@@ -642,6 +664,9 @@ class Session:
                                  "pressure in a bending case: try the antagonistic preset (an "
                                  "illustrative extension).*")
         self._note_reading(c.state)
+        self.analysis.publish(c, self.dark)
+        if c.study_error:
+            self.page.notify("Study not computed", c.study_error, "warning")
         h["undo"].disabled = not self.history.can_undo
         h["redo"].disabled = not self.history.can_redo
         link = link_for(self.origin, query) if self.origin else f"?{query}"
@@ -663,7 +688,8 @@ class Session:
 
     def _plots(self, c: Computed) -> None:
         self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index,
-                                                         pins=c.named_pins, dark=self.dark))
+                                                         pins=c.named_pins, dark=self.dark)
+                   + self.analysis.extra_traces(c))
         self._plot("time", plots.force_time_traces(c.comparison, self.index, dark=self.dark))
         if c.antagonism is not None:
             self._plot("antagonistic", plots.antagonistic_traces(c.antagonism))
@@ -810,7 +836,8 @@ class Session:
         elif key == "review":
             from .report import Review, build_review  # noqa: PLC0415  (only when asked)
 
-            text = build_review(Review(c.state, c.comparison, c.pins, origin=self.origin))
+            text = build_review(Review(c.state, c.comparison, c.pins, origin=self.origin,
+                                       fit=self.analysis.fit_result))
             self.page.download(f"scalejam-{name}-review.html", text.encode(), client)
         elif key == "stl":
             self.page.download(f"scalejam-{name}-scale.stl",
@@ -845,8 +872,19 @@ class Session:
                          + (f", pins {', '.join(p.name for p in loaded.pins)}"
                             if loaded.pins else ""), "success", event.client)
 
+    def apply_fit(self, res: FitResult) -> None:
+        """The fitted scenario becomes the state; each fitted slider shows its ± in its label."""
+        with self._state_lock:
+            self.history.push(res.scenario)
+            self.apply_state(res.scenario)
+            for name in res.names:
+                label = self.analysis.stderr_label(name)
+                if label is not None and name in self.controls.numeric:
+                    self.controls.set_label(name, label)
+
     def close(self) -> None:
         self._closed.set()
+        self.analysis.close()
         self.animator.close()
         self.runner.close()
 

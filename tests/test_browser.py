@@ -301,7 +301,9 @@ def test_feedback_is_one_click_and_honest(explorer, tmp_path):
         assert "jammed_state" in head and "stick" in first  # states as words
         bad = tmp_path / "bad.json"
         bad.write_text('{"schema_version": 2, "preset": "nope"}')
-        page.locator("input[type=file]").set_input_files(str(bad))
+        with page.expect_file_chooser(timeout=WAIT) as chooser:
+            page.get_by_text("Load parameters (JSON)").click()
+        chooser.value.set_files(str(bad))
         page.get_by_text("File refused").first.wait_for(timeout=WAIT)
         assert page.get_by_text("File uploaded successfully.").count() == 0
         typed(page, "wire tension f_t [N]", "500")
@@ -392,6 +394,63 @@ def test_the_review_opens_from_disk_offline(tmp_path, capsys):
         page.screenshot(path=str(ARTIFACTS / "browser-review.png"))
     assert not problems, problems
     assert re.search(r"\d", printed)
+
+
+def test_a_click_on_the_design_map_sets_the_sliders_there(explorer):
+    """Issue 13: a map around the current design; a click on a cell sets the sliders."""
+    with opened(explorer) as (page, s, problems):
+        page.get_by_text("Design map and robustness", exact=True).click()
+        page.get_by_text("show the design map", exact=True).click()
+        page.get_by_role("tab", name="Design map").click()
+        gd = "[...document.querySelectorAll('.js-plotly-plot')].find(g => g.layout && " \
+             "g.layout.title && String(g.layout.title.text).startsWith('Design map'))"
+        page.wait_for_function(f"() => {{ const g = {gd}; return g && g.data.length === 2 && "
+                               "g.dataset.scalejamMap === '1'; }", timeout=WAIT)
+        m = s.latest.map
+        i, j = 4, 19  # a cell away from the current design
+        x, y = float(m.x_values[j]), float(m.y_values[i])
+        px, py = page.evaluate(f"""([x, y]) => {{ const g = {gd}; const L = g._fullLayout;
+            const r = g.getBoundingClientRect();
+            return [r.left + L._size.l + L.xaxis.d2p(x), r.top + L._size.t + L.yaxis.d2p(y)]; }}""",
+                               [x, y])
+        page.mouse.click(px, py)
+        deadline = time.monotonic() + 60
+        while abs(s.state.value("alpha") - x) > 1e-6 and time.monotonic() < deadline:
+            page.wait_for_timeout(50)
+        idle(s)
+        assert s.state.value("alpha") == pytest.approx(x)
+        assert s.state.value("f_t") == pytest.approx(y)
+        wait_plot(page, f"jammed ({s.state.design.load.f_t:g} N)")
+        page.screenshot(path=str(ARTIFACTS / "browser-design-map.png"))
+        assert not problems, problems
+
+
+def test_a_measurement_is_overlaid_and_fitted(explorer, tmp_path):
+    """Issue 12: upload a measured cycle, see its points, fit mu_s and mu_c, and the sliders
+    take the fitted values with their errors."""
+    from test_explorer_studies import _measured_csv
+
+    from scalejam_core.scenario import Scenario
+
+    path = tmp_path / "bench.csv"
+    path.write_bytes(_measured_csv(Scenario.from_preset("tension"), 0.045, 0.015))
+    with opened(explorer) as (page, s, problems):
+        page.get_by_text("Fit to a measurement", exact=True).click()
+        with page.expect_file_chooser(timeout=WAIT) as chooser:
+            page.get_by_text("Upload measurement (CSV)").click()
+        chooser.value.set_files(str(path))
+        wait_plot(page, "measured:")
+        page.get_by_role("button", name="Fit", exact=True).click()
+        page.get_by_text("Fit done").first.wait_for(timeout=WAIT)
+        idle(s)
+        assert s.state.design.friction.mu_s == pytest.approx(0.045, rel=0.05)
+        page.wait_for_function("() => [...document.querySelectorAll('label')].some(l => "
+                               "l.textContent.startsWith('static friction mu_s ±'))",
+                               timeout=WAIT)
+        page.get_by_role("tab", name="Fit").click()
+        page.get_by_text("± std. error").first.wait_for(timeout=WAIT)
+        page.screenshot(path=str(ARTIFACTS / "browser-fit.png"))
+        assert not problems, problems
 
 
 def test_a_token_protected_explorer_works_from_its_printed_url():

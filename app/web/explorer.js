@@ -297,10 +297,36 @@
         }
       });
     }
+    // The design map: a click on a cell fills in the "go to map cell" box and commits it
+    // (neither viser nor plotly tells the server about plot clicks).
+    for (const gd of document.querySelectorAll(".js-plotly-plot")) {
+      const title = gd.layout && gd.layout.title && gd.layout.title.text;
+      if (gd.dataset.scalejamMap || !title || !String(title).startsWith("Design map")) continue;
+      if (typeof gd.on !== "function") continue;
+      gd.dataset.scalejamMap = "1";
+      gd.on("plotly_click", (ev) => {
+        const p = ev && ev.points && ev.points[0];
+        if (!p || p.data.type !== "heatmap") return;
+        goToCell(`${p.x}, ${p.y}`);
+      });
+    }
     for (const el of document.querySelectorAll(".mantine-Notification-description")) {
       // viser's upload button says "success" before the server has read the file.
       if (el.textContent === "File uploaded successfully.") el.textContent = "Received; checking it...";
     }
+  };
+  const goToCell = (text) => {
+    const lab = [...document.querySelectorAll("label")].find(
+      (l) => l.textContent.trim() === "go to map cell (x, y)");
+    let a = lab;
+    let input = null;
+    for (let i = 0; i < 6 && a && !input; i++) {
+      a = a.parentElement;
+      input = a && a.querySelector("input");
+    }
+    if (!input) return;
+    setNative.call(input, text);
+    input.dispatchEvent(new Event("input", { bubbles: true })); // not focused: sent at once
   };
   let queued = false;
   new MutationObserver(() => {
