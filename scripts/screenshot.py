@@ -2,7 +2,9 @@
 
     pip install -e '.[test]' && python scripts/screenshot.py     # needs Debian's chromium
 
-Writes static/explorer-tension.png and static/explorer-bending.png.
+Writes static/explorer-tension.png (1600 x 1000) and static/explorer-bending.png (1280 x 800,
+the bent module with its pressure extension and a design pinned). The screenshots of the
+explorer before issue 10's rework are kept in static/before/.
 """
 
 from __future__ import annotations
@@ -18,13 +20,20 @@ from browser import PLOTS_READY, chromium_page, unavailable_reason  # noqa: E402
 from app.server import Explorer  # noqa: E402
 
 
-def shoot(preset: str, out: Path) -> None:
-    ex = Explorer(host="127.0.0.1", port=0, preset=preset, fast_render=True)
+def shoot(query: str, out: Path, size: tuple[int, int], pin: bool = False) -> None:
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
     try:
-        with chromium_page((1500, 950)) as page:
-            page.goto(ex.url)
+        with chromium_page(size) as page:
+            if pin:  # pin the preset, then open the link: the pin's curves show dashed
+                page.goto(ex.url + "?" + query.split("&")[0])
+                page.wait_for_function(PLOTS_READY, timeout=90_000)
+                page.get_by_text("Compare (pins)", exact=True).click()
+                page.get_by_text("Pin as A").click()
+                page.get_by_text("Pin as B").first.wait_for(timeout=90_000)
+                page.reload()
+            page.goto(ex.url + "?" + query)
             page.wait_for_function(PLOTS_READY, timeout=90_000)
-            page.wait_for_timeout(1500)
+            page.wait_for_timeout(2500)
             close = page.locator("button.mantine-Notification-closeButton")
             for i in range(close.count()):  # the SwiftShader notice is not part of the app
                 close.nth(i).click()
@@ -40,8 +49,9 @@ def main() -> int:
     if reason:
         print(f"cannot take screenshots: {reason}", file=sys.stderr)
         return 1
-    shoot("tension", ROOT / "static" / "explorer-tension.png")
-    shoot("bending-bent", ROOT / "static" / "explorer-bending.png")
+    shoot("preset=tension", ROOT / "static" / "explorer-tension.png", (1600, 1000))
+    shoot("preset=bending-bent&f_t=3", ROOT / "static" / "explorer-bending.png", (1280, 800),
+          pin=True)
     return 0
 
 
