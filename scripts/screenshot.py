@@ -25,7 +25,7 @@ def shoot(query: str, out: Path, size: tuple[int, int], pin: bool = False) -> No
     try:
         with chromium_page(size) as page:
             if pin:  # pin the preset, then open the link: the pin's curves show dashed
-                page.goto(ex.url + "?" + query.split("&")[0])
+                page.goto(ex.url + "?" + query.split("&", maxsplit=1)[0])
                 page.wait_for_function(PLOTS_READY, timeout=90_000)
                 page.get_by_text("Compare (pins)", exact=True).click()
                 page.get_by_text("Pin as A").click()
