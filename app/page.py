@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
 from typing import Any, Literal, Protocol
+from urllib.parse import urlsplit
 
 import numpy as np
 import viser
@@ -24,7 +25,8 @@ from .scene import Bounds, frame_camera
 __all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_script"]
 
 Kind = Literal["error", "warning", "info", "success"]
-_COLORS = {"error": "red", "warning": "yellow", "info": "blue", "success": "green"}
+_COLORS: dict[Kind, Literal["red", "yellow", "blue", "green"]] = {
+    "error": "red", "warning": "yellow", "info": "blue", "success": "green"}
 HELLO_TIMEOUT = 15.0  # [s] to wait for a tab's report; a tab that never answers gets defaults
 
 
@@ -53,15 +55,24 @@ class Hello:
             d = {}
         if not isinstance(d, dict):
             d = {}
-        r = d.get("renderer") if isinstance(d.get("renderer"), dict) else {}
+        r = d["renderer"] if isinstance(d.get("renderer"), dict) else {}
         as_str = lambda v: v[:2000] if isinstance(v, str) else ""  # noqa: E731
-        origin = as_str(d.get("origin"))
-        if not origin.startswith(("http://", "https://")) or any(c in origin for c in "/?#"
-                                                                 if c in origin[8:]):
-            origin = ""
-        return cls(query=as_str(d.get("query")), origin=origin, tab=as_str(d.get("tab"))[:64],
+        return cls(query=as_str(d.get("query")), origin=_origin(as_str(d.get("origin"))),
+                   tab=as_str(d.get("tab"))[:64],
                    renderer=as_str(r.get("name"))[:200], software=r.get("software") is True,
                    dark=d.get("dark") is True)
+
+
+def _origin(text: str) -> str:
+    """``scheme://host[:port]`` when ``text`` is exactly an http(s) origin, else ""."""
+    try:
+        u = urlsplit(text)
+    except ValueError:
+        return ""
+    if u.scheme not in ("http", "https") or not u.netloc or u.path not in ("", "/") or (
+            u.query or u.fragment or "@" in u.netloc):
+        return ""
+    return f"{u.scheme}://{u.netloc}"
 
 
 class Page(Protocol):

@@ -12,6 +12,7 @@ import dataclasses
 import math
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
@@ -145,7 +146,8 @@ def add_base(scene: Any, root: str, geom: Geometry, side: str) -> Any:
 class SceneView:
     """Owns the scene nodes of both assemblies on one viser ``SceneApi``."""
 
-    def __init__(self, scene: Any, atomic: AbstractContextManager | Any, *, fast: bool) -> None:
+    def __init__(self, scene: Any, atomic: Callable[[], AbstractContextManager[Any]], *,
+                 fast: bool) -> None:
         self._scene = scene
         self._atomic = atomic
         self._nodes: dict[str, Any] = {}

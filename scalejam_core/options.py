@@ -220,7 +220,7 @@ class ModelOptions:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            enum_type = type(ModelOptions.__dataclass_fields__[f.name].default)
+            enum_type: type[Enum] = type(ModelOptions.__dataclass_fields__[f.name].default)
             if isinstance(value, enum_type):
                 continue
             try:  # accept the enum's value, e.g. "saint-venant"
@@ -258,7 +258,8 @@ class ModelOptions:
             except ValueError:
                 allowed = ", ".join(m.value for m in enum_type)
                 raise ValueError(f"option {name} = {text!r} is not one of: {allowed}") from None
-        return dataclasses.replace(base if base is not None else cls(), **parsed)
+        return dataclasses.replace(base if base is not None else cls(),
+                                   **parsed)  # type: ignore[arg-type]  # each is its own enum
 
     def as_strings(self) -> dict[str, str]:
         """Every option as name -> value string (what :meth:`parse` reads back)."""

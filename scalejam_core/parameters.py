@@ -56,7 +56,7 @@ class Quantity:
     scale: float = 1.0
     step: float = 0.0  # a sensible UI step, in display units (0: let the UI choose)
     allow_inf: bool = False  # +inf is a meaningful value (a straight module, r_0 = inf)
-    ui: tuple[float, float] = ()  # slider range for exploration, display units (() = none)
+    ui: tuple[float, float] | tuple[()] = ()  # slider range, display units (() = none)
     short: str = ""  # a few words for a control's label (default: the description)
 
     def __post_init__(self) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Literal
 
 import numpy as np
 
@@ -191,7 +192,7 @@ class SampledProtocol:
 
     @cached_property
     def xdot(self) -> np.ndarray:
-        edge = 2 if self.times.size >= 3 else 1
+        edge: Literal[1, 2] = 2 if self.times.size >= 3 else 1
         return _readonly(np.gradient(self.displacements, self.times, edge_order=edge))
 
     @cached_property

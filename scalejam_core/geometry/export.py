@@ -80,7 +80,9 @@ def part_mesh(geom: Geometry, part: PartName, pose: Pose | None = None) -> trime
     parts = [*scales, geom.spring.mesh(pose.spring_vertices), wire_tube(pose.wire_points)]
     if geom.module is not None:
         parts.append(geom.module.mesh(pose.module_vertices))
-    return trimesh.util.concatenate(parts)
+    mesh = trimesh.util.concatenate(parts)
+    assert isinstance(mesh, trimesh.Trimesh)
+    return mesh
 
 
 def export_bytes(geom: Geometry, part: PartName, fmt: str, pose: Pose | None = None) -> bytes:
@@ -91,7 +93,10 @@ def export_bytes(geom: Geometry, part: PartName, fmt: str, pose: Pose | None = N
     if fmt in ("stl", "obj"):
         mesh.apply_scale(1e3)  # millimetres for printing
     data = mesh.export(file_type=fmt)
-    return data.encode() if isinstance(data, str) else data
+    if isinstance(data, str):
+        return data.encode()
+    assert isinstance(data, bytes), type(data)  # one mesh exports as bytes, never a dict
+    return data
 
 
 def export_part(geom: Geometry, part: PartName, path: str | os.PathLike, fmt: str | None = None,

@@ -69,6 +69,7 @@ def _shape(geom: Geometry, length: float, theta: float
                              theta)[geom.spring.used]
     mod = None
     if geom.module is not None:
+        assert geom.module_complex is not None and geom.module_xi is not None  # with the module
         mod = module_vertices(geom.module_complex, geom.module_xi, length, theta)[geom.module.used]
     for a in (pos, R, spring, mod):
         if a is not None:
