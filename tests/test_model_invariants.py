@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from conftest import all_finite, with_steps
 
-from scalejam_core import SinusoidProtocol, compare, derive, get_preset, simulate
-from scalejam_core.options import READINGS
+from scalejam_core import SampledProtocol, SinusoidProtocol, compare, derive, get_preset, simulate
+from scalejam_core.options import READINGS, ForceArm, Kinematics
 
 
 @pytest.mark.parametrize("reading", READINGS)
@@ -91,11 +91,83 @@ def test_mirror_symmetry(case):
         assert b.metrics.peak_force_N == pytest.approx(-a.metrics.peak_force_N, rel=1e-12)
 
 
-def test_parts_add_up_to_the_force(preset_name):
-    p = get_preset(preset_name)
-    res = compare(p.design, p.protocol).jammed
+def _tip_rate(theta: np.ndarray, kin: Kinematics, length: float, r_e: float) -> np.ndarray:
+    """dx_e/dtheta of each kinematics, differentiated by hand (theta away from 0)."""
+    if kin is Kinematics.PAPER:
+        return length * np.sin(theta) / theta  # Eq. (10): r sin theta, r = l/theta
+    if kin is Kinematics.ARC_TIP:  # d/dtheta of l (1 - cos theta)/theta
+        return length * (theta * np.sin(theta) - (1 - np.cos(theta))) / theta**2
+    if kin is Kinematics.LEVER:
+        return np.full_like(theta, r_e)
+    # path length: |d/dtheta (l/theta)(1 - cos theta, sin theta)|
+    px = (theta * np.sin(theta) - (1 - np.cos(theta))) / theta**2
+    py = (theta * np.cos(theta) - np.sin(theta)) / theta**2
+    return length * np.hypot(px, py)
+
+
+@pytest.mark.parametrize("arm", list(ForceArm))
+@pytest.mark.parametrize("kin", list(Kinematics))
+def test_each_part_of_the_bending_force_from_its_own_equation(kin, arm):
+    """Spring (Eq. 17), module (Eq. 20) and scales (Eq. 16 over the arm of Eq. 18), each against
+    the equation written out here from the angle, the protocol and the slider offset."""
+    p = get_preset("bending-bent")
+    proto = dataclasses.replace(p.protocol, amplitude=2e-3)  # inside every kinematics' domain
+    opts = dataclasses.replace(p.design.options, kinematics=kin, force_arm=arm)
+    design = dataclasses.replace(p.design, options=opts)
+    res = compare(design, proto).jammed
+    d = derive(design)
+    length, r_e = design.spring.l_s0, design.module.r_e
+    theta, x = res.bending_angle, np.asarray(proto.x)
+    rate = _tip_rate(theta, kin, length, r_e)
+    arm_inv = {ForceArm.WORK_CONJUGATE: 1 / rate, ForceArm.R: theta / length,
+               ForceArm.R_E: np.full_like(theta, 1 / r_e)}[arm]
+    theta_dot = np.asarray(proto.xdot) / rate
+    q = theta - d.theta_0
+    scale = np.abs(res.force).max()
+    tol = dict(rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(res.force_spring, d.k_spring * q * arm_inv, **tol)
+    sigma_b = abs(design.module.sigma_B)
+    np.testing.assert_allclose(res.force_module, design.module.k_B * x + sigma_b * theta_dot
+                               * arm_inv, **tol)
+    # the element's force is its elastic rate times (q - s), s the slider's offset
+    np.testing.assert_allclose(res.force_scales, d.k_element * (q - res.slider_offset) * arm_inv,
+                               **tol)
     np.testing.assert_allclose(res.force, res.force_spring + res.force_scales + res.force_module,
                                rtol=1e-14, atol=1e-15)
+
+
+def test_tension_parts_from_their_own_equations():
+    p = get_preset("tension")
+    res = compare(p.design, p.protocol).jammed
+    d = derive(p.design)
+    x = np.asarray(p.protocol.x)
+    np.testing.assert_allclose(res.force_spring, d.k_s * x, rtol=1e-14, atol=0)  # Eq. (9)
+    np.testing.assert_array_equal(res.force_module, 0.0)
+    np.testing.assert_allclose(res.force_scales, d.k_sc * (x - res.slider_offset), rtol=0,
+                               atol=1e-12)
+
+
+def _sampled(x: np.ndarray, period: float) -> SampledProtocol:
+    return SampledProtocol(times=np.linspace(0.0, period, x.size), displacements=x)
+
+
+@pytest.mark.parametrize("reading", READINGS)
+def test_secant_stiffness_is_the_chord_to_the_peak(preset_name, reading):
+    """(peak force - start force) / (peak displacement - start displacement), read off the curve,
+    also for a history that starts away from zero."""
+    p = get_preset(preset_name, reading)
+    protocols = [p.protocol]
+    x = np.asarray(p.protocol.x)
+    protocols.append(_sampled(0.3 * x.max() + 0.7 * x[:1501], p.protocol.period))
+    for proto in protocols:
+        cmp = compare(p.design, proto)
+        for run in (cmp.jammed, cmp.unjammed):
+            f, xs = run.force, run.displacement
+            i = int(np.argmax(np.abs(f)))
+            want = (f[i] - f[0]) / (xs[i] - xs[0])
+            assert run.metrics.secant_stiffness_N_per_m == pytest.approx(want, rel=1e-12)
+            assert run.metrics.peak_force_N == f[i]
+            assert run.metrics.start_force_N == f[0]
 
 
 def test_jit_matches_the_interpreted_loop():
