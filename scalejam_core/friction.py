@@ -1,28 +1,26 @@
-"""Friction on the jagged scale faces: Stribeck/LuGre coefficient, flank force and slip test.
+"""Friction on the jagged scale faces: the Stribeck/LuGre coefficient, flank force and slip test.
 
-Eq. (6)/(15): C(v) = sgn(v) (mu_c + (mu_s - mu_c) exp(-(v/v_0)^2) + sigma_s |v|), the
-steady-state curve of the LuGre model (Canudas de Wit et al., IEEE TAC 40(3), 1995).
-Eq. (7): the force that slides a flank of slope alpha against wire tension f_t,
-f_j(C) = f_t (cos a + C sin a) / (sin a - C cos a). When tan a <= C the face is self-locking:
-no finite f_j slides it. The compiled kernel uses the ``_``-prefixed scalar versions; the public
-functions are their checked, vectorised faces and never return inf or NaN.
+The scalar laws the compiled kernel (:mod:`scalejam_core._kernel`) calls each step, written once:
+
+* Eq. (6)/(15), :func:`_stribeck`: |C(v)| = mu_c + (mu_s - mu_c) exp(-(v/v_0)^2) + sigma_s |v|,
+  the steady-state curve of the LuGre model (:data:`scalejam_core.references.LUGRE`), floored at 0;
+* Eq. (7), :func:`_flank_ratio`: the force that slides a flank of slope alpha against wire
+  tension f_t, f_j(C)/f_t = (cos a + C sin a) / (sin a - C cos a); +inf when tan a <= C (the face
+  is self-locking: no finite f_j slides it);
+* Eq. (4), :func:`_indicator`: i = f_j sin a - f_t cos a - sense mu_s (f_j cos a + f_t sin a);
+  i > 0 slips.
+
+They are compiled with numba and also callable from Python (tests check them against the
+equations). The paper is :data:`scalejam_core.references.PAPER`.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from .parameters import FrictionParams
-
-__all__ = [
-    "flank_force",
-    "friction_coefficient",
-    "is_self_locking",
-    "slip_indicator",
-]
+__all__: list[str] = []
 
 # A negative viscous term sigma_s |v| can push the Stribeck curve below zero at high speed; a
 # friction force that drives the motion is not friction, so the magnitude is floored here.
@@ -51,37 +49,3 @@ def _indicator(f_j: float, f_t: float, sense: float, mu_s: float, sin_a: float,
                cos_a: float) -> float:
     """Eq. (4): i = f_j sin a - f_t cos a - sense mu_s (f_j cos a + f_t sin a); i > 0 slips."""
     return f_j * sin_a - f_t * cos_a - sense * mu_s * (f_j * cos_a + f_t * sin_a)
-
-
-def friction_coefficient(v: np.ndarray | float, friction: FrictionParams,
-                         v_0: float | None = None) -> np.ndarray:
-    """Signed Stribeck coefficient C(v) of Eq. (6) for slip speeds v [m/s].
-
-    ``v_0`` [m/s] overrides ``friction.v_0`` (the CLI's mm/s reading passes it converted).
-    """
-    v = np.asarray(v, dtype=np.float64)
-    if not np.all(np.isfinite(v)):
-        raise ValueError("v must be finite slip speeds [m/s]")
-    v0 = friction.v_0 if v_0 is None else v_0
-    mag = (friction.mu_c + (friction.mu_s - friction.mu_c) * np.exp(-((v / v0) ** 2))
-           + friction.sigma_s * np.abs(v))
-    return np.sign(v) * np.maximum(mag, _MIN_FRICTION)
-
-
-def is_self_locking(alpha: float, c: float) -> bool:
-    """True when a flank of slope ``alpha`` [rad] cannot be slid at friction ``c``: tan a <= C."""
-    return math.sin(alpha) - c * math.cos(alpha) <= 0.0
-
-
-def flank_force(f_t: float, c: float, alpha: float) -> float | None:
-    """Eq. (7): the face force f_j [N] that slides the flank; ``None`` when self-locking."""
-    if not (math.isfinite(f_t) and math.isfinite(c) and math.isfinite(alpha)):
-        raise ValueError(f"flank_force needs finite inputs, got f_t={f_t}, c={c}, alpha={alpha}")
-    ratio = _flank_ratio(c, math.sin(alpha), math.cos(alpha))
-    return None if math.isinf(ratio) else f_t * ratio
-
-
-def slip_indicator(f_j: float, f_t: float, alpha: float, mu_s: float,
-                   sense: float = 1.0) -> float:
-    """Eq. (4) slip indicator [N]: positive means the face slips."""
-    return _indicator(f_j, f_t, sense, mu_s, math.sin(alpha), math.cos(alpha))

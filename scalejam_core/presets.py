@@ -13,11 +13,11 @@ from dataclasses import dataclass
 from .options import PressureCoupling, Reading, options_for_reading
 from .parameters import Design, FrictionParams, LoadCase, ModuleParams, ScaleParams, SpringParams
 from .protocols import SinusoidProtocol
+from .references import PAPER as _PAPER
 
 __all__ = ["PRESET_NAMES", "Preset", "get_preset", "list_presets"]
 
-PAPER = ("Stiffness Control of Soft Robotic Manipulator for MIS Using Scale Jamming "
-         "(seed/000_a8bc771f6c303d8f.txt)")
+PAPER = f"\u201c{_PAPER.title}\u201d"  # references.PAPER: the one place the paper is cited
 MM, GPA, DEG, KPA = 1e-3, 1e9, math.pi / 180.0, 1e3
 
 # Table 1 'E_sc/G_sc ... for simulation, bending: 0.15x5.39 / 0.15x1.33 [GPa]'.
