@@ -2,7 +2,10 @@
 
 Each claim is measured against the "as-published" reading. The verdict is one of
 "reproduced", "partly" or "not", with a note saying plainly why, including where the text cannot
-be reproduced at all.
+be reproduced at all; "n/a" marks a figure that is an input of the model, not a prediction, and
+is counted apart. Every number in a note is computed from the runs, not typed. The paper is
+:data:`scalejam_core.references.PAPER`; its section 4 text numbers the figures one below their
+captions, and the claims cite the captions (each note says so).
 """
 
 from __future__ import annotations
@@ -43,8 +46,37 @@ def _rel_verdict(model: float, paper: float) -> Verdict:
     return "partly" if rel <= PARTLY_REL else "not"
 
 
+def _increase_verdict(ratio: float | None, increase: float) -> Verdict:
+    """A claimed relative increase (0.40 for +40%) against a jammed/unjammed ratio.
+
+    The increase itself is compared, not the ratio: +15% against +40% is 63% short, "not",
+    where the ratios 1.15 and 1.40 would look only 18% apart. A ratio of 1 or below is no
+    increase at all.
+    """
+    if ratio is None or ratio <= 1.0:
+        return "not"
+    return _rel_verdict(ratio - 1.0, increase)
+
+
+def _combine(*verdicts: Verdict) -> Verdict:
+    """Every figure must reproduce for "reproduced"; none does for "not"; else "partly"."""
+    if all(v == "reproduced" for v in verdicts):
+        return "reproduced"
+    return "not" if all(v == "not" for v in verdicts) else "partly"
+
+
 def _pct(ratio: float | None) -> str:
     return "n/a" if ratio is None else f"{(ratio - 1.0) * 100:+.0f}%"
+
+
+def _off(model: float, paper: float) -> str:
+    return f"{(model / paper - 1) * 100:+.0f}%"
+
+
+# The section 4 text numbers its figures one below their captions (the text's Fig. 3 is the
+# tension caption's Fig. 4, and so on). The claims cite the captions; each note says so.
+def _fig(text: int) -> str:
+    return f"the section 4 text cites this as Fig. {text}, the caption numbers it Fig. {text + 1}"
 
 
 def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
@@ -56,56 +88,77 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
     ten, bs, bb = runs["tension"], runs["bending-straight"], runs["bending-bent"]
     claims: list[Claim] = []
 
-    f_block = bb.jammed.metrics.peak_force_N
+    bent = bb.jammed.metrics
+    f_peak, f_break = bent.peak_force_N, bent.break_force_N
+    v_peak = _rel_verdict(f_peak, 0.6)
+    v_break = "not" if f_break is None else _rel_verdict(f_break, 0.6)
+    break_text = "no break" if f_break is None else f"break {f_break:.3f} N ({_off(f_break, 0.6)})"
     claims.append(Claim(
         1, "the scales fix the module bent to r_0 = 30 mm and block up to 0.6 N",
-        "section 4, Fig. 6", "0.6 N", f"{f_block:.3f} N (jammed peak force, bending-bent)",
-        _rel_verdict(f_block, 0.6),
-        f"{(f_block / 0.6 - 1) * 100:+.0f}% from the paper's figure"))
+        "section 4, Fig. 6", "0.6 N",
+        f"peak {f_peak:.3f} N ({_off(f_peak, 0.6)}) at the imposed stroke "
+        f"{2e3 * presets['bending-bent'].protocol.amplitude:g} mm; {break_text} (jammed, "
+        "bending-bent)",
+        _combine(v_peak, v_break),
+        "'block' can mean the force at the stroke the test imposed (the peak, which grows "
+        "with the stroke) or the force at which the scales start to slip (the break); the "
+        f"peak is {v_peak}, the break {v_break}; {_fig(5)}"))
 
     el = [r.ratios.elastic_stiffness for r in (bs, bb)]
-    best = max(v for v in el if v is not None)
-    v: Verdict = "reproduced" if abs((best - 1.0) - 0.40) <= 0.10 else (
-        "partly" if best > 1.0 else "not")
+    best = max((v for v in el if v is not None), default=None)
     claims.append(Claim(
         2, "bending stiffness increases up to 40% when jammed", "section 4, Figs. 5-6",
         "up to +40%",
         f"elastic branch {_pct(el[0])} straight, {_pct(el[1])} bent",
-        v, "on the elastic (pre-break) branch; the plastic branch is softer"))
+        _increase_verdict(best, 0.40),
+        "on the elastic (pre-break) branch, the larger of the two cases; the plastic branch is "
+        f"softer ({_pct(bs.ratios.plastic_stiffness)} straight, "
+        f"{_pct(bb.ratios.plastic_stiffness)} bent); for the straight module {_fig(4)}"))
 
-    pl = ten.jammed.metrics.plastic_stiffness_N_per_m
-    ref = ten.unjammed.metrics.elastic_stiffness_N_per_m
-    change = None if pl is None or ref is None else pl / ref
-    v = "not" if change is None else ("reproduced" if abs(change - 1) <= 0.10 else "partly")
+    change = ten.ratios.plastic_stiffness  # the one definition (results.Ratios)
+    # "small" is read as within 10%; within the wider band it partly is
+    v: Verdict = ("not" if change is None or abs(change - 1.0) > PARTLY_REL
+                  else "reproduced" if abs(change - 1.0) <= 0.10 else "partly")
     claims.append(Claim(
         3, "a small change in stiffness constant in tension", "section 4, Fig. 4",
-        "small change", f"plastic branch {_pct(change)} (jammed plastic / unjammed)", v,
+        "small change", f"plastic branch {_pct(change)} (jammed plastic / unjammed loading)", v,
         "after the break the scales carry a near-constant force, so only the spring's rate "
         "remains; on the elastic branch the jammed chain is "
-        f"{_pct(ten.ratios.elastic_stiffness)} stiffer"))
+        f"{_pct(ten.ratios.elastic_stiffness)} stiffer; 'small' is read as within 10%; "
+        f"{_fig(3)}"))
 
     r_t = ten.ratios.peak_force
+    spring_peak = ten.unjammed.metrics.peak_force_N
+    scales_part = ten.jammed.metrics.peak_force_N - spring_peak
+    f_t = presets["tension"].design.load.f_t
     claims.append(Claim(
         4, "40% increase in blocking force in tension", "section 4, Fig. 4", "+40%",
-        f"{_pct(r_t)} (peak force, 10 N wire tension)",
-        "not" if r_t is None or r_t > 1.0 + 0.40 * (1 + PARTLY_REL) else "partly",
-        "with Table 1's 10 N wire tension the scales' plateau (about 1.1 N) is far above the "
-        "spring's 0.43 N; the paper says its parameters were 'modified' per experiment, so the "
-        "figure cannot be reproduced from the text"))
+        f"{_pct(r_t)} (peak force, {f_t:g} N wire tension)",
+        _increase_verdict(r_t, 0.40),
+        f"with Table 1's {f_t:g} N wire tension the scales add {scales_part:.2f} N at the peak, "
+        f"far above the spring's {spring_peak:.2f} N; the paper says its parameters were "
+        f"'modified' per experiment, so the figure cannot be reproduced from the text; "
+        f"{_fig(3)}"))
 
     r_b = bs.ratios.peak_force
+    k_b = presets["bending-straight"].design.module.k_B
+    module_share = bs.unjammed.metrics.peak_force_N / bs.jammed.metrics.peak_force_N
     claims.append(Claim(
         5, "40% increase in blocking force in bending", "section 4, Fig. 5", "+40%",
         f"{_pct(r_b)} straight, {_pct(bb.ratios.peak_force)} bent (peak force)",
-        "partly" if r_b is not None and 1.0 < r_b < 1.40 else _rel_verdict(r_b or 0.0, 1.4),
-        "right direction, smaller than measured: the module's 33.8 N/m dominates the force"))
+        _increase_verdict(r_b, 0.40),
+        "judged on the straight module, the case the text cites; the increase is compared "
+        f"with 40%, so {_pct(r_b)} is {abs((r_b or 1.0) - 1.4) / 0.4:.0%} short: right "
+        f"direction, smaller than measured, because the unjammed sheath and the module "
+        f"(k_B = {k_b:g} N/m) already carry {module_share:.0%} of the jammed force; "
+        f"{_fig(4)}"))
 
     claims.append(Claim(
         6, "up to 350% increase in stiffness and blocking force, antagonistic",
         "section 4, Fig. 7", "+350%", "no figure from the paper's model", "not",
         "the paper gives no pressure model; the 'antagonistic' preset is an illustrative "
         "extension (MODEL.md section 7) whose coefficients were chosen to give +350%, so it "
-        "cannot confirm the figure"))
+        f"cannot confirm the figure; {_fig(6)}"))
 
     straight = presets["bending-straight"]
     l_s0 = straight.design.spring.l_s0
@@ -113,15 +166,17 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
     claims.append(Claim(
         7, "deformation rate dx/l_s0 = 0.428 in bending", "section 5", "0.428",
         f"{stroke:.3f} (2 a / l_s0 = {2e3 * straight.protocol.amplitude:g} mm / "
-        f"{l_s0 * 1e3:g} mm)", "reproduced",
-        "this is the input stroke of the straight-bending test, not a prediction of the model"))
+        f"{l_s0 * 1e3:g} mm)", "n/a",
+        "this is the input stroke of the straight-bending test, not a prediction of the "
+        "model, so it is counted apart"))
 
     cap = bs.jammed.metrics.peak_force_N / l_s0
     claims.append(Claim(
         8, "load capacity to initial length 28.6 in the linear region", "section 5",
-        "28.6 N/m", f"{cap:.1f} N/m (jammed peak force / l_s0, straight bending)",
-        _rel_verdict(cap, 28.6), "the paper does not say which force it divides; "
-        "the peak force of the jammed straight case is used"))
+        "28.6 (no unit given)",
+        f"{cap:.1f} N/m (jammed peak force / l_s0, straight bending)",
+        _rel_verdict(cap, 28.6), "the paper gives neither the unit nor which force it divides; "
+        "reading it as the jammed straight case's peak force in N over l_s0 in m (N/m) is ours"))
 
     jm = ten.jammed.metrics
     loop, work = jm.loop_energy_J, jm.peak_force_N * jm.peak_displacement_m
@@ -129,7 +184,8 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
         9, "very low hysteresis of the jagged scales", "sections 1-2, 6", "low (qualitative)",
         f"loop energy {loop * 1e3:.2f} mJ, {loop / work * 100:.1f}% of peak force x stroke "
         "(tension)", "reproduced" if loop / work < 0.05 else "partly",
-        "riding up a flank stores energy in the wire that sliding back returns"))
+        "riding up a flank stores energy in the wire that sliding back returns; 'low' is read "
+        "as under 5% of peak force x stroke"))
     return claims
 
 
