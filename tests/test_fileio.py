@@ -180,7 +180,9 @@ KILL_WRITER = """
 import sys
 from scalejam_core.fileio import atomic_write
 path, a, b = sys.argv[1], open(sys.argv[2], "rb").read(), open(sys.argv[3], "rb").read()
-i = 0
+atomic_write(path, b)
+print("ready", flush=True)  # imported and one save done: the test may kill from now on
+i = 1
 while True:
     atomic_write(path, a if i % 2 else b)
     i += 1
@@ -204,10 +206,15 @@ def test_kill_9_during_repeated_saves_leaves_the_old_or_the_new_file(tmp_path):
     rng = random.Random(9)
     for _ in range(8):
         proc = subprocess.Popen([sys.executable, "-c", KILL_WRITER, str(target),
-                                 str(tmp_path / "a.json"), str(tmp_path / "b.json")])
-        time.sleep(0.3 + rng.random() * 0.4)
+                                 str(tmp_path / "a.json"), str(tmp_path / "b.json")],
+                                stdout=subprocess.PIPE, text=True)
+        # wait for the writer to say it is saving (importing the package takes about a second,
+        # longer on a loaded machine), then kill it at a random moment among its saves
+        assert proc.stdout is not None and proc.stdout.readline() == "ready\n"
+        time.sleep(rng.random() * 0.2)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
+        proc.stdout.close()
         assert target.read_bytes() in (a, b)
         assert load_state(target.read_bytes())[0] in ("tension", "bending-bent")
 
