@@ -52,6 +52,8 @@ class Constants:
     v_scale: float  # slip speed per unit dq/dt
     r_eff: float
     theta_0: float
+    f_cb: float  # base Coulomb force per newton of wire tension (f_Cb / f_t)
+    v_0: float  # Stribeck velocity [m/s]
 
 
 def constants(design) -> Constants:
@@ -75,17 +77,24 @@ def constants(design) -> Constants:
         t, b = min(w, h), max(w, h)
         j_s = b * t**3 * (1.0 / 3.0 - 0.21 * (t / b) * (1.0 - (t / b) ** 4 / 12.0))
         j_sc = math.pi * (ro**4 - ri**4) / 2.0
+    # slip speed per contact: divided by the scales per turn, 2 pi / phi_sc
+    per_turn = 2.0 * math.pi / sc.phi_sc if opt.slip_speed.value == "per-contact" else 1.0
+    v_0 = design.friction.v_0 * (1e-3 if opt.stribeck_velocity_unit.value == "mm/s" else 1.0)
     if design.load.kind == "tension":
         k_s = 4.0 * sp.G_s * j_s / (nc * math.pi * ds**3)  # Eq. (3)
         k_sc = 4.0 * sc.G_sc * j_sc / (nc * math.pi * ds**3)
+        # f_Cb = 2 r_eff f_t mu_c / d_s (doubled) or r_eff f_t mu_c / d_s (as printed)
+        f_cb = (1.0 if opt.coulomb_base.value == "doubled" else 0.5) * 2.0 * r_eff / ds
         return Constants(K=2.0 * r_eff / ds, k_e=k_sc, k_spring=k_s,
-                         v_scale=2.0 * r_eff / (nc * ds), r_eff=r_eff, theta_0=0.0)
+                         v_scale=2.0 * r_eff / (nc * ds) / per_turn, r_eff=r_eff, theta_0=0.0,
+                         f_cb=f_cb * design.friction.mu_c, v_0=v_0)
     k_t = 2.0 * sp.G_s * j_s / (nc * math.pi * ds)  # Eq. (12)
     k_b = 2.0 * sp.E_s * (w * h**3 / 12.0) / (nc * math.pi * ds)  # Eq. (13)
     k_spring = k_t + 2.0 * k_b if published else 1.0 / (1.0 / k_t + 1.0 / k_b)  # Eq. (17)
     k_e = 2.0 * sc.G_sc * j_sc / (nc * math.pi * ds)  # Eq. (12) for the scales
-    return Constants(K=r_eff, k_e=k_e, k_spring=k_spring, v_scale=r_eff, r_eff=r_eff,
-                     theta_0=sp.l_s0 / design.module.r_0)
+    return Constants(K=r_eff, k_e=k_e, k_spring=k_spring, v_scale=r_eff / per_turn,
+                     r_eff=r_eff, theta_0=sp.l_s0 / design.module.r_0,
+                     f_cb=r_eff * design.friction.mu_c, v_0=v_0)
 
 
 def paper_angle(x, length, theta_0):
@@ -137,9 +146,12 @@ def one_cycle(design, protocol, jammed: bool = True) -> Cycle:
     if f_t > 0.0:
         k_e, a = c.k_e, sc.alpha
         u_s = c.K * f_t * flank_ratio(fr.mu_s, a)  # static ride-up limit
-        cv = stribeck(c.v_scale * qd, fr.mu_s, fr.mu_c, fr.v_0, fr.sigma_s)
+        cv = stribeck(c.v_scale * qd, fr.mu_s, fr.mu_c, c.v_0, fr.sigma_s)
         u = c.K * f_t * flank_ratio(cv, a)  # Eq. (16) plateau at each sample's slip speed
-        d = u - 2.0 * c.K * f_t * fr.mu_c  # backlash return limit, 2 f_Cb below
+        if design.options.return_limit.value == "backlash":
+            d = u - 2.0 * c.f_cb * f_t  # the backlash return limit, 2 f_Cb below
+        else:
+            d = c.K * f_t * flank_ratio(-cv, a)  # cone: Eq. (7) with C reversed
         over = np.flatnonzero(k_e * q[: turn + 1] > u_s)
         b = int(over[0]) if over.size else None
         if b is None:

@@ -43,6 +43,7 @@ def test_unjammed_tension_is_exactly_the_linear_spring():
     res = compare(p.design, p.protocol).unjammed
     k_s = derive(p.design).k_s
     np.testing.assert_array_equal(res.force_scales, 0.0)
+    np.testing.assert_array_equal(res.slider_offset, res.displacement)  # s follows q (MODEL.md s.5)
     np.testing.assert_allclose(res.force, k_s * res.displacement, rtol=1e-15, atol=0)
     assert res.metrics.break_force_N is None
     assert res.metrics.elastic_stiffness_N_per_m == pytest.approx(k_s, rel=1e-12)

@@ -239,3 +239,43 @@ def test_antagonistic_by_hand(runs):
     # the unjammed pressurized module: 5.5 k_B on the displacement, twice the viscous term
     ref = bent.spring + 5.5 * 33.8 * np.asarray(p.protocol.x) + 2 * (bent.module - 33.8 * np.asarray(p.protocol.x))
     np.testing.assert_allclose(cmp.unjammed.force, ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("option", [
+    {"coulomb_base": "as-printed"}, {"slip_speed": "per-contact"}, {"return_limit": "cone"}])
+@pytest.mark.parametrize("name", ["tension", "bending-bent"])
+def test_friction_options_follow_their_closed_form(name, option):
+    """The friction readings change the closed form where MODEL.md says: f_Cb halved in tension
+    (as printed: r_eff f_t mu_c / d_s; bending has no such reading), the slip speed per contact
+    (/ 12 scales per turn), the cone return limit K f_t f_j(-|C|)/f_t; each against the whole
+    closed-form cycle."""
+    import dataclasses
+
+    from scalejam_core import ModelOptions
+
+    p = get_preset(name)
+    design = dataclasses.replace(p.design, options=ModelOptions.parse(p.design.options, **option))
+    base = compare(p.design, p.protocol).jammed
+    res = compare(design, p.protocol).jammed
+    ref = cf.one_cycle(design, p.protocol)
+    scale = np.abs(ref.force).max()
+    np.testing.assert_allclose(res.force, ref.force, rtol=0, atol=1e-12 * scale)
+    changed = not (option == {"coulomb_base": "as-printed"} and name != "tension")
+    assert (np.abs(res.force - base.force).max() > 1e-6 * scale) == changed
+
+
+@pytest.mark.parametrize("name", ["tension", "bending-bent"])
+def test_stribeck_velocity_in_mm_per_s_is_a_unit(name):
+    """v_0 = 0.1 read in mm/s is v_0 = 1e-4 m/s: the same cycle, bit for bit or nearly."""
+    import dataclasses
+
+    from scalejam_core import ModelOptions
+
+    p = get_preset(name)
+    mm = dataclasses.replace(p.design.replace(v_0=0.1), options=ModelOptions.parse(
+        p.design.options, stribeck_velocity_unit="mm/s"))
+    a = compare(p.design, p.protocol).jammed.force
+    b = compare(mm, p.protocol).jammed.force
+    np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-15)
+    slow = compare(p.design.replace(v_0=0.1), p.protocol).jammed.force  # 0.1 m/s: no drop
+    assert np.abs(slow - a).max() > 1e-6 * np.abs(a).max()

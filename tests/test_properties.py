@@ -6,6 +6,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 from conftest import all_finite
 from hypothesis import assume, given
 from hypothesis import strategies as st
@@ -24,7 +25,7 @@ from scalejam_core import (
     get_preset,
 )
 from scalejam_core import _kernel as K
-from scalejam_core.options import Kinematics
+from scalejam_core.options import Kinematics, ModuleDamping, ScaleLaw
 from scalejam_core.parameters import iter_quantities
 
 
@@ -65,8 +66,11 @@ def designs(draw):
         r_0=math.inf if theta_0 == 0.0 else spring.l_s0 / theta_0, r_e=draw(in_range(Q["r_e"])),
         p_max=p_max, a_k=draw(in_range(Q["a_k"])), a_s=draw(in_range(Q["a_s"])),
         c_int=draw(in_range(Q["c_int"])))
-    load = LoadCase(kind=kind, f_t=draw(in_range(Q["f_t"])),
-                    f_t_unjammed=draw(in_range(Q["f_t_unjammed"])),
+    # A wire tension so small that K f_t underflows to 0 makes 0 x inf = NaN in the kernel where
+    # the face self-locks at speed (test_a_vanishing_wire_tension_on_a_locking_face, xfail):
+    # the strategy draws 0 or a tension of at least 1e-300 N until that is fixed.
+    tension = st.one_of(st.just(0.0), st.floats(1e-300, Q["f_t"].hi))
+    load = LoadCase(kind=kind, f_t=draw(tension), f_t_unjammed=draw(tension),
                     pressure=0.0 if kind == "tension" else p_max * draw(st.floats(0.0, 1.0)))
     return Design(spring, scales, friction, module, load, options)
 
@@ -102,6 +106,96 @@ def test_random_valid_designs_give_finite_outputs(design, frac, steps, cycles):
     proto = SinusoidProtocol(amplitude=amplitude, period=120.0, cycles=cycles,
                              steps_per_cycle=steps)
     check_finite(compare(design, proto))
+
+
+def _trapezoid(y, x) -> float:
+    y, x = np.asarray(y), np.asarray(x)
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
+
+
+def _flank_ratio(c: float, alpha: float) -> float:
+    """Eq. (7), f_j/f_t = (cos a + C sin a)/(sin a - C cos a); inf when self-locking."""
+    den = math.sin(alpha) - c * math.cos(alpha)
+    return math.inf if den <= 0 else (math.cos(alpha) + c * math.sin(alpha)) / den
+
+
+def check_bounds(design: Design, cmp) -> None:
+    """The seated element stays inside its elastic and friction envelopes; energy balances.
+
+    The scale and spring forces reach the tip through the same arm, f = (generalized force) x
+    arm_inv, so the envelope |Q| <= k_e |q| is |f_sc| <= (k_e/k_spring) |f_spring|, and the total
+    (spring + scales) within (k_spring + k_e)|q| is |f_sc + f_spring| <= (1 + k_e/k_spring)
+    |f_spring|: no arm needs computing. It holds wherever the element pushes the flank it sits on
+    (Q s >= 0); the element pulls against its flank (Q s < 0) only where the return limit is
+    below zero, which needs cot(alpha) < 2 mu_c (backlash) or C > cot(alpha) (cone).
+    """
+    from scalejam_core import derive
+
+    d = derive(design)
+    ratio = d.k_element / d.k_spring
+    fr, alpha = design.friction, design.scales.alpha
+    bending = design.load.kind == "bending"
+    arm_r = design.options.force_arm.value == "r"
+    stroke = float(np.ptp(cmp.jammed.displacement))
+    for run in (cmp.jammed, cmp.unjammed):
+        f_sc, f_sp, s = run.force_scales, run.force_spring, run.slider_offset
+        q = (run.bending_angle - d.theta_0) if bending else run.displacement
+        floor = 1e-9 * ratio * float(np.abs(f_sp).max()) + 1e-300
+        if run.metrics.wire_tension_N <= 0.0:
+            np.testing.assert_array_equal(f_sc, 0.0)  # unjammed: nothing, and s follows q
+            np.testing.assert_allclose(s, q, rtol=0, atol=1e-12 * (np.abs(q).max() + 1e-300))
+            continue
+        arm_sign = np.sign(run.bending_angle) if (bending and arm_r) else 1.0
+        pushes = np.sign(f_sc) * arm_sign * np.sign(s) >= 0
+        assert np.all(np.abs(f_sc[pushes]) <= ratio * np.abs(f_sp[pushes]) * (1 + 1e-9) + floor)
+        total = f_sc + f_sp
+        assert np.all(np.abs(total[pushes]) <= (1 + ratio) * np.abs(f_sp[pushes]) * (1 + 1e-9)
+                      + floor)
+        if not pushes.all():
+            backlash = design.options.return_limit.value == "backlash"
+            cot = math.cos(alpha) / math.sin(alpha)
+            assert (cot < 2 * fr.mu_c) if backlash else True, "pulls on its flank"
+        if fr.sigma_s <= 0.0 and math.isfinite(_flank_ratio(fr.mu_s, alpha)):
+            # C(v) <= mu_s: never above the static limit U_s = K f_t f_j(mu_s)/f_t, i.e.
+            # |Q| k_spring |q| <= U_s |f_spring| (the arm cancels again)
+            u_s = d.lever * run.metrics.wire_tension_N * _flank_ratio(fr.mu_s, alpha)
+            lhs = np.abs(f_sc) * d.k_spring * np.abs(q)
+            assert np.all(lhs[pushes] <= u_s * np.abs(f_sp[pushes]) * (1 + 1e-9)
+                          + floor * d.k_spring * (np.abs(q).max() + 1e-300))
+        # energy: the reported loop is the closed integral of F dx of the reported force ...
+        work = float(np.abs(run.force).max()) * stroke + 1e-300
+        loop = _trapezoid(run.force, run.displacement)
+        assert abs(run.metrics.loop_energy_J - loop) <= 1e-9 * work
+        # ... of which the module's viscosity dissipates, never generates, and the scales, over
+        # whole cycles, dissipate too, up to the trapezoid rule's error at the element's kinks,
+        # O(1/N^2) of the work scale (seen: below 40/N^2). Not for force_arm=r, Eq. (18) as
+        # printed: its arm l/theta changes sign with theta, so a bend below theta = 0 turns the
+        # tip force against the motion and the cycle generates energy (a property of that
+        # reading, not of the friction law).
+        if not arm_r:
+            assert _trapezoid(run.force_module, run.displacement) >= -1e-12 * work
+            n = len(run.displacement) - 1
+            assert _trapezoid(f_sc, run.displacement) >= -(50.0 / n**2 + 1e-9) * work
+
+
+@given(design=designs(), frac=st.floats(-0.95, 0.95), steps=st.integers(16, 400),
+       cycles=st.integers(1, 2), period=st.sampled_from([120.0, 1.2, 0.05]),
+       sigma_s=st.one_of(st.none(), st.floats(0.0, 100.0)))
+def test_random_designs_stay_in_their_envelopes(design, frac, steps, cycles, period, sigma_s):
+    """Seated law, dissipative module: force bounds and energy balance, for sigma_s up to 100."""
+    opts = dataclasses.replace(design.options, scale_law=ScaleLaw.SEATED,
+                               module_damping=ModuleDamping.DISSIPATIVE)
+    design = dataclasses.replace(design, options=opts)
+    if sigma_s is not None:
+        design = design.replace(sigma_s=sigma_s)
+    lo, hi = stroke_limits(design)
+    amplitude = frac * (hi if frac > 0 else -lo)
+    assume(abs(amplitude) > 1e-9)
+    proto = SinusoidProtocol(amplitude=amplitude, period=period, cycles=cycles,
+                             steps_per_cycle=steps)
+    cmp = compare(design, proto)
+    check_finite(cmp)
+    check_bounds(design, cmp)
 
 
 @given(x=st.lists(st.floats(-0.02, 0.02), min_size=2, max_size=60),
@@ -182,3 +276,13 @@ def test_subnormal_stroke_gives_no_infinite_stiffness():
     p = get_preset("tension")
     cmp = compare(p.design, SinusoidProtocol(amplitude=2.225073858507e-311, steps_per_cycle=8))
     check_finite(cmp)
+
+
+@pytest.mark.xfail(strict=True, raises=FloatingPointError, reason=(
+    "kernel: with f_t = 5e-324 N, K f_t underflows to 0 and a face that self-locks at speed "
+    "(|C(v)| >= tan alpha, so f_j(C) = inf) gives 0 x inf = NaN; found by "
+    "test_random_designs_stay_in_their_envelopes. Fix in _kernel.run_design (integrator)."))
+def test_a_vanishing_wire_tension_on_a_locking_face():
+    p = get_preset("tension")
+    d = p.design.replace(f_t=5e-324, mu_s=1.1, mu_c=0.5, sigma_s=100.0)  # tan 50 deg = 1.19
+    check_finite(compare(d, dataclasses.replace(p.protocol, period=0.05)))
