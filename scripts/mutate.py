@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -228,9 +229,9 @@ def run_one(m: Mutant | None, tests: list[str], timeout: float) -> tuple[str, st
     lines += [ln for ln in r.stdout.splitlines() if "Error" in ln]
     detail = lines[0] if lines else (r.stdout.strip().splitlines() or [""])[-1]
     verdict = "survived" if r.returncode == 0 else "caught"
-    if "tests/" in detail:  # FAILED ../../path/to/repo/tests/x.py::name -> tests/x.py::name
-        head, _, tail = detail.partition(" ")
-        detail = f"{head} tests/{tail.split('tests/', 1)[-1]}"
+    found = re.search(r"tests/test_\w+\.py(::\S*)?", detail)
+    if found:  # FAILED ../../path/to/repo/tests/x.py::name -> FAILED tests/x.py::name
+        detail = f"{detail.split(' ', 1)[0]} {found.group(0)}"
     return verdict, detail, time.perf_counter() - t0
 
 
