@@ -42,3 +42,47 @@ def test_loop_energy_converges_in_the_step_count(sigma_s, period, alpha_deg):
     assert energies[0] > 0.0
     assert energies[1] == pytest.approx(energies[2], rel=1e-3)
     assert energies[0] == pytest.approx(energies[2], rel=1e-2)
+
+
+# Found by scripts/resolution_study.py (design 863 of seed 92): a 1.2 s tension cycle with
+# sigma_s = 52 s/m (kinetic friction above static at speed) and almost no Coulomb base
+# (mu_c = 3.5e-4, so 2 f_Cb is tiny). Its jammed loop energy is negative and converged:
+# -0.04538 mJ at 2k steps, -0.04526 mJ with automatic steps (4k), -0.04535 mJ at 100k.
+def _generating_design():
+    p = get_preset("tension")
+    d = p.design.replace(mu_s=0.03949006761769247, mu_c=0.0003476243009443928,
+                         v_0=3.416611073121268e-05, sigma_s=52.33077860721028,
+                         alpha=0.6642672026818157, f_t=26.36123457621217)
+    return d, dataclasses.replace(p.protocol, period=1.2)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "seen: the seated law with the backlash return limit gives a converged negative loop "
+    "energy (-0.045 mJ, 5e-4 of peak force x stroke) for sigma_s = 52 s/m and a tiny f_Cb; "
+    "a question for the model (issue 9.1's return limit), not for the resolution"))
+def test_the_backlash_law_does_not_generate_energy_with_kinetic_above_static():
+    d, proto = _generating_design()
+    loop = compare(d, dataclasses.replace(proto, steps_per_cycle=16000)).jammed.metrics
+    assert loop.loop_energy_J >= 0.0
+
+
+def test_the_generating_case_is_converged_and_small():
+    d, proto = _generating_design()
+    energies = [compare(d, dataclasses.replace(proto, steps_per_cycle=n)).jammed.metrics
+                for n in (2000, 16000)]
+    e2, e16 = (m.loop_energy_J for m in energies)
+    assert e16 < 0 and e2 == pytest.approx(e16, rel=0.01)
+    work = abs(energies[1].peak_force_N) * 2 * proto.amplitude
+    assert -e16 < 1e-3 * work  # 5e-4 of peak force x stroke
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "loadcases._energy_warnings blames 'an under-resolved cycle: try more steps' even when "
+    "automatic steps settled and the cause is the law (see above); it should say so"))
+def test_a_settled_negative_loop_does_not_blame_the_resolution():
+    from scalejam_core import compare_auto
+
+    d, proto = _generating_design()
+    cmp = compare_auto(d, proto)
+    assert cmp.resolution.converged
+    assert cmp.warnings and not any("try more steps" in w for w in cmp.warnings)
