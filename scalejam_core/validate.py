@@ -190,7 +190,7 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
 
 
 def summary_counts(claims: list[Claim]) -> str:
-    """"4 reproduced, 2 partly, 2 not; 1 n/a (an input, not a prediction)"."""
+    """E.g. "3 reproduced, 2 partly, 3 not; 1 n/a (an input of the model, not a prediction)."."""
     n = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
     text = f"{n['reproduced']} reproduced, {n['partly']} partly, {n['not']} not."
     if n["n/a"]:
