@@ -67,7 +67,11 @@ STICK, RIDE_UP, SLIDE_DOWN, FREE = 0, 1, -1, 2
 (M_PEAK_F, M_PEAK_X, M_BREAK_F, M_BREAK_X, M_K_EL, M_K_PL, M_K_SEC, M_LOOP, M_END_F,
  M_START_F) = range(10)
 M_BREAK_INDEX = 10
-N_METRICS = 11
+# The force step between the two samples before the break: the loading branch's change over
+# one sample, how far a sampled break can be from the true one (the step into the break itself
+# can hold the stick-slip drop, which does not shrink with the step).
+M_BREAK_STEP = 11
+N_METRICS = 12
 
 # Below this |theta| [rad] the kinematic ratios use their series limits: the truncated terms are
 # O(theta^2) < 1e-16 relative, so the closed forms and the limits agree to machine precision.
@@ -294,6 +298,7 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
             metrics[r, j] = math.nan
         metrics[r, M_LOOP] = 0.0
     f_prev = np.zeros(n_runs)
+    f_prev2 = np.zeros(n_runs)  # the force two samples back
     peak_abs = np.full(n_runs, -1.0)
 
     for n in range(n_steps):
@@ -337,8 +342,10 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                 s[r] = q
                 m[r] = 0.0
             elif law == LAW_SEATED:
-                l_kin = lever * f_t * g_kin
-                l_static = lever * f_t * g_static
+                # an infinite ratio (a face locked at that coefficient) is an infinite limit
+                # even when K f_t underflows to 0 (0 x inf would be NaN)
+                l_kin = math.inf if math.isinf(g_kin) else lever * f_t * g_kin
+                l_static = math.inf if math.isinf(g_static) else lever * f_t * g_static
                 if ret_mode == RETURN_BACKLASH:
                     # the ride-up limit minus 2 f_Cb; where |C| > mu_s (sigma_s > 0) the
                     # static limit is the lower one, and a slide back starts from rest
@@ -392,6 +399,7 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                     metrics[r, M_BREAK_F] = f_total
                     metrics[r, M_BREAK_X] = xn
                     metrics[r, M_BREAK_INDEX] = n
+                    metrics[r, M_BREAK_STEP] = f_prev[r] - f_prev2[r] if n > 1 else 0.0
                 off = 5 if broke[r] else 0
                 dx = xn - x[0]
                 df = f_total - metrics[r, M_START_F]
@@ -401,6 +409,7 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                 sums[r, off + 3] += dx * dx
                 sums[r, off + 4] += dx * df
             prev_state[r] = state
+            f_prev2[r] = f_prev[r]
             f_prev[r] = f_total
     for r in range(n_runs):
         metrics[r, M_END_F] = f_prev[r]

@@ -49,7 +49,7 @@ from .loadcases import (
 )
 from .options import CoulombBase, ModuleDamping, PressureCoupling, SlipSpeed, StribeckVelocityUnit
 from .parameters import Design, parameter_index
-from .protocols import MAX_SAMPLES, SinusoidProtocol, check_sample_budget
+from .protocols import MAX_SAMPLES, PROTOCOL_QUANTITIES, SinusoidProtocol, check_sample_budget
 from .results import METRIC_KEYS, RATIO_KEYS, BatchMetrics
 from .scenario import PROTOCOL_SETTINGS, Scenario, parse_steps, quantity, setting_names
 from .spring import derive
@@ -445,6 +445,8 @@ def _change(a: np.ndarray, b: np.ndarray, stroke_b: float) -> np.ndarray:
         ba, bb = a[:, j, K.M_BREAK_F], b[:, j, K.M_BREAK_F]
         both = ~np.isnan(ba) & ~np.isnan(bb)
         worst = np.where(both, np.maximum(worst, _rel(ba, bb, f_floor)), worst)
+        step = np.abs(b[:, j, K.M_BREAK_STEP]) / np.maximum(np.abs(bb), f_floor)
+        worst = np.where(both, np.maximum(worst, step), worst)
         worst[np.isnan(ba) != np.isnan(bb)] = math.inf  # a break at one resolution only
         e_floor = 1e-18 + _ENERGY_FLOOR * (np.abs(pb) * stroke_b)
         worst = np.maximum(worst, _rel(a[:, j, K.M_LOOP], b[:, j, K.M_LOOP], e_floor))
@@ -531,7 +533,8 @@ def run_columns(base: Scenario, columns: Mapping[str, Any], *, steps: int | str 
         change = np.full(rows.size, math.inf)
         active = rows
         n_steps = start
-        while active.size and cycles * 2 * n_steps + 1 <= max_samples:
+        while (active.size and cycles * 2 * n_steps + 1 <= max_samples
+               and 2 * n_steps <= PROTOCOL_QUANTITIES["steps_per_cycle"].hi):
             n_steps *= 2
             cur, kept, stroke = run(active, n_steps)
             ch = _change(metrics[kept], cur, stroke)

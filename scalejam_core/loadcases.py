@@ -28,7 +28,13 @@ from .options import (
     StribeckVelocityUnit,
 )
 from .parameters import Design
-from .protocols import MAX_SAMPLES, Protocol, SinusoidProtocol, check_sample_budget
+from .protocols import (
+    MAX_SAMPLES,
+    PROTOCOL_QUANTITIES,
+    Protocol,
+    SinusoidProtocol,
+    check_sample_budget,
+)
 from .results import BatchMetrics, Comparison, Metrics, Ratios, Resolution, SimulationResult
 from .spring import Derived, derive
 
@@ -264,13 +270,35 @@ def _work_scale(r: SimulationResult) -> float:
 _NEGATIVE_ENERGY = 1e-9
 
 
-def _energy_warnings(design: Design, *runs: SimulationResult) -> tuple[str, ...]:
+def _energy_causes(design: Design) -> list[str]:
+    """What in a design's reading can make a run generate energy."""
+    opt = design.options
     causes = []
-    if design.options.scale_law is ScaleLaw.LITERAL:
+    if opt.scale_law is ScaleLaw.LITERAL:
         causes.append("scale_law=literal (Eqs. 4, 5 and 8 as printed, for demonstration)")
-    if design.options.module_damping is ModuleDamping.AS_PRINTED and design.module.sigma_B < 0:
+    if opt.module_damping is ModuleDamping.AS_PRINTED and design.module.sigma_B < 0:
         causes.append("module_damping=as-printed (the printed negative sigma_B)")
-    cause = " and ".join(causes) if causes else "an under-resolved cycle: try more steps"
+    if design.load.kind == "bending" and opt.force_arm is ForceArm.R:
+        causes.append("force_arm=r (Eq. 18's arm l_s0/theta is not dx_e/dtheta, so f_e dx_e "
+                      "is not the work done)")
+    if (opt.scale_law is ScaleLaw.SEATED and opt.return_limit is ReturnLimit.BACKLASH
+            and design.friction.sigma_s > 0):
+        causes.append("the backlash return limit with friction that rises with speed "
+                      "(sigma_s > 0): a scale can slide back at a higher force than it rode up "
+                      "at (docs/model.md, 'The return limit when kinetic friction exceeds "
+                      "static'); return_limit=cone cannot")
+    return causes
+
+
+def _energy_warnings(design: Design, *runs: SimulationResult,
+                     settled: bool = False) -> tuple[str, ...]:
+    causes = _energy_causes(design)
+    if causes:
+        cause = " and ".join(causes)
+    elif settled:
+        cause = "none known: the steps have settled, so please report it"
+    else:
+        cause = "an under-resolved cycle: try more steps"
     out = []
     for tag, r in zip(("jammed", "unjammed"), runs, strict=True):
         e = r.metrics.loop_energy_J
@@ -293,7 +321,14 @@ def _rel(a: float, b: float, floor: float) -> float:
 
 
 def _change(a: Comparison, b: Comparison) -> float:
-    """The largest relative change of peak force, break force and loop energy from a to b."""
+    """The largest relative change of peak force, break force and loop energy from a to b.
+
+    The break is the first slipping sample, and the samples of N steps are among those of 2N,
+    so both resolutions can name the same late sample: their break forces then agree while
+    both are up to a sample late. So the break's uncertainty also counts: the loading force's
+    step over the sample before the break, at the finer resolution (the kernel's break step;
+    the step into the break can hold the stick-slip drop, which no refinement removes).
+    """
     worst = 0.0
     for ra, rb in ((a.jammed, b.jammed), (a.unjammed, b.unjammed)):
         ma, mb = ra.metrics, rb.metrics
@@ -303,6 +338,8 @@ def _change(a: Comparison, b: Comparison) -> float:
             return math.inf  # one resolution sees a break, the other none
         if ma.break_force_N is not None and mb.break_force_N is not None:
             worst = max(worst, _rel(ma.break_force_N, mb.break_force_N, f_floor))
+            if mb.break_step_N is not None:
+                worst = max(worst, abs(mb.break_step_N) / max(abs(mb.break_force_N), f_floor))
         e_floor = 1e-18 + _ENERGY_FLOOR * _work_scale(rb)
         worst = max(worst, _rel(ma.loop_energy_J, mb.loop_energy_J, e_floor))
     return worst
@@ -330,7 +367,8 @@ def compare_auto(design: Design, protocol: SinusoidProtocol, *,
     prev = compare(design, protocol)
     steps = protocol.steps_per_cycle
     change = math.inf
-    while protocol.cycles * 2 * steps + 1 <= max_samples:
+    while (protocol.cycles * 2 * steps + 1 <= max_samples
+           and 2 * steps <= PROTOCOL_QUANTITIES["steps_per_cycle"].hi):
         steps *= 2
         cur = compare(design, dataclasses.replace(protocol, steps_per_cycle=steps))
         change = _change(prev, cur)
@@ -338,7 +376,7 @@ def compare_auto(design: Design, protocol: SinusoidProtocol, *,
         if change <= tolerance:
             break
     converged = change <= tolerance
-    warnings = prev.warnings
+    warnings = _energy_warnings(design, prev.jammed, prev.unjammed, settled=converged)
     if not converged:
         shown = "a break appears at one resolution only" if math.isinf(change) else (
             f"they still changed by {change:.2%}")

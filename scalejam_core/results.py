@@ -49,6 +49,8 @@ class Metrics:
     end_force_N: float  # force at the last sample
     start_force_N: float  # force at the first sample
     self_locking: bool  # tan(alpha) <= mu_s: the faces can never slip
+    break_index: int | None = None  # the sample of the break (None without one)
+    break_step_N: float | None = None  # the loading force's step over the sample before it
 
     @classmethod
     def from_row(cls, row: np.ndarray, wire_tension: float, self_locking: bool) -> Metrics:
@@ -65,6 +67,8 @@ class Metrics:
             end_force_N=float(row[K.M_END_F]),
             start_force_N=float(row[K.M_START_F]),
             self_locking=bool(self_locking),
+            break_index=None if math.isnan(row[K.M_BREAK_INDEX]) else int(row[K.M_BREAK_INDEX]),
+            break_step_N=_opt(row[K.M_BREAK_STEP]),
         )
 
     JSON_KEYS = (

@@ -89,11 +89,6 @@ def test_the_settled_result_agrees_with_a_fine_reference(period):
                 assert abs(xa - xr) <= max(_step_at(fine, xr), _step_at(ref_proto, xr))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "compare_auto compares nested grids (N, 2N): the break sample is often the same at both, "
-    "so the break force looks settled (change 1e-6) while a step late, 0.35% off a 64k-step "
-    "reference here. Needs a non-nested refinement or a step-size bound on the break in "
-    "loadcases._change."))
 def test_the_break_force_settles_within_the_tolerance():
     design, proto = _designs(10, seed=12, period=1.2)[9]
     auto = compare_auto(design, proto)

@@ -57,9 +57,11 @@ def _generating_design():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "seen: the seated law with the backlash return limit gives a converged negative loop "
-    "energy (-0.045 mJ, 5e-4 of peak force x stroke) for sigma_s = 52 s/m and a tiny f_Cb; "
-    "a question for the model (issue 9.1's return limit), not for the resolution"))
+    "a known limit of MODEL.md's backlash return limit (docs/model.md, 'The return limit when "
+    "kinetic friction exceeds static'): with friction that rises with speed (sigma_s = 52 "
+    "s/m) and a tiny f_Cb a scale can slide back at a higher force than it rode up at, a "
+    "converged -0.045 mJ (5e-4 of peak force x stroke). The run warns and names the cause; "
+    "return_limit=cone has no such effect (the next tests)"))
 def test_the_backlash_law_does_not_generate_energy_with_kinetic_above_static():
     d, proto = _generating_design()
     loop = compare(d, dataclasses.replace(proto, steps_per_cycle=16000)).jammed.metrics
@@ -76,9 +78,6 @@ def test_the_generating_case_is_converged_and_small():
     assert -e16 < 1e-3 * work  # 5e-4 of peak force x stroke
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "loadcases._energy_warnings blames 'an under-resolved cycle: try more steps' even when "
-    "automatic steps settled and the cause is the law (see above); it should say so"))
 def test_a_settled_negative_loop_does_not_blame_the_resolution():
     from scalejam_core import compare_auto
 
@@ -86,3 +85,18 @@ def test_a_settled_negative_loop_does_not_blame_the_resolution():
     cmp = compare_auto(d, proto)
     assert cmp.resolution.converged
     assert cmp.warnings and not any("try more steps" in w for w in cmp.warnings)
+
+
+def test_the_cone_return_limit_does_not_generate_energy_there():
+    d, proto = _generating_design()
+    cone = dataclasses.replace(d, options=dataclasses.replace(d.options, return_limit="cone"))
+    m = compare(cone, dataclasses.replace(proto, steps_per_cycle=16000)).jammed.metrics
+    assert m.loop_energy_J > 0.0
+
+
+def test_the_generating_case_warns_and_names_its_cause():
+    from scalejam_core import compare_auto
+
+    d, proto = _generating_design()
+    w = compare_auto(d, proto).warnings
+    assert any("sigma_s > 0" in x and "return_limit=cone" in x for x in w), w

@@ -6,7 +6,6 @@ import dataclasses
 import math
 
 import numpy as np
-import pytest
 from conftest import all_finite
 from hypothesis import assume, given
 from hypothesis import strategies as st
@@ -66,10 +65,9 @@ def designs(draw):
         r_0=math.inf if theta_0 == 0.0 else spring.l_s0 / theta_0, r_e=draw(in_range(Q["r_e"])),
         p_max=p_max, a_k=draw(in_range(Q["a_k"])), a_s=draw(in_range(Q["a_s"])),
         c_int=draw(in_range(Q["c_int"])))
-    # A wire tension so small that K f_t underflows to 0 makes 0 x inf = NaN in the kernel where
-    # the face self-locks at speed (test_a_vanishing_wire_tension_on_a_locking_face, xfail):
-    # the strategy draws 0 or a tension of at least 1e-300 N until that is fixed.
-    tension = st.one_of(st.just(0.0), st.floats(1e-300, Q["f_t"].hi))
+    # Subnormal tensions included: K f_t underflowing to 0 where a face locks at speed once made
+    # 0 x inf = NaN (test_a_vanishing_wire_tension_on_a_locking_face).
+    tension = st.one_of(st.just(0.0), st.just(5e-324), st.floats(0.0, Q["f_t"].hi))
     load = LoadCase(kind=kind, f_t=draw(tension), f_t_unjammed=draw(tension),
                     pressure=0.0 if kind == "tension" else p_max * draw(st.floats(0.0, 1.0)))
     return Design(spring, scales, friction, module, load, options)
@@ -278,11 +276,9 @@ def test_subnormal_stroke_gives_no_infinite_stiffness():
     check_finite(cmp)
 
 
-@pytest.mark.xfail(strict=True, raises=FloatingPointError, reason=(
-    "kernel: with f_t = 5e-324 N, K f_t underflows to 0 and a face that self-locks at speed "
-    "(|C(v)| >= tan alpha, so f_j(C) = inf) gives 0 x inf = NaN; found by "
-    "test_random_designs_stay_in_their_envelopes. Fix in _kernel.run_design (integrator)."))
 def test_a_vanishing_wire_tension_on_a_locking_face():
+    # found by test_random_designs_stay_in_their_envelopes: with f_t = 5e-324 N, K f_t
+    # underflowed to 0 and a face locked at speed (f_j(C) = inf) gave 0 x inf = NaN
     p = get_preset("tension")
     d = p.design.replace(f_t=5e-324, mu_s=1.1, mu_c=0.5, sigma_s=100.0)  # tan 50 deg = 1.19
     check_finite(compare(d, dataclasses.replace(p.protocol, period=0.05)))

@@ -25,16 +25,20 @@ def test_the_readme_python_example_runs_and_prints_sane_numbers():
     namespace: dict = {}
     with contextlib.redirect_stdout(out):
         exec(compile(_python_blocks()[0], str(README), "exec"), namespace)
-    printed = out.getvalue().split()
-    assert len(printed) == 2, out.getvalue()
-    peak, ratio = map(float, printed)
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 2, out.getvalue()
+    peak, ratio = map(float, lines[0].split())
     # bending-bent, jammed: the paper's "block up to 0.6 N" (docs/model.md section 8), and the
     # elastic stiffness ratio of about 1.4 (the paper's "up to 40%")
     assert peak == pytest.approx(0.652, abs=0.001)
     assert ratio == pytest.approx(1.43, abs=0.01)
-    # the last line builds a changed design, in SI
+    # a changed design, in SI; and the same change as a scenario in --set units, whose link
+    # names just what changed and whose automatic steps settle at 2,000 x a power of 2
     d = namespace["d"]
     assert d.load.f_t == 3.0 and d.spring.d_s == 0.040
+    query, steps = lines[1].split()
+    assert query == "preset=bending-bent&d_s=40&f_t=3"
+    assert int(steps) in (4000, 8000, 16000) and namespace["s"].design == d
 
 
 def test_every_model_md_section_the_code_cites_has_an_anchor_in_docs():
