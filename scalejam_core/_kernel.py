@@ -444,28 +444,31 @@ def run_serial(coef, tensions, x, xdot, theta, rate, turn, store, out_sc, out_st
                    metrics[i])
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _metrics_row(i, coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, metrics):
+    """Metrics of design ``i``: its kinematics from row ``kin_row[i]`` of the tables, or
+    computed here when ``kin_row[i] < 0`` (tension designs never read them)."""
+    n_runs = tensions.shape[1]
+    e2 = np.empty((n_runs, 0))
+    e2i = np.empty((n_runs, 0), dtype=np.int8)
+    e1 = np.empty(0)
+    if coef[i, C_CASE] == BENDING and kin_row[i] < 0:
+        theta = np.empty(x.size)
+        rate = np.empty(x.size)
+        bending_kinematics(coef[i], x, theta, rate)
+        run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2, e2, e1,
+                   e1, metrics[i])
+    else:
+        row = max(kin_row[i], 0)
+        run_design(coef[i], tensions[i], x, xdot, theta_table[row], rate_table[row], turn,
+                   False, e2, e2i, e2, e2, e1, e1, metrics[i])
+
+
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def run_parallel(coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, metrics):
-    """Metrics only, designs spread over the cores.
-
-    A bending design ``i`` reads its kinematics from row ``kin_row[i]`` of the tables, or
-    computes them itself when ``kin_row[i] < 0``.
-    """
-    n_runs = tensions.shape[1]
+    """Metrics only, designs spread over the cores (see :func:`_metrics_row`)."""
     for i in prange(coef.shape[0]):
-        e2 = np.empty((n_runs, 0))
-        e2i = np.empty((n_runs, 0), dtype=np.int8)
-        e1 = np.empty(0)
-        if coef[i, C_CASE] == BENDING and kin_row[i] < 0:
-            theta = np.empty(x.size)
-            rate = np.empty(x.size)
-            bending_kinematics(coef[i], x, theta, rate)
-            run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2,
-                       e2, e1, e1, metrics[i])
-        else:
-            row = max(kin_row[i], 0)
-            run_design(coef[i], tensions[i], x, xdot, theta_table[row], rate_table[row], turn,
-                       False, e2, e2i, e2, e2, e1, e1, metrics[i])
+        _metrics_row(i, coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, metrics)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
@@ -485,21 +488,8 @@ def run_rows(coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, me
     For a Dask worker whose share of the cores is one thread: several of them may run at once
     in one process (``nogil``), whatever threading layer numba has.
     """
-    n_runs = tensions.shape[1]
     for i in range(coef.shape[0]):
-        e2 = np.empty((n_runs, 0))
-        e2i = np.empty((n_runs, 0), dtype=np.int8)
-        e1 = np.empty(0)
-        if coef[i, C_CASE] == BENDING and kin_row[i] < 0:
-            theta = np.empty(x.size)
-            rate = np.empty(x.size)
-            bending_kinematics(coef[i], x, theta, rate)
-            run_design(coef[i], tensions[i], x, xdot, theta, rate, turn, False, e2, e2i, e2,
-                       e2, e1, e1, metrics[i])
-        else:
-            row = max(kin_row[i], 0)
-            run_design(coef[i], tensions[i], x, xdot, theta_table[row], rate_table[row], turn,
-                       False, e2, e2i, e2, e2, e1, e1, metrics[i])
+        _metrics_row(i, coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, metrics)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -320,7 +320,7 @@ class Scenario:
         if reading not in READINGS:
             errors.append(f"reading = {reading!r} is not one of: {', '.join(READINGS)}")
             reading = READINGS[0]
-        scenario = cls.from_preset(preset, reading)  # type: ignore[arg-type]
+        scenario = cls.from_preset(preset, reading)
         options = ModelOptions.names()
         numeric: dict[str, float] = {}
         for key, text in first.items():
