@@ -1,24 +1,43 @@
 """The explorer server: viser, one session per browser tab (or one shared in presenter mode).
 
 It binds to 127.0.0.1 unless told otherwise, reports the URL it really serves (viser moves to
-the next free port without saying so) and never opens viser's public share tunnel.
+the next free port without saying so) and never opens viser's public share tunnel. What a
+browser, a link or a client may do is decided in :mod:`app.hardening`.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import gc
+import inspect
 import secrets
 import threading
 from typing import Any
-from urllib.parse import quote
 
 import viser
 
-from .hardening import AccessPolicy, GuiGuard, access_policy, guard_gui
+from .hardening import (
+    DEFAULT_MAX_SESSIONS,
+    PING_INTERVAL,
+    PING_TIMEOUT,
+    STALL_SECONDS,
+    TOKEN_PATH,
+    AccessPolicy,
+    GuiGuard,
+    access_policy,
+    guard_gui,
+    install_pool_accounting,
+)
 from .session import Session
 
-__all__ = ["Explorer"]
+__all__ = ["DEFAULT_MAX_SAMPLES", "Explorer"]
+
+# The most samples (cycles x steps per cycle + 1) one explorer run may hold: 200,000 is 40 full
+# cycles at the finest slider step (5,000) and about 10 MB of results; the core's own budget
+# (for the CLI) is larger. ``scalejam serve --max-samples`` changes it.
+DEFAULT_MAX_SAMPLES = 200_000
+RELEASE_DELAY = 1.0  # [s] after the last disconnect before freed memory is given back
 
 
 def _libc() -> Any:
@@ -42,15 +61,21 @@ def limit_malloc_arenas() -> None:
 
 
 def _release_freed_memory() -> None:
-    """Give freed heap back to the OS after a session ends.
+    """Give freed heap back to the OS after sessions end.
 
     Every new tab makes viser read and send plotly.js (3.6 MB) and the session's meshes; those
     large, short-lived buffers are freed, but glibc keeps the pages in its per-thread arenas, so
     without a trim the server's RSS climbs with every connect/disconnect (+365 MB over 1,000
-    churn cycles, measured with benchmarks/soak_app.py).
+    churn cycles, measured with benchmarks/soak_app.py). A session's objects refer to each other
+    (callbacks hold the session), so a collection runs first.
     """
+    gc.collect()
     if _LIBC is not None:
         _LIBC.malloc_trim(0)
+
+
+def _session_takes(name: str) -> bool:
+    return name in inspect.signature(Session).parameters
 
 
 class Explorer:
@@ -59,18 +84,33 @@ class Explorer:
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, preset: str = "tension",
                  shared: bool = False, fast_render: bool = False, verbose: bool = False,
                  token: str | None = None, allowed_origins: tuple[str, ...] = (),
-                 allow_share: bool = False) -> None:
-        if token is not None and not token:
-            raise ValueError("token = '' is empty; give a token or None")
+                 allow_share: bool = False, allowed_hosts: tuple[str, ...] = (),
+                 max_sessions: int | None = DEFAULT_MAX_SESSIONS,
+                 max_samples: int = DEFAULT_MAX_SAMPLES,
+                 stall_seconds: float = STALL_SECONDS,
+                 ping_interval: float | None = PING_INTERVAL,
+                 ping_timeout: float | None = PING_TIMEOUT) -> None:
+        if max_sessions is not None and max_sessions < 1:
+            raise ValueError(f"max_sessions = {max_sessions}: must be at least 1")
+        if max_samples < 2:
+            raise ValueError(f"max_samples = {max_samples}: must be at least 2")
         self.token = token
+        self.max_samples = max_samples
         self._lock = threading.Lock()
         self.sessions: dict[int, Session] = {}
         self._gone: set[int] = set()  # disconnected before their session was registered
+        self._release_timer: threading.Timer | None = None
+        # AccessPolicy checks the token (ValueError for an empty or non-URL-safe one)
         self.policy = AccessPolicy(token=token, allowed_origins=allowed_origins,
-                                   status=lambda: f"ok sessions={len(self.sessions)}")
+                                   bind_host=host, allowed_hosts=allowed_hosts,
+                                   max_sessions=max_sessions, allow_share=allow_share,
+                                   status=lambda: f"ok sessions={len(self.sessions)}",
+                                   stall_seconds=stall_seconds, ping_interval=ping_interval,
+                                   ping_timeout=ping_timeout)
         with access_policy(self.policy):
             self.server = viser.ViserServer(host=host, port=port, label="scalejam",
                                             verbose=verbose)
+        install_pool_accounting(self.server)
         self.guard = GuiGuard()
         guard_gui(self.server.gui, self.guard)
         # viser's share tunnel relays the app through a public server: only when asked for.
@@ -90,7 +130,7 @@ class Explorer:
             self.shared_session = Session(
                 self.server.gui, self.server.scene, self.server.atomic,
                 notify=self._notify_all, download=self._download, preset=preset,
-                fast_render=fast_render)
+                fast_render=fast_render, **self._session_limits())
         else:
             self.server.on_client_connect(self._connect)
             self.server.on_client_disconnect(self._disconnect)
@@ -101,9 +141,18 @@ class Explorer:
 
     @property
     def url(self) -> str:
+        """The page's URL; with a token it is in the path (``/t/<token>/``), which viser's
+        client also uses for its websocket, so no cookie is needed."""
         host = "localhost" if self.host in ("0.0.0.0", "::") else self.host
-        query = f"/?token={quote(self.token)}" if self.token else ""
-        return f"http://{host}:{self.port}{query}"
+        if ":" in host:
+            host = f"[{host}]"
+        path = f"{TOKEN_PATH}{self.token}/" if self.token else ""
+        return f"http://{host}:{self.port}{path}"
+
+    def _session_limits(self) -> dict[str, Any]:
+        # Session(max_samples=) refuses states above the budget with the core's message; until
+        # that keyword lands (integrator), the budget is only recorded here.
+        return {"max_samples": self.max_samples} if _session_takes("max_samples") else {}
 
     @staticmethod
     def new_token() -> str:
@@ -118,8 +167,8 @@ class Explorer:
             client.gui, client.scene, client.atomic,
             notify=lambda t, b, c=None: client.add_notification(t, b, color="red",
                                                                  auto_close_seconds=8.0),
-            download=lambda name, data, c=None: client.send_file_download(name, data),
-            preset=self._preset, fast_render=self._fast)
+            download=lambda name, data, c=None: self._send_download(client, name, data),
+            preset=self._preset, fast_render=self._fast, **self._session_limits())
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
@@ -135,7 +184,24 @@ class Explorer:
                 self._gone.add(client.client_id)
         if session is not None:
             session.close()
-            _release_freed_memory()
+            self._release_soon()
+
+    def _release_soon(self) -> None:
+        """One collection and trim after a burst of disconnects, not one per session."""
+        with self._lock:
+            if self._release_timer is not None:
+                return
+            self._release_timer = threading.Timer(RELEASE_DELAY, self._release)
+            self._release_timer.daemon = True
+            self._release_timer.start()
+
+    def _release(self) -> None:
+        with self._lock:
+            self._release_timer = None
+        _release_freed_memory()
+
+    def _send_download(self, client: Any, name: str, data: bytes) -> None:
+        client.send_file_download(name, data)
 
     def _notify_all(self, title: str, body: str, client: Any = None) -> None:
         targets = [client] if client is not None else list(self.server.get_clients().values())
@@ -144,7 +210,7 @@ class Explorer:
 
     def _download(self, name: str, data: bytes, client: Any = None) -> None:
         if client is not None:
-            client.send_file_download(name, data)
+            self._send_download(client, name, data)
         else:
             self.server.send_file_download(name, data)
 
@@ -152,6 +218,9 @@ class Explorer:
         with self._lock:
             sessions = list(self.sessions.values())
             self.sessions.clear()
+            if self._release_timer is not None:
+                self._release_timer.cancel()
+                self._release_timer = None
         for s in sessions:
             s.close()
         if self.shared_session is not None:

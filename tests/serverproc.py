@@ -6,7 +6,7 @@ import http.client
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 
@@ -42,10 +42,29 @@ def rss_mb(pid: int) -> float:
     raise RuntimeError("no VmRSS")
 
 
-def healthz(port: int) -> str:
+def _get(port: int, path: str, headers: dict[str, str] | None = None) -> str:
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
     try:
-        conn.request("GET", "/healthz")
+        conn.request("GET", path, headers=headers or {})
         return conn.getresponse().read().decode().strip()
     finally:
         conn.close()
+
+
+def healthz(port: int) -> str:
+    return _get(port, "/healthz")
+
+
+def status(port: int, token: str | None = None) -> str:
+    """The server's ``/status`` line (``ok sessions=N``); it needs the token if one is set."""
+    return _get(port, f"/t/{token}/status" if token else "/status")
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float = 60.0, poll: float = 0.02) -> bool:
+    """Wait for a condition the server reaches by itself (the timeout only bounds a hang)."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(poll)
+    return True

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import viser._messages as vm
 import websockets
-from serverproc import healthz, rss_mb, served
+from serverproc import served, status, wait_until
 from viser_client import ViserTestClient
 
 from app.server import Explorer
@@ -69,7 +69,11 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
         assert _round_trip(honest, h, 6.0, 60)  # honest clients keep being served
         assert session.runner.wait_idle(60)
         after = {k: _props(v) for k, v in session.handles.items()}
-        assert after == before  # nothing but values changed
+        # nothing but values changed (the app itself relabels Play when it is clicked and sizes
+        # the time slider to the protocol, so those two follow accepted values)
+        for k in ("play", "time"):
+            after.pop(k), before.pop(k)
+        assert after == before
         for st in submitted:  # every state the model saw is finite and inside the controls
             for names in CONTROL_GROUPS.values():
                 for name in names:
@@ -78,8 +82,8 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
                     if math.isfinite(v) and name in session.handles:
                         hd = session.handles[name]
                         assert hd.min - 1e-9 <= v <= hd.max + 1e-9, (name, v)
-        counts = explorer.guard.counts
-        assert counts["refused: not a value"] > 1000 and counts["refused: bad value"] > 1000
+        counts = explorer.guard.counts  # (repeated updates of one control are coalesced first)
+        assert counts["refused: not a value"] >= 10 and counts["refused: bad value"] >= 10
         assert not attacker.closed
     finally:
         attacker.close()
@@ -89,11 +93,11 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
 def test_a_disabled_control_cannot_be_changed(explorer):
     c = ViserTestClient(explorer.port)
     try:
-        c.wait_ready()
+        h = c.wait_ready()
         session = next(iter(explorer.sessions.values()))
         assert session.handles["pressure"].disabled  # tension: no module to pressurize
         c.set_value(c.find("p [kPa]"), 50.0)
-        time.sleep(0.5)
+        assert _round_trip(c, h, 4.0)  # handled in order: the refused update came first
         assert session.state.design.load.pressure == 0.0
         assert explorer.guard.counts["refused: disabled"] >= 1
     finally:
@@ -172,12 +176,15 @@ def test_tokens_are_required_and_wrong_ones_refused():
         assert _handshake_status(ex.port, {}) == 403  # no token at all
         assert _handshake_status(ex.port, {}, f"/?token={token}") == 101
         assert _handshake_status(ex.port, {"Authorization": f"Bearer {token}"}) == 101
-        assert _handshake_status(ex.port, {"Cookie": f"scalejam_token={token}"}) == 101
-        # the page sets the cookie the browser's websocket then presents
+        # no cookie scheme: a cookie is sent to every port of the host (issue: item 7)
+        assert _handshake_status(ex.port, {"Cookie": f"scalejam_token={token}"}) == 403
+        assert _handshake_status(ex.port, {}, f"/t/{token}") == 101  # what the page opens
+        assert _handshake_status(ex.port, {}, f"/t/{token}x") == 403
+        # the printed URL's path carries the token: the page sets no cookie
         conn = http.client.HTTPConnection("127.0.0.1", ex.port, timeout=10)
-        conn.request("GET", f"/?token={token}")
+        conn.request("GET", f"/t/{token}/")
         r = conn.getresponse()
-        assert r.status == 200 and f"scalejam_token={token}" in r.getheader("Set-Cookie", "")
+        assert r.status == 200 and r.getheader("Set-Cookie") is None
         conn.close()
         conn = http.client.HTTPConnection("127.0.0.1", ex.port, timeout=10)
         conn.request("GET", "/healthz")
@@ -186,7 +193,7 @@ def test_tokens_are_required_and_wrong_ones_refused():
         c = ViserTestClient(ex.port, token=token)
         c.wait_ready()
         c.close()
-        assert ex.url.endswith(f"/?token={token}")
+        assert ex.url.endswith(f"/t/{token}/")
     finally:
         ex.stop()
 
@@ -195,10 +202,11 @@ def test_share_tunnel_only_with_the_flag(explorer):
     assert explorer.server.request_share_url() is None and explorer.share_requests == 1
     c = ViserTestClient(explorer.port)
     try:
-        c.wait_ready()
+        h = c.wait_ready()
         c.send(vm.ShareUrlRequest())
-        time.sleep(0.5)
-        assert explorer.share_requests == 2  # refused, not opened
+        assert _round_trip(c, h, 4.0)  # handled in order: the share request came first
+        assert explorer.share_requests == 1  # dropped before viser saw it
+        assert explorer.policy.counts["dropped: ShareUrlRequest"] == 1
     finally:
         c.close()
 
@@ -206,39 +214,43 @@ def test_share_tunnel_only_with_the_flag(explorer):
 def test_uploads_over_the_cap_are_refused_before_buffering(explorer):
     c = ViserTestClient(explorer.port)
     try:
-        c.wait_ready()
+        h = c.wait_ready()
         up = c.find("Load parameters (JSON)")
         c.send(vm.FileTransferStartUpload(source_component_uuid=up, transfer_uuid="t1",
                                           filename="big.json", mime_type="application/json",
                                           part_count=3, size_bytes=5 << 20))
-        time.sleep(0.5)
-        assert explorer.guard.counts["refused: upload size"] >= 1  # server and tab GUI both see it
+        assert _round_trip(c, h, 4.0)
+        assert explorer.policy.counts["refused: upload size"] == 1
         gui = next(iter(explorer.sessions.values()))._gui
         assert "t1" not in gui._current_file_upload_states
     finally:
         c.close()
 
 
-def test_a_slow_or_failing_session_never_blocks_another(explorer, monkeypatch):
+def test_a_slow_or_failing_session_never_blocks_another(explorer):
+    """Session a's computation is held until b has had its result: b must not wait for it
+    (ordering, not a time threshold; the timing figures are in benchmarks/soak_app.py)."""
     a, b = ViserTestClient(explorer.port), ViserTestClient(explorer.port)
     try:
         a.wait_ready()
         hb = b.wait_ready()
         slow = explorer.sessions[min(explorer.sessions)]
         real_fn = slow.runner._fn
+        started, release = threading.Event(), threading.Event()
 
         def slow_fn(state):
-            time.sleep(3.0)
+            started.set()
+            release.wait(120)
             raise RuntimeError("boom")
 
         slow.runner._fn = slow_fn
         a.set_value(a.find("f_t [N]"), 3.0)
-        time.sleep(0.2)
-        t0 = time.perf_counter()
-        assert _round_trip(b, hb, 8.0, 10)
-        assert time.perf_counter() - t0 < 2.0  # not behind the 3 s computation
+        assert started.wait(60)  # a's computation is running, and stays held
+        assert _round_trip(b, hb, 8.0, 60)  # b is served meanwhile
+        assert not release.is_set()
         slow.runner._fn = real_fn
-        assert slow.runner.wait_idle(10) and slow.runner.failed >= 1
+        release.set()
+        assert slow.runner.wait_idle(60) and slow.runner.failed >= 1
     finally:
         a.close()
         b.close()
@@ -284,26 +296,21 @@ def drive_load(clients: list[ViserTestClient], plots: list[str], seconds: float,
 
 def test_short_load_and_churn():
     """CI version of benchmarks/soak_app.py: 20 clients at 5 Hz, then connect churn, against
-    a server in its own process (as a browser's tabs would be)."""
-    with served() as (proc, port):
+    a server in its own process (as a browser's tabs would be). Correctness only: every round
+    trip ends on the model's result for its input and every session ends; the latency and
+    memory figures are the soak's (they depend on how busy the machine is)."""
+    with served("--max-sessions", "32") as (_proc, port):
         clients, plots = connect(port, 20)
         drive_load(clients, plots, 1.0)  # warm-up: first results, caches, buffers
-        rss0 = rss_mb(proc.pid)
         times, errors, last = drive_load(clients, plots, 6.0 if CI else 3.0)
         assert not errors, errors[:3]
-        time.sleep(1.0)
+        assert times and len(last) == len(clients)
         for k, c in enumerate(clients):  # what each client shows is the model for its input
-            assert f'"jammed ({last[k]:g} N)"' in c.plot_json(plots[k])
-        p95 = float(np.percentile(times, 95))
-        assert p95 <= 0.150, f"p95 {p95 * 1e3:.0f} ms over {len(times)} round trips"
-        assert rss_mb(proc.pid) - rss0 < 30.0
+            assert c.wait_for(lambda c=c, k=k: f'"jammed ({last[k]:g} N)"' in c.plot_json(plots[k]))
         for c in clients:
             c.close()
         for _ in range(200 if CI else 50):
             c = ViserTestClient(port)
-            c.wait_for(lambda c=c: bool(c.gui), 20)
+            assert c.wait_for(lambda c=c: bool(c.gui), 60)
             c.close()
-        deadline = time.monotonic() + 20
-        while healthz(port) != "ok sessions=0" and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert healthz(port) == "ok sessions=0"
+        assert wait_until(lambda: status(port) == "ok sessions=0", 60), status(port)

@@ -34,7 +34,7 @@ class ViserTestClient:
         extra = dict(headers or {})
         if origin:
             extra["Origin"] = origin
-        query = f"/?token={token}" if token is not None else ""
+        query = f"/t/{token}" if token is not None else ""
         self.ws = websockets.sync.client.connect(
             f"ws://{host}:{port}{query}", subprotocols=[f"viser-v{viser.__version__}"],
             max_size=None, open_timeout=timeout, additional_headers=extra or None)
