@@ -126,9 +126,10 @@ def _token(args: argparse.Namespace) -> str | None:
     if args.token_file is not None:
         return _read_token_file(args.token_file)
     if args.token is not None:
+        token = _check_token("--token", args.token)
         print("scalejam: WARNING: --token on the command line is visible to every user of this "
               f"machine (ps, /proc); use --token-file PATH or {TOKEN_ENV}", file=sys.stderr)
-        return _check_token("--token", args.token)
+        return token
     env = os.environ.get(TOKEN_ENV)
     if env is None:
         return None

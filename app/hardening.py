@@ -392,7 +392,9 @@ class ConnectionGate:
         self.uploads.clear()
 
     async def watch_writes(self, ws: Any) -> None:
-        """Close the connection if its socket takes no bytes for ``stall_seconds``."""
+        """Close the connection if its socket takes no bytes for ``stall_seconds`` while
+        output waits (then websockets' keepalive cannot help: its ping waits behind that
+        output). A client that reads nothing while nothing waits misses its pongs instead."""
         stall = self.policy.stall_seconds
         poll = max(0.02, min(1.0, stall / 5))
         resumes = [0]
@@ -436,6 +438,8 @@ async def _gated_consumer(websocket: Any, handle_message: Callable[[vm.Message],
             except websockets.exceptions.ConnectionClosed as e:
                 if e.sent is not None and e.sent.code == 1009:
                     gate.counts["closed: frame over max_size"] += 1
+                elif e.sent is not None and e.sent.reason == "keepalive ping timeout":
+                    gate.counts["closed: stopped reading"] += 1  # no pong: it reads nothing
                 raise
             try:
                 gate.admit(raw)
