@@ -1,0 +1,297 @@
+"""Memory and honest-client latency under the attacks of hardening part 2 (issue items 2, 3,
+5, 6 and 10), against ``scalejam serve`` in its own process on 127.0.0.1.
+
+    python benchmarks/soak_security.py               # every attack
+    python benchmarks/soak_security.py --only 5 6    # some of them
+    python benchmarks/soak_security.py --seconds 5   # shorter floods
+
+For each attack: the server's RSS before, at its peak (sampled every 20 ms) and after the
+attacker has gone, and the round-trip median and p95 of an honest client that keeps changing
+its wire tension at 5 Hz meanwhile (tests/viser_client.py, as in benchmarks/soak_app.py).
+Attacks are bounded in count and time and go only to 127.0.0.1. A server whose RSS passes
+``--rss-cap`` MB is killed (the attack was not refused) and the next attack gets a new server.
+
+Attacks (figures as the issue measured them before this hardening):
+  2  a 1.1 KB parameter file with cycles = 100 and 1e6 steps per cycle (11 GB in 57 s)
+  3  an upload declared as 100 B, then fifty 40 MiB parts (2,000 MiB buffered)
+  5  one 43 MiB msgpack frame (+3.1 GB, every client frozen 3.3 s)
+  6  "Download plots (HTML)" clicked 50 times a second (6.8 GB; other tabs waited 5-28 s)
+  10 500 sessions opened at once (3.8 GB, 1,038 threads; 3.0 GB still held after)
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import viser._messages as vm
+import websockets
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from serverproc import read_url, rss_mb, status  # noqa: E402
+from viser_client import ViserTestClient  # noqa: E402
+
+from scalejam_core.fileio import dump_state  # noqa: E402
+from scalejam_core.presets import get_preset  # noqa: E402
+
+MiB = 1 << 20
+
+
+class Server:
+    """``python -m app`` on port 0, with an RSS sampler."""
+
+    def __init__(self, *args: str, rss_cap_mb: float) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0",
+                                      "--fast-render", *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.DEVNULL, text=True)
+        self.port = int(read_url(self.proc).split("/")[2].rsplit(":", 1)[1])
+        self.cap = rss_cap_mb
+        self.peak = 0.0
+        self.killed = False
+        self._stop = threading.Event()
+        self._sampler = threading.Thread(target=self._sample, daemon=True)
+        self._sampler.start()
+
+    def _sample(self) -> None:
+        while not self._stop.wait(0.02):
+            try:
+                rss = rss_mb(self.proc.pid)
+            except (OSError, RuntimeError):
+                return
+            self.peak = max(self.peak, rss)
+            if rss > self.cap and not self.killed:
+                self.killed = True
+                self.proc.kill()
+
+    def rss(self) -> float:
+        return rss_mb(self.proc.pid)
+
+    def reset_peak(self) -> float:
+        self.peak = now = self.rss()
+        return now
+
+    def close(self) -> None:
+        self._stop.set()
+        self.proc.terminate()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.proc.communicate(timeout=30)
+
+
+class Honest:
+    """A client changing its own wire tension at 5 Hz; round-trip times while running."""
+
+    def __init__(self, port: int) -> None:
+        self.c = ViserTestClient(port)
+        self.plot = self.c.wait_ready()
+        self.slider = self.c.find("f_t [N]")
+        self.times: list[float] = []
+        self.errors = 0
+        self._stop = threading.Event()
+        self._t = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        i = 0
+        while not self._stop.is_set():
+            v = round(2.0 + 0.01 * (i % 500), 2)
+            t0 = time.perf_counter()
+            try:
+                self.c.set_value(self.slider, v)
+            except websockets.exceptions.ConnectionClosed:
+                self.errors += 1
+                return
+            if self.c.wait_for(lambda v=v: f'"jammed ({v:g} N)"' in self.c.plot_json(self.plot),
+                               60):
+                self.times.append(time.perf_counter() - t0)
+            else:
+                self.errors += 1
+                if self.c.closed:
+                    return
+            i += 1
+            self._stop.wait(max(0.0, 0.2 - (time.perf_counter() - t0)))
+
+    def __enter__(self) -> Honest:
+        self._t.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._t.join(timeout=90)
+
+    def summary(self) -> str:
+        if not self.times:
+            return f"honest client: no round trip completed, {self.errors} timed out"
+        return (f"honest client: {len(self.times)} round trips, median "
+                f"{statistics.median(self.times) * 1e3:.0f} ms, p95 "
+                f"{np.percentile(self.times, 95) * 1e3:.0f} ms, {self.errors} timed out")
+
+
+def _params_file(cycles: int, steps: int) -> bytes:
+    p = get_preset("tension")
+    doc = json.loads(dump_state("tension", "as-published", p.design, p.protocol))
+    doc["protocol"]["cycles"], doc["protocol"]["steps_per_cycle"] = cycles, steps
+    return json.dumps(doc).encode()
+
+
+def _upload(c: ViserTestClient, data: bytes, declared: int, parts: list[bytes]) -> None:
+    up = c.find("Load parameters (JSON)")
+    c.send(vm.FileTransferStartUpload(source_component_uuid=up, transfer_uuid="t1",
+                                      filename="p.json", mime_type="application/json",
+                                      part_count=len(parts), size_bytes=declared))
+    for i, part in enumerate(parts):
+        c.send(vm.FileTransferPart(source_component_uuid=up, transfer_uuid="t1", part_index=i,
+                                   content=part))
+
+
+def attack_2(port: int, seconds: float) -> str:
+    data = _params_file(cycles=100, steps=1_000_000)
+    c = ViserTestClient(port)
+    try:
+        c.wait_ready()
+        _upload(c, data, len(data), [data])
+        refused = c.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
+                                         for _, m in c.received), max(seconds, 30))
+        note = next((m for _, m in c.received if m.get("type") == "NotificationShowMessage"),
+                    None)
+        return (f"{len(data)} B file, cycles=100, 1e6 steps/cycle: "
+                + (f"refused: {json.dumps(note.get('props', note))[:160]}" if refused and note
+                   else "no refusal seen"))
+    finally:
+        c.close()
+
+
+def attack_3(port: int, seconds: float) -> str:
+    c = ViserTestClient(port)
+    sent = 0
+    try:
+        c.wait_ready()
+        up = c.find("Load parameters (JSON)")
+        c.send(vm.FileTransferStartUpload(source_component_uuid=up, transfer_uuid="t1",
+                                          filename="p.json", mime_type="application/json",
+                                          part_count=50, size_bytes=100))
+        part = b"x" * (40 * MiB)
+        deadline = time.monotonic() + seconds
+        for i in range(50):
+            if c.closed or time.monotonic() > deadline:
+                break
+            try:
+                c.send(vm.FileTransferPart(source_component_uuid=up, transfer_uuid="t1",
+                                           part_index=i, content=part))
+                sent += 1
+            except websockets.exceptions.ConnectionClosed:
+                break
+        c.wait_for(lambda: False, 5)
+        return (f"declared 100 B, sent {sent} x 40 MiB parts before the server closed: "
+                f"closed={c.closed} code={c.ws.close_code}")
+    finally:
+        c.close()
+
+
+def attack_5(port: int, seconds: float) -> str:
+    c = ViserTestClient(port)
+    try:
+        c.wait_ready()
+        frame = msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": "x",
+                                        "updates": {"value": "9" * (43 * MiB)}})
+        with contextlib.suppress(websockets.exceptions.ConnectionClosed):
+            c.send_raw(frame)
+        c.wait_for(lambda: False, min(seconds, 5))
+        return f"one {len(frame) / MiB:.0f} MiB frame: closed={c.closed} code={c.ws.close_code}"
+    finally:
+        c.close()
+
+
+def attack_6(port: int, seconds: float) -> str:
+    c = ViserTestClient(port)
+    clicks = 0
+    try:
+        c.wait_ready()
+        button = c.find("Download plots (HTML, offline)")
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < seconds and not c.closed:
+            c.set_value(button, True)
+            clicks += 1
+            time.sleep(max(0.0, t0 + clicks / 50.0 - time.monotonic()))  # 50 clicks a second
+        c.wait_for(lambda: False, 5)  # let the exports in flight finish
+        downloads = sum(m.get("type") == "FileTransferStartDownload" for _, m in c.received)
+        return f"{clicks} clicks in {seconds:g} s; {downloads} downloads started by the end"
+    finally:
+        c.close()
+
+
+def attack_10(port: int, seconds: float) -> str:
+    opened: list[ViserTestClient] = []
+    refused = 0
+    t0 = time.monotonic()
+    for _ in range(500):
+        if time.monotonic() - t0 > max(seconds, 60):
+            break
+        try:
+            opened.append(ViserTestClient(port))
+        except websockets.exceptions.InvalidStatus:
+            refused += 1
+    text = f"500 sessions tried: {len(opened)} opened, {refused} refused (503)"
+    for c in opened:
+        c.close()
+    return text
+
+
+ATTACKS: dict[str, Callable[[int, float], str]] = {
+    "2": attack_2, "3": attack_3, "5": attack_5, "6": attack_6, "10": attack_10}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="*", choices=sorted(ATTACKS), default=sorted(ATTACKS))
+    ap.add_argument("--seconds", type=float, default=10.0, help="length of each flood")
+    ap.add_argument("--rss-cap", type=float, default=4000.0, metavar="MB",
+                    help="kill the server above this RSS (default 4000 MB)")
+    args = ap.parse_args(argv)
+    server: Server | None = None
+    for key in args.only:
+        if server is None or server.killed or server.proc.poll() is not None:
+            if server is not None:
+                server.close()
+            server = Server(rss_cap_mb=args.rss_cap)
+        honest = Honest(server.port)
+        with honest:
+            time.sleep(2.0)  # warm-up round trips
+            honest.times.clear()
+            before = server.reset_peak()
+            try:
+                outcome = ATTACKS[key](server.port, args.seconds)
+            except Exception as e:  # the server died under it, say
+                outcome = f"attack ended with {type(e).__name__}: {e}"
+            time.sleep(2.0)  # round trips after the attack too
+        honest.c.close()
+        if server.killed:
+            after = "killed"
+        else:
+            deadline = time.monotonic() + 30
+            while status(server.port) != "ok sessions=0" and time.monotonic() < deadline:
+                time.sleep(0.2)
+            time.sleep(2.0)  # the server gives freed memory back a second after the last tab
+            after = f"{server.rss():.0f} MB"
+        print(f"item {key}: {outcome}\n  RSS before {before:.0f} MB, peak {server.peak:.0f} MB, "
+              f"after {after}"
+              + (f" (RSS passed {args.rss_cap:.0f} MB: server killed, attack NOT refused)"
+                 if server.killed else "")
+              + f"\n  {honest.summary()}", flush=True)
+    if server is not None:
+        server.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
