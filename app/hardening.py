@@ -81,9 +81,12 @@ DEFAULT_MAX_SESSIONS = 16
 TOKEN_PATH = "/t/"
 TOKEN_ALPHABET = frozenset(string.ascii_letters + string.digits + "-._~")
 MAX_TOKEN_CHARS = 256
-# What the explorer's page sends: control values, its camera, parameter-file uploads.
+# What the explorer's page sends: control values, its camera, parameter-file uploads, and
+# answers to the server's localStorage requests (viser matches each to its request's uuid and
+# ignores the rest; they are handled on the event loop, not in the pool).
 ALLOWED_MESSAGES = frozenset({"GuiUpdateMessage", "ViewerCameraMessage",
-                              "FileTransferStartUpload", "FileTransferPart"})
+                              "FileTransferStartUpload", "FileTransferPart",
+                              "LocalStorageGetItemResponseMessage"})
 SHARE_MESSAGES = frozenset({"ShareUrlRequest", "ShareUrlDisconnect"})
 _WILDCARD_HOSTS = frozenset({"0.0.0.0", "::", ""})
 

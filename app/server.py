@@ -167,7 +167,7 @@ class Explorer:
             client.gui, client.scene, client.atomic,
             notify=lambda t, b, c=None: client.add_notification(t, b, color="red",
                                                                  auto_close_seconds=8.0),
-            download=lambda name, data, c=None: self._send_download(client, name, data),
+            download=lambda name, data, c=None: client.send_file_download(name, data),
             preset=self._preset, fast_render=self._fast, **self._session_limits())
         with self._lock:
             gone = client.client_id in self._gone
@@ -200,9 +200,6 @@ class Explorer:
             self._release_timer = None
         _release_freed_memory()
 
-    def _send_download(self, client: Any, name: str, data: bytes) -> None:
-        client.send_file_download(name, data)
-
     def _notify_all(self, title: str, body: str, client: Any = None) -> None:
         targets = [client] if client is not None else list(self.server.get_clients().values())
         for c in targets:
@@ -210,7 +207,7 @@ class Explorer:
 
     def _download(self, name: str, data: bytes, client: Any = None) -> None:
         if client is not None:
-            self._send_download(client, name, data)
+            client.send_file_download(name, data)
         else:
             self.server.send_file_download(name, data)
 

@@ -32,8 +32,13 @@ from scalejam_core.fileio import dump_state
 from scalejam_core.presets import get_preset
 
 
+def _ft(c: ViserTestClient) -> str:
+    """The wire-tension slider (its label ends with ``f_t [N]``)."""
+    return next(u for u, e in c.gui.items() if str(e["props"].get("label", "")).endswith("f_t [N]"))
+
+
 def _round_trip(c: ViserTestClient, h: str, value: float, timeout: float = 60.0) -> bool:
-    c.set_value(c.find("f_t [N]"), value)
+    c.set_value(_ft(c), value)
     return c.wait_for(lambda: f'"jammed ({value:g} N)"' in c.plot_json(h), timeout)
 
 
@@ -277,7 +282,7 @@ def test_a_frame_over_max_size_closes_only_that_connection(explorer, pair):
     attacker, honest, h = pair
     # a well-formed message (a huge text value): viser's 50 MB limit would have decoded it
     frame = msgspec.msgpack.encode(vm.GuiUpdateMessage(
-        attacker.find("f_t [N]"), {"value": "9" * (hardening.MAX_FRAME_BYTES + 1)}
+        _ft(attacker), {"value": "9" * (hardening.MAX_FRAME_BYTES + 1)}
     ).as_serializable_dict())
     try:
         attacker.send_raw(frame)
@@ -305,12 +310,13 @@ def test_a_click_flood_holds_one_pool_slot_while_others_are_served(explorer, pai
     release, started = threading.Event(), threading.Event()
     exports: list[str] = []
 
-    def held_download(client, name, data):
+    def held_download(name, data, *args, **kwargs):
         exports.append(name)
         started.set()
         release.wait(120)
 
-    monkeypatch.setattr(explorer, "_send_download", held_download)
+    clients = explorer.server.get_clients()
+    monkeypatch.setattr(clients[min(clients)], "send_file_download", held_download)
     button = attacker.find("Download plots (HTML, offline)")
     try:
         for _ in range(2000):
@@ -332,7 +338,7 @@ def test_a_click_flood_holds_one_pool_slot_while_others_are_served(explorer, pai
 def test_a_flood_of_values_coalesces_and_the_last_one_wins(explorer, pair):
     attacker, honest, h = pair
     ha = attacker.plots()[0]
-    slider = attacker.find("f_t [N]")
+    slider = _ft(attacker)
     values = [round(1.0 + 0.001 * i, 3) for i in range(3000)]
     for v in values:
         attacker.set_value(slider, v)

@@ -89,7 +89,8 @@ def _serve(*args: str) -> subprocess.Popen:
 def test_serve_help():
     out = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--help"], capture_output=True,
                          text=True, check=True).stdout
-    for flag in ("--host", "--port", "--preset", "--shared", "--fast-render", "127.0.0.1"):
+    for flag in ("--host", "--port", "--preset", "--shared", "--fast-render", "127.0.0.1",
+                 "--token-file", "--allow-host", "--max-sessions", "--max-samples"):
         assert flag in out
 
 
