@@ -11,11 +11,18 @@ its wire tension at 5 Hz meanwhile (tests/viser_client.py, as in benchmarks/soak
 Attacks are bounded in count and time and go only to 127.0.0.1. A server whose RSS passes
 ``--rss-cap`` MB is killed (the attack was not refused) and the next attack gets a new server.
 
-Attacks (figures as the issue measured them before this hardening):
+The server is token-protected (``--token-file``), as on a lab server. Attacks (figures as the
+issue measured them before this hardening, where it gave some):
+  1  1,000 page loads whose link names another websocket server (each must be redirected)
   2  a 1.1 KB parameter file with cycles = 100 and 1e6 steps per cycle (11 GB in 57 s)
   3  an upload declared as 100 B, then fifty 40 MiB parts (2,000 MiB buffered)
   5  one 43 MiB msgpack frame (+3.1 GB, every client frozen 3.3 s)
   6  "Download plots (HTML)" clicked 50 times a second (6.8 GB; other tabs waited 5-28 s)
+  4  200 GuiFormDirtyMessages of 500 KB each (rebroadcast to every tab and kept)
+  5  one 43 MiB msgpack frame (+3.1 GB, every client frozen 3.3 s)
+  6  "Download plots (HTML)" clicked 50 times a second (6.8 GB; other tabs waited 5-28 s)
+  8  1,000 handshakes with wrong tokens (non-ASCII ones gave 500), or only a cookie
+  9  1,000 handshakes with a rebound Host (evil.test)
   10 500 sessions opened at once (3.8 GB, 1,038 threads; 3.0 GB still held after)
 """
 
@@ -24,9 +31,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import socket
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -47,15 +56,20 @@ from scalejam_core.fileio import dump_state  # noqa: E402
 from scalejam_core.presets import get_preset  # noqa: E402
 
 MiB = 1 << 20
+TOKEN = "soak-token-0123456789"
 
 
 class Server:
-    """``python -m app`` on port 0, with an RSS sampler."""
+    """``python -m app`` on port 0 with a token file, with an RSS sampler."""
 
     def __init__(self, *args: str, rss_cap_mb: float) -> None:
+        self._dir = tempfile.TemporaryDirectory(prefix="scalejam-soak-")
+        token_file = Path(self._dir.name) / "token"
+        token_file.write_text(TOKEN)
+        token_file.chmod(0o600)
         self.proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0",
-                                      "--fast-render", *args], stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, text=True)
+                                      "--fast-render", "--token-file", str(token_file), *args],
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         self.port = int(read_url(self.proc).split("/")[2].rsplit(":", 1)[1])
         self.cap = rss_cap_mb
         self.peak = 0.0
@@ -87,15 +101,21 @@ class Server:
         self.proc.terminate()
         with contextlib.suppress(subprocess.TimeoutExpired):
             self.proc.communicate(timeout=30)
+        self._dir.cleanup()
+
+
+def client(port: int) -> ViserTestClient:
+    return ViserTestClient(port, token=TOKEN)
 
 
 class Honest:
     """A client changing its own wire tension at 5 Hz; round-trip times while running."""
 
     def __init__(self, port: int) -> None:
-        self.c = ViserTestClient(port)
+        self.c = client(port)
         self.plot = self.c.wait_ready()
-        self.slider = self.c.find("f_t [N]")
+        self.slider = next(u for u, e in self.c.gui.items()
+                           if str(e["props"].get("label", "")).endswith("f_t [N]"))
         self.times: list[float] = []
         self.errors = 0
         self._stop = threading.Event()
@@ -156,7 +176,7 @@ def _upload(c: ViserTestClient, data: bytes, declared: int, parts: list[bytes]) 
 
 def attack_2(port: int, seconds: float) -> str:
     data = _params_file(cycles=100, steps=1_000_000)
-    c = ViserTestClient(port)
+    c = client(port)
     try:
         c.wait_ready()
         _upload(c, data, len(data), [data])
@@ -172,7 +192,7 @@ def attack_2(port: int, seconds: float) -> str:
 
 
 def attack_3(port: int, seconds: float) -> str:
-    c = ViserTestClient(port)
+    c = client(port)
     sent = 0
     try:
         c.wait_ready()
@@ -199,7 +219,7 @@ def attack_3(port: int, seconds: float) -> str:
 
 
 def attack_5(port: int, seconds: float) -> str:
-    c = ViserTestClient(port)
+    c = client(port)
     try:
         c.wait_ready()
         frame = msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": "x",
@@ -213,7 +233,7 @@ def attack_5(port: int, seconds: float) -> str:
 
 
 def attack_6(port: int, seconds: float) -> str:
-    c = ViserTestClient(port)
+    c = client(port)
     clicks = 0
     try:
         c.wait_ready()
@@ -238,7 +258,7 @@ def attack_10(port: int, seconds: float) -> str:
         if time.monotonic() - t0 > max(seconds, 60):
             break
         try:
-            opened.append(ViserTestClient(port))
+            opened.append(client(port))
         except websockets.exceptions.InvalidStatus:
             refused += 1
     text = f"500 sessions tried: {len(opened)} opened, {refused} refused (503)"
@@ -247,13 +267,79 @@ def attack_10(port: int, seconds: float) -> str:
     return text
 
 
+def _raw(port: int, request: bytes) -> bytes:
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
+        s.sendall(request)
+        return s.recv(64)
+
+
+def _handshakes(port: int, seconds: float, make: Callable[[int], bytes]) -> dict[bytes, int]:
+    seen: dict[bytes, int] = {}
+    t0 = time.monotonic()
+    for i in range(1000):
+        if time.monotonic() - t0 > max(seconds, 30):
+            break
+        head = _raw(port, make(i))[:12]
+        seen[head] = seen.get(head, 0) + 1
+    return seen
+
+
+WS = (b"Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\n"
+      b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n")
+
+
+def attack_1(port: int, seconds: float) -> str:
+    seen = _handshakes(port, seconds, lambda i: (
+        f"GET /t/{TOKEN}/?websocket=ws://127.0.0.1:{1024 + i} HTTP/1.1\r\n"
+        f"Host: 127.0.0.1:{port}\r\n\r\n").encode())
+    return f"1,000 links with ?websocket=: responses {seen}"
+
+
+def attack_4(port: int, seconds: float) -> str:
+    c = client(port)
+    try:
+        c.wait_ready()
+        t0 = time.monotonic()
+        sent = 0
+        while sent < 200 and time.monotonic() - t0 < seconds and not c.closed:
+            c.send(vm.GuiFormDirtyMessage(uuid="x" * 500_000))
+            sent += 1
+        late = client(port)
+        late.wait_for(lambda: any(m.get("type") == "ReplayDoneMessage"
+                                  for _, m in late.received), 60)
+        kept = sum(m.get("type") == "GuiFormDirtyMessage" for _, m in late.received)
+        late.close()
+        return f"{sent} x 500 KB GuiFormDirtyMessage: a tab opened later received {kept}"
+    finally:
+        c.close()
+
+
+def attack_8(port: int, seconds: float) -> str:
+    def make(i: int) -> bytes:
+        kind = i % 3
+        path = (b"/t/caf\xc3\xa9-" + str(i).encode() + b"/" if kind == 0 else
+                b"/t/" + TOKEN[:-1].encode() + bytes([65 + i % 26]) + b"/" if kind == 1 else b"/")
+        cookie = f"Cookie: scalejam_token={TOKEN}\r\n".encode() if kind == 2 else b""
+        return (b"GET " + path + b" HTTP/1.1\r\nHost: 127.0.0.1\r\n" + cookie + WS + b"\r\n")
+    seen = _handshakes(port, seconds, make)
+    return f"1,000 wrong tokens (non-ASCII, near misses, cookie only): {seen}"
+
+
+def attack_9(port: int, seconds: float) -> str:
+    seen = _handshakes(port, seconds, lambda i: (
+        f"GET /t/{TOKEN} HTTP/1.1\r\nHost: evil.test:{port}\r\n"
+        f"Origin: http://evil.test:{port}\r\n").encode() + WS + b"\r\n")
+    return f"1,000 rebound-Host handshakes (with the token): {seen}"
+
+
 ATTACKS: dict[str, Callable[[int, float], str]] = {
-    "2": attack_2, "3": attack_3, "5": attack_5, "6": attack_6, "10": attack_10}
+    "1": attack_1, "2": attack_2, "3": attack_3, "4": attack_4, "5": attack_5, "6": attack_6,
+    "8": attack_8, "9": attack_9, "10": attack_10}
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--only", nargs="*", choices=sorted(ATTACKS), default=sorted(ATTACKS))
+    ap.add_argument("--only", nargs="*", choices=list(ATTACKS), default=list(ATTACKS))
     ap.add_argument("--seconds", type=float, default=10.0, help="length of each flood")
     ap.add_argument("--rss-cap", type=float, default=4000.0, metavar="MB",
                     help="kill the server above this RSS (default 4000 MB)")
@@ -279,7 +365,8 @@ def main(argv: list[str] | None = None) -> int:
             after = "killed"
         else:
             deadline = time.monotonic() + 30
-            while status(server.port) != "ok sessions=0" and time.monotonic() < deadline:
+            while (status(server.port, TOKEN) != "ok sessions=0"
+                   and time.monotonic() < deadline):
                 time.sleep(0.2)
             time.sleep(2.0)  # the server gives freed memory back a second after the last tab
             after = f"{server.rss():.0f} MB"
