@@ -225,11 +225,11 @@ def test_one_upload_at_a_time_per_session(explorer, pair):
         attacker.send(vm.FileTransferStartUpload(
             source_component_uuid=up, transfer_uuid=f"t{i}", filename="p.json",
             mime_type="application/json", part_count=2, size_bytes=1000))
-    assert _round_trip(honest, h, 5.0)
-    gate_counts = explorer.policy.counts
-    assert attacker.wait_for(lambda: gate_counts["refused: upload in flight"] == 49, 60)
+    assert _round_trip(attacker, attacker.plots()[0], 6.0)  # handled after the 50 starts
     session = explorer.sessions[min(explorer.sessions)]
     assert list(session._gui._current_file_upload_states) == ["t0"]
+    assert explorer.policy.counts["refused: upload in flight"] == 49
+    assert _round_trip(honest, h, 5.0)
 
 
 def test_the_largest_honest_upload_still_goes_through(explorer):
@@ -526,15 +526,15 @@ def test_a_client_that_stops_reading_is_closed(how):
         s.sendall(bytes([0x82, 0x80 | 126]) + len(camera).to_bytes(2, "big") + mask + payload)
         assert wait_until(lambda: len(ex.sessions) == 2, 60)  # its session was made...
         if how == "output backs up":
-            stuck = [c for c in list(ex.policy._connections)
-                     if c.remote_address[1] == s.getsockname()[1]]
+            live = ex.server._websock_server._live_connections  # viser's, by client id
+            stuck = [c for c in list(live.values()) if c.remote_address[1] == s.getsockname()[1]]
             assert len(stuck) == 1
             stuck[0].transport.get_extra_info("socket").setsockopt(
                 socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
             for _ in range(20):  # broadcast to every tab: 2 MB that cannot reach it
                 ex.server.gui.add_markdown("x" * 100_000)
-        assert wait_until(lambda: ex.policy.counts["closed: stopped reading"] == 1, 120)
-        assert wait_until(lambda: len(ex.sessions) == 1, 60)  # ... and ended with it
+        assert wait_until(lambda: len(ex.sessions) == 1, 120)  # ... and ended with it
+        assert ex.policy.counts["closed: stopped reading"] == 1
         assert _round_trip(honest, h, 5.0)
     finally:
         s.close()
