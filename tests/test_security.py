@@ -25,6 +25,7 @@ import viser._messages as vm
 import websockets
 from serverproc import read_url, status, wait_until
 from viser_client import ViserTestClient
+from websockets.protocol import State
 
 from app import hardening
 from app.server import Explorer
@@ -531,8 +532,13 @@ def test_a_client_that_stops_reading_is_closed(how):
             assert len(stuck) == 1
             stuck[0].transport.get_extra_info("socket").setsockopt(
                 socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
-            for _ in range(20):  # broadcast to every tab: 2 MB that cannot reach it
-                ex.server.gui.add_markdown("x" * 100_000)
+            clients = ex.server.get_clients()
+            mine = clients[max(clients)]  # (the honest client connected first)
+            for _ in range(20):  # output to it until it backs up (the kernel takes some first)
+                for _ in range(10):  # (incompressible: viser zstd-compresses what it sends)
+                    mine.gui.add_markdown(base64.b64encode(os.urandom(75_000)).decode())
+                if wait_until(lambda: stuck[0].paused or stuck[0].state is State.CLOSED, 2):
+                    break
         assert wait_until(lambda: len(ex.sessions) == 1, 120)  # ... and ended with it
         assert ex.policy.counts["closed: stopped reading"] == 1
         assert _round_trip(honest, h, 5.0)
