@@ -52,7 +52,6 @@ sys.path.insert(0, str(ROOT / "tests"))
 from serverproc import read_url, rss_mb, status  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
 
-from scalejam_core.fileio import dump_state  # noqa: E402
 from scalejam_core.presets import get_preset  # noqa: E402
 
 MiB = 1 << 20
@@ -157,9 +156,21 @@ class Honest:
                 f"{np.percentile(self.times, 95) * 1e3:.0f} ms, {self.errors} timed out")
 
 
-def _params_file(cycles: int, steps: int) -> bytes:
+def base_params() -> dict:
+    """The tension preset's parameter file, as a dict (either of the core's file APIs)."""
+    try:
+        from scalejam_core.fileio import dump_state  # noqa: PLC0415
+    except ImportError:  # the core's Scenario API
+        from scalejam_core.paramfile import dumps  # noqa: PLC0415
+        from scalejam_core.scenario import Scenario  # noqa: PLC0415
+
+        return json.loads(dumps(Scenario.from_preset("tension")))
     p = get_preset("tension")
-    doc = json.loads(dump_state("tension", "as-published", p.design, p.protocol))
+    return json.loads(dump_state("tension", "as-published", p.design, p.protocol))
+
+
+def _params_file(cycles: int, steps: int) -> bytes:
+    doc = base_params()
     doc["protocol"]["cycles"], doc["protocol"]["steps_per_cycle"] = cycles, steps
     return json.dumps(doc).encode()
 

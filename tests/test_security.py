@@ -29,7 +29,6 @@ from websockets.protocol import State
 
 from app import hardening
 from app.server import Explorer
-from scalejam_core.fileio import dump_state
 from scalejam_core.presets import get_preset
 
 
@@ -166,9 +165,21 @@ def _upload(c: ViserTestClient, data: bytes, transfer: str = "t1", name: str = "
                                    part_index=i, content=chunk))
 
 
-def _params(cycles: int, steps: int, pad: int = 0) -> bytes:
+def base_params() -> dict:
+    """The tension preset's parameter file, as a dict (either of the core's file APIs)."""
+    try:
+        from scalejam_core.fileio import dump_state
+    except ImportError:  # the core's Scenario API
+        from scalejam_core.paramfile import dumps
+        from scalejam_core.scenario import Scenario
+
+        return json.loads(dumps(Scenario.from_preset("tension")))
     p = get_preset("tension")
-    doc = json.loads(dump_state("tension", "as-published", p.design, p.protocol))
+    return json.loads(dump_state("tension", "as-published", p.design, p.protocol))
+
+
+def _params(cycles: int, steps: int, pad: int = 0) -> bytes:
+    doc = base_params()
     doc["protocol"]["cycles"], doc["protocol"]["steps_per_cycle"] = cycles, steps
     return (json.dumps(doc, indent=1) + " " * pad).encode()
 
