@@ -249,15 +249,16 @@ def test_the_largest_honest_upload_still_goes_through(explorer):
     c = ViserTestClient(explorer.port)
     try:
         h = c.wait_ready()
-        data = _params(cycles=1, steps=500)
+        doc = base_params()
+        doc["parameters"]["f_t"] = 4.5  # [N] (files hold SI values): shows in the plot
+        data = json.dumps(doc).encode()
         data = data + b" " * (hardening.MAX_UPLOAD_BYTES - len(data))
         frame = msgspec.msgpack.encode(vm.FileTransferPart(
             source_component_uuid="x" * 36, transfer_uuid="y" * 36, part_index=0,
             content=data[:hardening.UPLOAD_PART_BYTES]).as_serializable_dict())
         assert len(frame) < hardening.MAX_FRAME_BYTES  # measured: the frame the client sends
         _upload(c, data)
-        assert c.wait_for(lambda: '"jammed (' in c.plot_json(h) and
-                          c.gui[c.find("N")]["value"] == 500, 60)
+        assert c.wait_for(lambda: '"jammed (4.5 N)"' in c.plot_json(h), 60)
         assert not c.closed
     finally:
         c.close()

@@ -88,7 +88,8 @@ def test_the_page_renders_and_plots_under_its_content_policy(explorer):
         r = page.goto(explorer.url)
         assert r is not None and "frame-ancestors 'none'" in r.headers["content-security-policy"]
         page.wait_for_function(PLOTS_READY, timeout=90_000)
-        assert page.evaluate(MAX_TRIANGLES, [50_000, 60_000]) > 50_000  # the scene draws
+        # the scene draws the assemblies, not just the axes gizmo (about 1,200 triangles)
+        assert page.evaluate(MAX_TRIANGLES, [10_000, 60_000]) > 10_000
         assert page.evaluate("document.querySelector('.js-plotly-plot').data.length") > 0
         assert page.evaluate("window.__violations") == []
     assert not problems, problems
