@@ -59,11 +59,11 @@ def slow_session_figure(repeats: int = 5) -> str:
 
         slow.runner._fn = slow_fn
         for k in range(repeats):
-            a.set_value(a.find("f_t [N]"), 3.0 + k)
+            a.set_value(a.find("wire tension f_t [N]"), 3.0 + k)
             time.sleep(0.2)
             v = 8.0 + k
             t0 = time.perf_counter()
-            b.set_value(b.find("f_t [N]"), v)
+            b.set_value(b.find("wire tension f_t [N]"), v)
             b.wait_for(lambda v=v: f'"jammed ({v:g} N)"' in b.plot_json(hb), 30)
             waits.append(time.perf_counter() - t0)
             slow.runner.wait_idle(30)
