@@ -432,7 +432,7 @@ class ConnectionGate:
 _REAL_CONSUMER = viser_infra._message_consumer
 
 
-async def _gated_consumer(websocket: Any, handle_message: Callable[[vm.Message], None],
+async def _gated_consumer(websocket: Any, handle_message: Callable[[Any], None],
                           message_class: Any) -> None:
     gate: ConnectionGate | None = getattr(websocket, "_scalejam_gate", None)
     if gate is None:  # a server without an access policy: viser's own consumer
@@ -707,7 +707,7 @@ def _serve(*args: Any, process_request: Callable | None = None, **kwargs: Any) -
 
 # viser's infra calls ``websockets.asyncio.server.serve(..., process_request=...)`` when its
 # server thread binds; route that one call through _serve. Other servers pass unchanged.
-viser_infra.websockets = _Forward(
+viser_infra.websockets = _Forward(  # type: ignore[assignment]  # a module stand-in
     _REAL_WEBSOCKETS,
     asyncio=_Forward(_REAL_WEBSOCKETS.asyncio,
                      server=_Forward(_REAL_WEBSOCKETS.asyncio.server, serve=_serve)))

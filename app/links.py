@@ -8,12 +8,26 @@ restores it. The token, if any, is never part of it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from urllib.parse import parse_qsl, urlencode
 
 from scalejam_core.scenario import Scenario
 
-__all__ = ["HISTORY_LIMIT", "History", "link_for"]
+__all__ = ["HISTORY_LIMIT", "VIEWER_KEYS", "History", "link_for", "scenario_query"]
 
 HISTORY_LIMIT = 200  # undo steps kept per tab
+# Query keys viser's client reads for itself (client/src: App.tsx, DevSettingsStore.ts,
+# SearchParamsUtils.ts): not part of a scenario, so not reported as unknown parameters.
+VIEWER_KEYS = frozenset({
+    "websocket", "playbackPath", "darkMode", "showStats", "fixedDpr", "logCamera",
+    "dummyWindowDimensions", "dummyWindowTitle", "initialCameraPosition", "initialCameraLookAt",
+    "initialCameraUp", "initialCameraFov", "initialCameraNear", "initialCameraFar",
+})
+
+
+def scenario_query(query: str) -> str:
+    """A page's query without viser's own keys."""
+    pairs = parse_qsl(query.lstrip("?"), keep_blank_values=True)
+    return urlencode([(k, v) for k, v in pairs if k not in VIEWER_KEYS])
 
 
 def link_for(origin: str, query: str) -> str:

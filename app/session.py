@@ -28,7 +28,7 @@ from scalejam_core.options import PHYSICS_CORRECTED, options_for_reading
 from scalejam_core.paramfile import MAX_PARAMETER_FILE_BYTES, MAX_PINS, Pin
 from scalejam_core.paramfile import dumps as dump_parameter_file
 from scalejam_core.paramfile import loads as load_parameter_file
-from scalejam_core.protocols import MAX_SAMPLES
+from scalejam_core.protocols import MAX_SAMPLES, check_sample_budget
 from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity
 from scalejam_core.studies import DesignMap, Robustness
@@ -37,7 +37,7 @@ from . import plots
 from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
 from .animation import Animator
 from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
-from .links import History, link_for
+from .links import History, link_for, scenario_query
 from .page import Hello, Page
 from .runner import LatestWins
 from .scene import GeometryCache, SceneView, bounds, color_key_markdown
@@ -392,6 +392,8 @@ class Session:
             self._greet(got[0])
 
     def _greet(self, hello: Hello) -> None:
+        if self._closed.is_set():  # the tab left while it was being asked
+            return
         self.tab = hello.tab
         self.origin = hello.origin
         if hello.software and not self.fast:
@@ -410,8 +412,9 @@ class Session:
             except ValueError:
                 pins = []
         state = self.state
-        if hello.query.strip("?"):
-            state, errors = Scenario.from_query(hello.query, default_preset=self.state.preset)
+        query = scenario_query(hello.query)
+        if query:
+            state, errors = Scenario.from_query(query, default_preset=self.state.preset)
             if errors:
                 self.page.notify("Some of the link was refused", "; ".join(errors[:5])
                                  + ("; ..." if len(errors) > 5 else "")
@@ -484,9 +487,10 @@ class Session:
             except ValueError as e:
                 self._refuse(name, str(e), client)
                 return
-            if new.protocol.n_samples > self.max_samples:
-                self._refuse(name, f"the run would have {new.protocol.n_samples:,} samples; "
-                             f"this server allows {self.max_samples:,} per run", client)
+            try:  # the core's budget check, with this server's (smaller) budget
+                self._check_budget(new)
+            except ValueError as e:
+                self._refuse(name, str(e), client)
                 return
             self._accept(new, client)
         self.controls.set_label(name, label_of(name))  # a fitted ± no longer holds
@@ -499,11 +503,18 @@ class Session:
                              + (" (the slider now reaches it)" if widened else "")
                              + ", but check the value.", "warning", client)
 
+    def _check_budget(self, s: Scenario) -> None:
+        """The core's refusal (naming cycles, steps and the budget) at this server's budget."""
+        p = s.protocol
+        check_sample_budget(p.n_samples, self.max_samples, cycles=p.cycles,
+                            steps_per_cycle=p.steps_per_cycle)
+
     def _change(self, make: Callable[[Scenario], Scenario], client: Any, *,
                 reset: bool = False) -> None:
         with self._state_lock:
             try:
                 new = make(self.state)
+                self._check_budget(new)
             except ValueError as e:
                 self.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
                 self.controls.show(self.state)
@@ -858,10 +869,12 @@ class Session:
         except ValueError as e:
             self.page.notify("File refused", f"{f.name}: {e}", "error", event.client)
             return
-        if loaded.scenario.protocol.n_samples > self.max_samples:
-            self.page.notify("File refused", f"{f.name}: the run would have "
-                             f"{loaded.scenario.protocol.n_samples:,} samples; this server "
-                             f"allows {self.max_samples:,} per run", "error", event.client)
+        try:
+            for s in (loaded.scenario, *(p.scenario for p in loaded.pins)):
+                self._check_budget(s)
+        except ValueError as e:
+            self.page.notify("File refused", f"{f.name}: {e} (this server's budget)", "error",
+                             event.client)
             return
         with self._state_lock:
             self.history.push(loaded.scenario)

@@ -192,7 +192,8 @@ def test_upload_applies_a_file_and_refuses_bad_ones(session):
     # a run over the server's sample budget is refused before it is computed (issue 8.2)
     huge = dumps(Scenario.from_preset("tension").with_values({"cycles": 100}).with_steps(20000))
     upload("huge.json", huge)
-    assert "samples" in session.rec.notes[-1][2] and "allows 200,000" in session.rec.notes[-1][2]
+    note = session.rec.notes[-1][2]
+    assert "cycles" in note and "steps_per_cycle" in note and "budget of 200,000" in note
     assert session.state == st
 
 

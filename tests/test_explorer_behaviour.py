@@ -190,7 +190,8 @@ def test_pin_a_then_change_shows_two_sets_of_curves_and_a_ratio_column(tab):
 
 
 def test_a_link_restores_its_scenario_and_refuses_bad_items_clearly(server):
-    query = "?preset=bending-bent&f_t=3&alpha=30&reading=physics-corrected&mu_s=abc"
+    query = ("?preset=bending-bent&f_t=3&alpha=30&reading=physics-corrected&mu_s=abc"
+             "&websocket=ws://127.0.0.1:1/t/x&fixedDpr=1")  # viser's own keys are not items
     s, page = _open(server, Hello(query=query, origin="http://127.0.0.1:8080", tab="t1"))
     try:
         assert s.state.preset == "bending-bent" and s.state.reading == "physics-corrected"
@@ -199,6 +200,7 @@ def test_a_link_restores_its_scenario_and_refuses_bad_items_clearly(server):
         assert s.state.design.friction.mu_s == 0.03  # refused: the preset's value stands
         kind, _, body = page.notes[0]
         assert kind == "warning" and "mu_s = 'abc' is not a number" in body
+        assert "websocket" not in body and "fixedDpr" not in body
         # the address bar and the title follow the state; the link never holds a token
         _, args = [c for c in page.calls if c[0] == "setQuery"][-1]
         assert Scenario.from_query(args[0])[0] == s.state

@@ -232,8 +232,9 @@
     setTitle(title) {
       document.title = title;
     },
-    link() {
-      return location.origin + "/" + location.search;
+    link() { // the shareable link: never the /t/<token>/ part of this tab's address
+      return location.origin + location.pathname.replace(/^\/t\/[^/]*\/?/, "/") +
+        location.search;
     },
     copy,
   };
