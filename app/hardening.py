@@ -149,6 +149,10 @@ class GuiGuard:
     # slider's ends widens the slider, an invalid one is refused with its reason. These pass
     # finite but unclamped (the model's own checks bound them).
     free: set[str] = field(default_factory=set)
+    # Presenter mode: (client id, handle) -> True when that client may not change that control
+    # now (another tab presents); the refused client is told by ``on_locked``.
+    locked: Callable[[Any, Any], bool] | None = None
+    on_locked: Callable[[Any, Any], None] | None = None
 
     def sanitize(self, handle: Any, updates: dict[str, Any]) -> dict[str, Any] | None:
         """The update to apply, or None to drop it."""
@@ -202,6 +206,11 @@ def guard_gui(gui: Any, guard: GuiGuard | None = None) -> GuiGuard:
         handle = gui._gui_input_handle_from_uuid.get(message.uuid)
         if handle is None or not isinstance(message.updates, dict):
             guard.counts["refused: unknown"] += 1
+            return
+        if guard.locked is not None and guard.locked(client_id, handle):
+            guard.counts["refused: locked"] += 1
+            if guard.on_locked is not None:
+                guard.on_locked(client_id, handle)
             return
         updates = guard.sanitize(handle, message.updates)
         if updates is not None:

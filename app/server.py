@@ -29,6 +29,7 @@ from .hardening import (
     install_pool_accounting,
 )
 from .page import SharedPage, TabPage
+from .presenter import Presenter
 from .scene import GeometryCache
 from .session import Session
 
@@ -124,6 +125,7 @@ class Explorer:
         self._preset, self._fast = preset, fast_render
         self.geometry = GeometryCache()  # one mesh cache for every session of this server
         self.shared_session: Session | None = None
+        self.presenter: Presenter | None = None
         if shared:
             self.shared_session = Session(
                 self.server.gui, self.server.scene, self.server.atomic,
@@ -131,6 +133,11 @@ class Explorer:
                 fast_render=fast_render,
                 max_samples=max_samples, geometry=self.geometry, shared=True)
             self.guard.free.update(self.shared_session.controls.slider_uuids())
+            shared_controls = {h._impl.uuid for h in self.shared_session.handles.values()
+                               if hasattr(h, "_impl")}
+            self.presenter = Presenter(self.server, self.guard, shared_controls)
+            self.server.on_client_connect(self.presenter.attach)
+            self.server.on_client_disconnect(self.presenter.detach)
         else:
             self.server.on_client_connect(self._connect)
             self.server.on_client_disconnect(self._disconnect)

@@ -453,6 +453,31 @@ def test_a_measurement_is_overlaid_and_fitted(explorer, tmp_path):
         assert not problems, problems
 
 
+def test_presenter_mode_shows_who_presents_and_locks_the_others_out():
+    """Issue 10.10: --shared had no presenter indicator and no way to lock the controls."""
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, shared=True)
+    try:
+        with chromium_page() as a:
+            b = a.context.new_page()  # a second tab: a viewer of its own
+            for page in (a, b):
+                page.goto(f"http://127.0.0.1:{ex.port}/")
+                page.wait_for_function(PLOTS_READY, timeout=WAIT)
+                page.get_by_text("Open:").first.wait_for(timeout=WAIT)
+            a.get_by_text("Present (lock the controls to this tab)").click()
+            a.get_by_text("You present").first.wait_for(timeout=WAIT)
+            b.get_by_text(re.compile(r"Tab \d+ presents")).first.wait_for(timeout=WAIT)
+            typed(b, "wire tension f_t [N]", "9")
+            b.get_by_text("Controls locked").first.wait_for(timeout=WAIT)
+            assert ex.shared_session.state.design.load.f_t == 10.0
+            b.wait_for_function("(l) => document.querySelector(`[data-test='${l}']`).value "
+                                "=== '10'", arg="wire tension f_t [N]", timeout=WAIT)
+            typed(a, "wire tension f_t [N]", "8")
+            wait_plot(b, "jammed (8 N)")  # the presenter's change reaches the viewer
+            b.screenshot(path=str(ARTIFACTS / "browser-presenter-viewer.png"))
+    finally:
+        ex.stop()
+
+
 def test_a_token_protected_explorer_works_from_its_printed_url():
     token = Explorer.new_token()
     ex = Explorer(host="127.0.0.1", port=0, fast_render=True, token=token)

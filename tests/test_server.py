@@ -61,6 +61,44 @@ def test_shared_mode_shows_one_state_to_every_viewer():
         ex.stop()
 
 
+def _status(c: ViserTestClient) -> str:
+    texts = [str(e["props"].get("_markdown", "")) for e in c.gui.values()
+             if e["type"] == "GuiMarkdownMessage"]
+    return next((t for t in texts if "present" in t.lower() or "Open:" in t), "")
+
+
+def test_presenter_mode_says_who_presents_and_locks_the_controls_to_them():
+    """Issue 10.10: presenter mode had no indicator and no lock."""
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, shared=True)
+    a = b = None
+    try:
+        a, b = ViserTestClient(ex.port), ViserTestClient(ex.port)
+        ha, hb = a.wait_ready(), b.wait_ready()
+        assert a.wait_for(lambda: "Open:" in _status(a) and "2 viewers" in _status(a), 20)
+        a.set_value(a.find_startswith("Present ("), True)  # a presents
+        assert a.wait_for(lambda: "You present" in _status(a), 20)
+        assert b.wait_for(lambda: "presents:" in _status(b) and "you watch" in _status(b), 20)
+        b.set_value(b.find("wire tension f_t [N]"), 9.0)  # refused: b watches
+        assert b.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
+                                      and m["props"]["title"] == "Controls locked"
+                                      for _, m in b.received), 20)
+        a.set_value(a.find("wire tension f_t [N]"), 8.0)  # the presenter's change goes through
+        assert b.wait_for(lambda: '"jammed (8 N)"' in b.plot_json(hb), 20)
+        assert ex.shared_session.state.design.load.f_t == 8.0  # 9 never reached the model
+        assert ex.guard.counts["refused: locked"] >= 1
+        a.close()  # the presenter leaves: open to everyone again
+        a = None
+        assert b.wait_for(lambda: "Open:" in _status(b), 20)
+        b.set_value(b.find("wire tension f_t [N]"), 9.5)
+        assert b.wait_for(lambda: '"jammed (9.5 N)"' in b.plot_json(hb), 20)
+        del ha
+    finally:
+        for c in (a, b):
+            if c is not None:
+                c.close()
+        ex.stop()
+
+
 def test_nan_from_a_client_never_reaches_the_page(explorer):
     c = ViserTestClient(explorer.port)
     try:
