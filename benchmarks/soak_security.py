@@ -52,7 +52,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 from serverproc import read_url, rss_mb, status  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
 
-from scalejam_core.presets import get_preset  # noqa: E402
+from scalejam_core.paramfile import dumps  # noqa: E402
+from scalejam_core.scenario import Scenario  # noqa: E402
 
 MiB = 1 << 20
 TOKEN = "soak-token-0123456789"
@@ -157,16 +158,8 @@ class Honest:
 
 
 def base_params() -> dict:
-    """The tension preset's parameter file, as a dict (either of the core's file APIs)."""
-    try:
-        from scalejam_core.fileio import dump_state  # noqa: PLC0415
-    except ImportError:  # the core's Scenario API
-        from scalejam_core.paramfile import dumps  # noqa: PLC0415
-        from scalejam_core.scenario import Scenario  # noqa: PLC0415
-
-        return json.loads(dumps(Scenario.from_preset("tension")))
-    p = get_preset("tension")
-    return json.loads(dump_state("tension", "as-published", p.design, p.protocol))
+    """The tension preset's parameter file, as a dict."""
+    return json.loads(dumps(Scenario.from_preset("tension")))
 
 
 def _params_file(cycles: int, steps: int) -> bytes:

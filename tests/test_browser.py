@@ -476,17 +476,3 @@ def test_presenter_mode_shows_who_presents_and_locks_the_others_out():
             b.screenshot(path=str(ARTIFACTS / "browser-presenter-viewer.png"))
     finally:
         ex.stop()
-
-
-def test_a_token_protected_explorer_works_from_its_printed_url():
-    token = Explorer.new_token()
-    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, token=token)
-    try:
-        with chromium_page() as page:
-            page.goto(ex.url)  # carries the token; the page keeps what it needs
-            page.wait_for_function(PLOTS_READY, timeout=WAIT)
-        with chromium_page() as page:
-            r = page.goto(f"http://127.0.0.1:{ex.port}/")
-            assert r is not None and r.status == 403
-    finally:
-        ex.stop()

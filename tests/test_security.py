@@ -29,7 +29,8 @@ from websockets.protocol import State
 
 from app import hardening
 from app.server import Explorer
-from scalejam_core.presets import get_preset
+from scalejam_core.paramfile import dumps
+from scalejam_core.scenario import Scenario
 
 
 def _ft(c: ViserTestClient) -> str:
@@ -166,16 +167,8 @@ def _upload(c: ViserTestClient, data: bytes, transfer: str = "t1", name: str = "
 
 
 def base_params() -> dict:
-    """The tension preset's parameter file, as a dict (either of the core's file APIs)."""
-    try:
-        from scalejam_core.fileio import dump_state
-    except ImportError:  # the core's Scenario API
-        from scalejam_core.paramfile import dumps
-        from scalejam_core.scenario import Scenario
-
-        return json.loads(dumps(Scenario.from_preset("tension")))
-    p = get_preset("tension")
-    return json.loads(dump_state("tension", "as-published", p.design, p.protocol))
+    """The tension preset's parameter file, as a dict."""
+    return json.loads(dumps(Scenario.from_preset("tension")))
 
 
 def _params(cycles: int, steps: int, pad: int = 0) -> bytes:
