@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..fileio import atomic_write
+from ..fileio import atomic_write, check_output_path
 from ..options import READINGS, ModelOptions
 from ..parameters import parameter_index
 from ..paramfile import ParameterFile, Pin
@@ -124,6 +124,14 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, tuple[Pin, .
         except ValueError as e:
             raise CliError(f"--steps {args.steps}: {e}") from None
     return scenario, pins
+
+
+def output_path(flag: str, path: str | Path) -> Path:
+    """Check a file to be written before the work that fills it, or raise CliError."""
+    try:
+        return check_output_path(path)
+    except ValueError as e:
+        raise CliError(f"{flag} {e}") from None
 
 
 def write_output(flag: str, path: str | Path, data: bytes) -> Path:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..fileio import check_output_path, comparison_csv
+from ..fileio import comparison_csv
 from ..geometry import MeshSettings, build_geometry, export_part, pose_at, pose_from_result
 from ..geometry.export import FORMATS, PARTS
 from ..options import READINGS
@@ -22,6 +22,7 @@ from ._common import (
     Command,
     add_scenario_arguments,
     format_value,
+    output_path,
     read_parameter_file,
     scenario_from_args,
     settable_help,
@@ -175,10 +176,7 @@ def _add_export(sub: Any) -> None:
 
 def _run_export(args: argparse.Namespace) -> int:
     scenario = Scenario.from_preset(args.preset, args.reading)
-    try:
-        out = check_output_path(args.out)
-    except ValueError as e:
-        raise CliError(f"--out {e}") from None
+    out = output_path("--out", args.out)
     fmt = args.format or out.suffix.lstrip(".").lower()
     if fmt not in FORMATS:
         raise CliError(f"--out {args.out}: give --format ({', '.join(FORMATS)}) or a file "

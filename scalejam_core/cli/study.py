@@ -7,8 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..fileio import check_output_path
-from ._common import CliError, Command, write_output
+from ._common import CliError, Command, output_path, write_output
 
 __all__ = ["COMMANDS"]
 
@@ -115,10 +114,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
 
     spec = _spec(args.spec)
     out = args.out or str(Path(args.spec).with_suffix(".sensitivity.nc"))
-    try:
-        check_output_path(out)
-    except ValueError as e:
-        raise CliError(f"--out {e}") from None
+    output_path("--out", out)
     executor = _executor(args)
     try:
         res = run_sensitivity(spec, args.metric, args.method, executor=executor,
