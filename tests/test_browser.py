@@ -147,11 +147,8 @@ def test_a_software_renderer_switches_the_tab_to_the_fast_path(explorer):
         assert s.handles["quality"].value is False
         tri = page.evaluate(MAX_TRIANGLES, [1000, 30_000])
         assert 1000 < tri < 60_000  # the coarse meshes are drawn
-        t0 = time.perf_counter()
         typed(page, "wire tension f_t [N]", "12")
-        wait_plot(page, "jammed (12 N)")
-        took = time.perf_counter() - t0
-        print(f"typed value to plot on the fast path: {took:.2f} s")  # figure: bench_app.py
+        wait_plot(page, "jammed (12 N)")  # how fast: benchmarks/bench_app.py
         assert not problems, problems
 
 

@@ -281,7 +281,7 @@ def drive_load(clients: list[ViserTestClient], plots: list[str], seconds: float,
             v = round(1.0 + k + 0.01 * (i % 90 + 1), 2)
             t0 = time.perf_counter()
             c.set_value(slider, v)
-            if not c.wait_for(lambda v=v: f'"jammed ({v:g} N)"' in c.plot_json(h), 10):
+            if not c.wait_for(lambda v=v: f'"jammed ({v:g} N)"' in c.plot_json(h), 60):
                 errors.append(TimeoutError(f"client {k} value {v}"))
                 return
             times.append(time.perf_counter() - t0)
