@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -22,6 +23,7 @@ import numpy as np
 from .options import ModelOptions
 
 __all__ = [
+    "AngleUnitWarning",
     "Design",
     "FrictionParams",
     "LoadCase",
@@ -31,6 +33,7 @@ __all__ = [
     "ScaleParams",
     "SpringParams",
     "iter_quantities",
+    "warn_if_radians",
 ]
 
 LoadCaseKind = Literal["tension", "bending"]
@@ -103,6 +106,29 @@ class Quantity:
                 f"{self.symbol} ({self.description}) must be in {allowed}"
             )
         return v
+
+    def looks_like_radians(self, display: float) -> bool:
+        """An angle in degrees no larger than the range's top in radians (pi/2 for alpha):
+        most likely radians typed where degrees are asked (0.8727 for 50 deg)."""
+        return self.display_unit == "deg" and self.unit == "rad" and 0.0 < display <= self.hi
+
+
+class AngleUnitWarning(UserWarning):
+    """An angle given in degrees whose value looks like radians."""
+
+
+def warn_if_radians(where: str, q: Quantity, display: float) -> None:
+    """Warn (:class:`AngleUnitWarning`) when an angle in degrees looks like radians.
+
+    The value is used as given: 0.8727 deg is a valid, if odd, angle. Every surface that reads
+    degrees (``--set``, a link, a parameter file) calls this, so they all warn alike.
+    """
+    if q.looks_like_radians(display):
+        warnings.warn(
+            f"{where} = {display:g} deg looks like an angle in radians; it is used as "
+            f"{display:g} deg (if {display:g} rad was meant, give "
+            f"{math.degrees(display):.4g}: {where} is in degrees)",
+            AngleUnitWarning, stacklevel=3)
 
 
 def _q(default: Any = dataclasses.MISSING, **kw: Any) -> Any:

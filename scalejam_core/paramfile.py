@@ -1,11 +1,15 @@
 """Parameter files: a :class:`~scalejam_core.scenario.Scenario` (and its pins) as JSON.
 
-A file holds the preset it started from, the reading, every parameter (flat names, SI units;
-``r_0: null`` is a straight module), every option, the protocol (``steps_per_cycle`` a whole
-number or ``"auto"``) and, optionally, up to :data:`MAX_PINS` pinned scenarios for comparison.
-Reading one checks it as strictly as the constructors do: unknown or duplicate keys and
-non-finite numbers are errors that name the key. Older schema versions are migrated; newer ones
-are refused.
+A file holds the preset it started from, the reading, every parameter (flat names, in the unit
+``--set`` uses: mm, GPa, deg, kPa, ...; ``r_0: null`` is a straight module), every option, the
+protocol (amplitude in mm, period in s; ``steps_per_cycle`` a whole number or ``"auto"``) and,
+optionally, up to :data:`MAX_PINS` pinned scenarios for comparison. Each value is written as the
+shortest number that reads back to the same SI value (``d_s: 38.2``, not
+``0.038200000000000005`` m); the rare SI value that no number in the display unit reproduces
+exactly is written as ``{"si": value}``, so a file always reads back exactly. Reading one checks
+it as strictly as the constructors do: unknown or duplicate keys and non-finite numbers are
+errors that name the key, and an angle that looks like radians warns as ``--set`` does.
+Older schema versions (SI values) are migrated; newer ones are refused.
 """
 
 from __future__ import annotations
@@ -19,20 +23,21 @@ from typing import Any
 
 from .fileio import loads_strict
 from .options import READINGS, ModelOptions
-from .parameters import parameter_index
+from .parameters import parameter_index, warn_if_radians
 from .presets import PRESET_NAMES, get_preset
 from .protocols import PROTOCOL_QUANTITIES, SinusoidProtocol
-from .scenario import STEPS_AUTO, Scenario
+from .scenario import STEPS_AUTO, Scenario, display_text, quantity
 
 __all__ = ["MAX_PARAMETER_FILE_BYTES", "MAX_PINS", "SCHEMA_VERSION", "ParameterFile", "Pin",
            "dumps", "loads"]
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 MAX_PARAMETER_FILE_BYTES = 1 << 20  # 1 MiB: a parameter set is under 4 KiB, with pins 20 KiB
 MAX_PINS = 4  # A-D
 MAX_PIN_NAME = 40  # characters
 _WHAT = "parameter file"
 _SCENARIO_KEYS = {"preset", "reading", "load_case", "parameters", "options", "protocol"}
+_SI_KEY = "si"  # {"si": value}: an SI value with no exact form in the display unit
 
 
 @dataclass(frozen=True)
@@ -59,13 +64,32 @@ class ParameterFile:
     pins: tuple[Pin, ...] = ()
 
 
+def _display(name: str, si: Any) -> Any:
+    """A setting's SI value as the shortest number in its display unit that reproduces it."""
+    scale = quantity(name).scale
+    if si is None or isinstance(si, (int, str)) or scale == 1.0:
+        return si  # null (a straight r_0), whole numbers, "auto", and SI display units
+    text = display_text(si, scale)
+    if float(text) * scale != si:
+        return {_SI_KEY: si}
+    return int(text) if text.lstrip("-").isdigit() else float(text)
+
+
+def _to_file(scenario: Scenario) -> dict[str, Any]:
+    doc = scenario.to_dict()
+    for key in ("parameters", "protocol"):
+        doc[key] = {k: v if k == "steps_per_cycle" else _display(k, v)
+                    for k, v in doc[key].items()}
+    return doc
+
+
 def dumps(scenario: Scenario, pins: Sequence[Pin] = ()) -> bytes:
     """The scenario (and pins) as a UTF-8 JSON document."""
     if len(pins) > MAX_PINS:
         raise ValueError(f"pins: {len(pins)} given; at most {MAX_PINS} (A-D)")
-    doc: dict[str, Any] = {"schema_version": SCHEMA_VERSION, **scenario.to_dict()}
+    doc: dict[str, Any] = {"schema_version": SCHEMA_VERSION, **_to_file(scenario)}
     if pins:
-        doc["pins"] = [{"name": p.name, "scenario": p.scenario.to_dict()} for p in pins]
+        doc["pins"] = [{"name": p.name, "scenario": _to_file(p.scenario)} for p in pins]
     return json.dumps(doc, indent=2, allow_nan=False).encode()
 
 
@@ -82,6 +106,7 @@ def _migrate(doc: dict[str, Any]) -> dict[str, Any]:
 
     Version 0 has no ``schema_version`` and no ``load_case`` (it followed from the preset).
     Version 1 always had a whole number of steps (it ran with those steps) and no pins.
+    Version 2 is version 3 with every number in SI (``loads`` reads them so).
     """
     doc = dict(doc)
     if "schema_version" not in doc:
@@ -91,10 +116,25 @@ def _migrate(doc: dict[str, Any]) -> dict[str, Any]:
         doc["schema_version"] = 1
     if doc["schema_version"] == 1:
         doc["schema_version"] = 2
+    if doc["schema_version"] == 2:
+        doc["schema_version"] = 3
     return doc
 
 
-def _scenario(doc: Any, where: str) -> Scenario:
+def _si(where: str, name: str, value: Any, si: bool) -> Any:
+    """A file's number in SI: display units (``{"si": v}`` in SI) from version 3, SI before."""
+    if not si and isinstance(value, dict) and set(value) == {_SI_KEY}:
+        value, si = value[_SI_KEY], True
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{_WHAT}: {where}{name} = {value!r} is not a number")
+    q = quantity(name)
+    if si or q.scale == 1.0:
+        return value
+    warn_if_radians(f"{where}{name}", q, value)
+    return value * q.scale
+
+
+def _scenario(doc: Any, where: str, si: bool) -> Scenario:
     if not isinstance(doc, dict):
         raise ValueError(f"{_WHAT}: {where or 'the document'} must be a JSON object")
     _keys(where, doc, _SCENARIO_KEYS, _SCENARIO_KEYS)
@@ -118,19 +158,11 @@ def _scenario(doc: Any, where: str) -> Scenario:
     _keys(f"{where}options.", options, set(ModelOptions.names()), set())
     fields = {f.name for f in dataclasses.fields(SinusoidProtocol)}
     _keys(f"{where}protocol.", proto, fields, set())
-    changes: dict[str, Any] = {}
-    for name, value in params.items():
-        if name == "r_0" and value is None:
-            changes[name] = math.inf  # null: a straight module
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{_WHAT}: {where}parameters.{name} = {value!r} is not a number")
-        changes[name] = value
+    changes = {name: math.inf if name == "r_0" and value is None  # null: a straight module
+               else _si(f"{where}parameters.", name, value, si) for name, value in params.items()}
     proto = dict(proto)
     steps = proto.pop("steps_per_cycle", base.protocol.steps_per_cycle)
-    for name, value in proto.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{_WHAT}: {where}protocol.{name} = {value!r} is not a number")
+    proto = {name: _si(f"{where}protocol.", name, value, si) for name, value in proto.items()}
     for name, value in options.items():
         if not isinstance(value, str):
             raise ValueError(f"{_WHAT}: {where}options.{name} = {value!r} is not text")
@@ -163,9 +195,10 @@ def loads(data: bytes | str) -> ParameterFile:
                          f"reads ({SCHEMA_VERSION}); upgrade scalejam")
     if version < 0 or (version == 0 and "schema_version" in doc):
         raise ValueError(f"{_WHAT}: schema_version = {version} is not valid (>= 1)")
+    si = "schema_version" not in doc or version < 3  # older files hold SI values
     doc = _migrate(doc)
     _keys("", doc, {"schema_version", "pins", *_SCENARIO_KEYS}, {"schema_version"})
-    scenario = _scenario({k: v for k, v in doc.items() if k in _SCENARIO_KEYS}, "")
+    scenario = _scenario({k: v for k, v in doc.items() if k in _SCENARIO_KEYS}, "", si)
     raw_pins = doc.get("pins", [])
     if not isinstance(raw_pins, list):
         raise ValueError(f"{_WHAT}: pins must be a JSON list")
@@ -177,7 +210,7 @@ def loads(data: bytes | str) -> ParameterFile:
             raise ValueError(f"{_WHAT}: pins[{i}] must be a JSON object")
         _keys(f"pins[{i}].", item, {"name", "scenario"}, {"name", "scenario"})
         try:
-            pins.append(Pin(item["name"], _scenario(item["scenario"], f"pins[{i}].scenario.")))
+            pins.append(Pin(item["name"], _scenario(item["scenario"], f"pins[{i}].scenario.", si)))
         except ValueError as e:
             msg = str(e)
             raise ValueError(msg if msg.startswith(_WHAT) else f"{_WHAT}: pins[{i}]: {msg}"

@@ -28,12 +28,13 @@ from urllib.parse import parse_qsl, urlencode
 
 from .loadcases import compare, compare_auto
 from .options import READINGS, ModelOptions, Reading
-from .parameters import Design, Quantity, parameter_index
+from .parameters import Design, Quantity, parameter_index, warn_if_radians
 from .presets import PRESET_NAMES, get_preset
 from .protocols import MAX_SAMPLES, PROTOCOL_QUANTITIES, SinusoidProtocol, check_sample_budget
 from .results import Comparison
 
-__all__ = ["PROTOCOL_SETTINGS", "STEPS_AUTO", "Scenario", "quantity", "setting_names"]
+__all__ = ["PROTOCOL_SETTINGS", "STEPS_AUTO", "Scenario", "display_text", "quantity",
+           "setting_names"]
 
 # Protocol fields a user may set by name (steps per cycle is set through ``steps``).
 PROTOCOL_SETTINGS: tuple[str, ...] = ("amplitude", "period", "cycles")
@@ -96,7 +97,7 @@ def parse_steps(text: str | int) -> int | None:
     return n
 
 
-def _display_text(si: float, scale: float) -> str:
+def display_text(si: float, scale: float) -> str:
     """Shortest decimal text d (display units) with float(d) * scale == si, if one is near.
 
     si / scale is within an ulp or two of the value the user typed, so the neighbours of the
@@ -200,6 +201,7 @@ class Scenario:
             if math.isnan(fv) or (math.isinf(fv) and not (q.allow_inf and fv > 0)):
                 raise ValueError(f"{name} = {fv} is not finite; valid range "
                                  f"{q.range_text(display=True)}")
+            warn_if_radians(name, q, fv)
             si = fv if math.isinf(fv) else fv * q.scale
             if name == "cycles":
                 if fv != int(fv):
@@ -271,7 +273,7 @@ class Scenario:
             si = self.si(name)
             if si != base.si(name):
                 out[name] = (str(int(si)) if name == "cycles"
-                             else _display_text(si, quantity(name).scale))
+                             else display_text(si, quantity(name).scale))
         mine, theirs = self.design.options.as_strings(), base.design.options.as_strings()
         for name, value in mine.items():
             if value != theirs[name]:

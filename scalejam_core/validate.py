@@ -3,21 +3,25 @@
 Each claim is measured against the "as-published" reading. The verdict is one of
 "reproduced", "partly" or "not", with a note saying plainly why, including where the text cannot
 be reproduced at all; "n/a" marks a figure that is an input of the model, not a prediction, and
-is counted apart. Every number in a note is computed from the runs, not typed. The paper is
+is counted apart. Every number in a note is computed from the runs, not typed, and so is every
+word that judges one (short, over, stiffer, low). The paper is
 :data:`scalejam_core.references.PAPER`; its section 4 text numbers the figures one below their
 captions, and the claims cite the captions (each note says so).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Literal
 
 from .loadcases import compare
+from .parameters import Design
 from .presets import get_preset
 from .results import Comparison
 
-__all__ = ["VERDICTS", "Claim", "claims_for", "summary_counts", "validate_claims"]
+__all__ = ["HYSTERESIS_LOW", "SMALL_CHANGE", "VERDICTS", "Claim", "claims_for",
+           "hysteresis_verdict", "small_change_verdict", "summary_counts", "validate_claims"]
 
 Verdict = Literal["reproduced", "partly", "not", "n/a"]
 VERDICTS: tuple[Verdict, ...] = ("reproduced", "partly", "not", "n/a")
@@ -26,6 +30,11 @@ VERDICTS: tuple[Verdict, ...] = ("reproduced", "partly", "not", "n/a")
 # (or right in direction and order of magnitude, where stated) it partly does.
 REPRODUCED_REL = 0.15
 PARTLY_REL = 0.50
+# "A small change in stiffness" is read as within 10% (partly: within PARTLY_REL).
+SMALL_CHANGE = 0.10
+# "Very low hysteresis" is read as a loop under 5% of peak force x stroke (partly: under twice
+# that); a loop of half the work is plainly not low.
+HYSTERESIS_LOW = 0.05
 
 
 @dataclass(frozen=True)
@@ -65,6 +74,43 @@ def _combine(*verdicts: Verdict) -> Verdict:
     return "not" if all(v == "not" for v in verdicts) else "partly"
 
 
+def small_change_verdict(ratio: float | None) -> Verdict:
+    """Claim 3: a stiffness ratio within SMALL_CHANGE of 1 reproduces "a small change"."""
+    if ratio is None or abs(ratio - 1.0) > PARTLY_REL:
+        return "not"
+    return "reproduced" if abs(ratio - 1.0) <= SMALL_CHANGE else "partly"
+
+
+def hysteresis_verdict(fraction: float | None) -> Verdict:
+    """Claim 9: a loop under HYSTERESIS_LOW of peak force x stroke is "very low hysteresis"."""
+    if fraction is None or fraction >= 2.0 * HYSTERESIS_LOW:
+        return "not"
+    return "reproduced" if fraction < HYSTERESIS_LOW else "partly"
+
+
+def _against(ratio: float | None, increase: float) -> str:
+    """A ratio's increase against a claimed one, in words: "+15% is 63% short of +40%"."""
+    claimed = f"{increase * 100:+.0f}%"
+    if ratio is None:
+        return f"no figure to set against {claimed}"
+    if ratio <= 1.0:
+        return f"{_pct(ratio)} is no increase at all against {claimed}"
+    gap = (ratio - 1.0) / increase - 1.0
+    if abs(gap) < 0.005:
+        return f"{_pct(ratio)} matches {claimed}"
+    return f"{_pct(ratio)} is {abs(gap):.0%} {'short of' if gap < 0 else 'over'} {claimed}"
+
+
+def _stiffer(ratio: float | None, than: str) -> str:
+    """A stiffness ratio in words: "35% stiffer than X", "as stiff as X"; "n/a" without one."""
+    if ratio is None:
+        return f"not comparable with {than} (no such branch)"
+    change = ratio - 1.0
+    if abs(change) < 0.005:
+        return f"as stiff as {than}"
+    return f"{abs(change):.0%} {'stiffer' if change > 0 else 'softer'} than {than}"
+
+
 def _pct(ratio: float | None) -> str:
     return "n/a" if ratio is None else f"{(ratio - 1.0) * 100:+.0f}%"
 
@@ -79,10 +125,21 @@ def _fig(text: int) -> str:
     return f"the section 4 text cites this as Fig. {text}, the caption numbers it Fig. {text + 1}"
 
 
-def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
-    """Run the presets and judge each claim of the paper."""
+def validate_claims(steps_per_cycle: int = 2000,
+                    designs: Mapping[str, Design] | None = None) -> list[Claim]:
+    """Run the presets and judge each claim of the paper.
+
+    ``designs`` replaces a preset's design by name ("tension", "bending-straight",
+    "bending-bent"): the verdicts and notes follow the figures of whatever is run.
+    """
     runs: dict[str, Comparison] = {}
     presets = {n: get_preset(n) for n in ("tension", "bending-straight", "bending-bent")}
+    unknown = sorted(set(designs or {}) - set(presets))
+    if unknown:
+        raise ValueError(f"designs: {', '.join(map(repr, unknown))} is not one of "
+                         f"{', '.join(presets)}")
+    presets = {n: replace(p, design=(designs or {}).get(n, p.design))
+               for n, p in presets.items()}
     for name, p in presets.items():
         runs[name] = compare(p.design, replace(p.protocol, steps_per_cycle=steps_per_cycle))
     ten, bs, bb = runs["tension"], runs["bending-straight"], runs["bending-bent"]
@@ -105,53 +162,65 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
         f"peak is {v_peak}, the break {v_break}; {_fig(5)}"))
 
     el = [r.ratios.elastic_stiffness for r in (bs, bb)]
+    pl = [r.ratios.plastic_stiffness for r in (bs, bb)]
     best = max((v for v in el if v is not None), default=None)
+    best_pl = max((v for v in pl if v is not None), default=None)
+    plastic = ("has no ratio to compare" if best_pl is None or best is None
+               else "is softer" if best_pl < best else "is stiffer" if best_pl > best
+               else "is as stiff")
     claims.append(Claim(
         2, "bending stiffness increases up to 40% when jammed", "section 4, Figs. 5-6",
         "up to +40%",
         f"elastic branch {_pct(el[0])} straight, {_pct(el[1])} bent",
         _increase_verdict(best, 0.40),
-        "on the elastic (pre-break) branch, the larger of the two cases; the plastic branch is "
-        f"softer ({_pct(bs.ratios.plastic_stiffness)} straight, "
-        f"{_pct(bb.ratios.plastic_stiffness)} bent); for the straight module {_fig(4)}"))
+        f"on the elastic (pre-break) branch, the larger of the two cases: {_against(best, 0.40)}; "
+        f"the plastic branch {plastic} ({_pct(pl[0])} straight, {_pct(pl[1])} bent); "
+        f"for the straight module {_fig(4)}"))
 
     change = ten.ratios.plastic_stiffness  # the one definition (results.Ratios)
-    # "small" is read as within 10%; within the wider band it partly is
-    v: Verdict = ("not" if change is None or abs(change - 1.0) > PARTLY_REL
-                  else "reproduced" if abs(change - 1.0) <= 0.10 else "partly")
+    v = small_change_verdict(change)
+    after = ("the scales carry a near-constant force, so only the spring's rate remains"
+             if v == "reproduced" else
+             "the scales' force still changes while they slip" if change is not None else
+             "there is no plastic branch to compare")
     claims.append(Claim(
         3, "a small change in stiffness constant in tension", "section 4, Fig. 4",
         "small change", f"plastic branch {_pct(change)} (jammed plastic / unjammed loading)", v,
-        "after the break the scales carry a near-constant force, so only the spring's rate "
-        "remains; on the elastic branch the jammed chain is "
-        f"{_pct(ten.ratios.elastic_stiffness)} stiffer; 'small' is read as within 10%; "
-        f"{_fig(3)}"))
+        f"after the break the jammed chain is {_stiffer(change, 'the bare sheath')}: {after}; "
+        f"on the elastic branch it is {_stiffer(ten.ratios.elastic_stiffness, 'the sheath')}; "
+        "'small' is "
+        f"read as within {SMALL_CHANGE:.0%} (partly within {PARTLY_REL:.0%}); {_fig(3)}"))
 
     r_t = ten.ratios.peak_force
     spring_peak = ten.unjammed.metrics.peak_force_N
     scales_part = ten.jammed.metrics.peak_force_N - spring_peak
     f_t = presets["tension"].design.load.f_t
+    v = _increase_verdict(r_t, 0.40)
+    share = "" if spring_peak == 0.0 else f", {scales_part / spring_peak:.2g} times"
+    source = ("so the figure cannot be reproduced from the text" if v != "reproduced" else
+              "so the agreement may be by chance")
     claims.append(Claim(
         4, "40% increase in blocking force in tension", "section 4, Fig. 4", "+40%",
-        f"{_pct(r_t)} (peak force, {f_t:g} N wire tension)",
-        _increase_verdict(r_t, 0.40),
-        f"with Table 1's {f_t:g} N wire tension the scales add {scales_part:.2f} N at the peak, "
-        f"far above the spring's {spring_peak:.2f} N; the paper says its parameters were "
-        f"'modified' per experiment, so the figure cannot be reproduced from the text; "
-        f"{_fig(3)}"))
+        f"{_pct(r_t)} (peak force, {f_t:g} N wire tension)", v,
+        f"{_against(r_t, 0.40)}: with {f_t:g} N wire tension the scales add {scales_part:.2f} N "
+        f"at the peak{share} the spring's {spring_peak:.2f} N; the paper says its parameters "
+        f"were 'modified' per experiment, {source}; {_fig(3)}"))
 
     r_b = bs.ratios.peak_force
     k_b = presets["bending-straight"].design.module.k_B
     module_share = bs.unjammed.metrics.peak_force_N / bs.jammed.metrics.peak_force_N
+    gap = None if r_b is None else r_b - 1.4
+    why = ("jamming does not raise the peak force here" if r_b is None or r_b <= 1.0 else
+           "right direction, smaller than measured, because the unjammed sheath and the "
+           f"module (k_B = {k_b:g} N/m) already carry {module_share:.0%} of the jammed force"
+           if gap is not None and gap < 0 else "right direction, larger than measured"
+           if gap is not None and gap > 0 else "right direction, as measured")
     claims.append(Claim(
         5, "40% increase in blocking force in bending", "section 4, Fig. 5", "+40%",
         f"{_pct(r_b)} straight, {_pct(bb.ratios.peak_force)} bent (peak force)",
         _increase_verdict(r_b, 0.40),
         "judged on the straight module, the case the text cites; the increase is compared "
-        f"with 40%, so {_pct(r_b)} is {abs((r_b or 1.0) - 1.4) / 0.4:.0%} short: right "
-        f"direction, smaller than measured, because the unjammed sheath and the module "
-        f"(k_B = {k_b:g} N/m) already carry {module_share:.0%} of the jammed force; "
-        f"{_fig(4)}"))
+        f"with 40%, so {_against(r_b, 0.40)}: {why}; {_fig(4)}"))
 
     claims.append(Claim(
         6, "up to 350% increase in stiffness and blocking force, antagonistic",
@@ -180,12 +249,19 @@ def validate_claims(steps_per_cycle: int = 2000) -> list[Claim]:
 
     jm = ten.jammed.metrics
     loop, work = jm.loop_energy_J, jm.peak_force_N * jm.peak_displacement_m
+    fraction = loop / work if work > 0.0 else None
+    v = hysteresis_verdict(fraction)
+    shown = "of no work (no peak force x stroke)" if fraction is None else (
+        f"{fraction * 100:.1f}% of peak force x stroke")
+    loop_why = ("riding up a flank stores energy in the wire that sliding back returns, so "
+                "little is lost" if v == "reproduced" else
+                f"the faces dissipate {shown}, more than riding up a flank stores and sliding "
+                "back returns")
     claims.append(Claim(
         9, "very low hysteresis of the jagged scales", "sections 1-2, 6", "low (qualitative)",
-        f"loop energy {loop * 1e3:.2f} mJ, {loop / work * 100:.1f}% of peak force x stroke "
-        "(tension)", "reproduced" if loop / work < 0.05 else "partly",
-        "riding up a flank stores energy in the wire that sliding back returns; 'low' is read "
-        "as under 5% of peak force x stroke"))
+        f"loop energy {loop * 1e3:.2f} mJ, {shown} (tension)", v,
+        f"{loop_why}; 'low' is read as under {HYSTERESIS_LOW:.0%} of peak force x stroke "
+        f"(partly under {2 * HYSTERESIS_LOW:.0%})"))
     return claims
 
 

@@ -163,7 +163,7 @@ def test_exports(session):
     csv_text = files["scalejam-tension.csv"].decode()
     assert csv_text.startswith("t_s,displacement_m,jammed_force_N")
     assert len(csv_text.splitlines()) == 1 + session.latest.comparison.jammed.t.size
-    assert json.loads(files["scalejam-tension.json"])["schema_version"] == 2
+    assert json.loads(files["scalejam-tension.json"])["schema_version"] == 3
     html = files["scalejam-tension-plots.html"].decode()
     assert "jammed (10 N)" in html
     assert 'src="http' not in html and len(html) > 1_000_000  # plotly.js inlined: offline

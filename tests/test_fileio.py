@@ -39,6 +39,13 @@ def _doc(name="tension"):
     return json.loads(dump_state(name, "as-published", p.design, p.protocol))
 
 
+def _si_doc(name="tension"):
+    """A version 2 file: every number in SI (Scenario.to_dict, what version 2 wrote)."""
+    p = get_preset(name)
+    return {"schema_version": 2, **Scenario(name, "as-published", p.design, p.protocol,
+                                            auto_steps=False).to_dict()}
+
+
 @given(name=st.sampled_from(PRESET_NAMES), f_t=st.floats(0.0, 50.0),
        amplitude=st.floats(0.5e-3, 4e-3), ret=st.sampled_from(list(ReturnLimit)))
 def test_round_trip(name, f_t, amplitude, ret):
@@ -114,7 +121,7 @@ def test_atomic_write_replaces_and_leaves_no_temp(tmp_path):
 
 
 def test_version_0_files_are_migrated():
-    d = _doc("bending-bent")
+    d = _si_doc("bending-bent")
     d.pop("schema_version")
     d.pop("load_case")
     preset, _, design, _ = load_state(json.dumps(d))
@@ -257,6 +264,6 @@ def test_auto_steps_and_pins_round_trip():
 
 
 def test_version_1_files_keep_their_fixed_steps():
-    d = _doc("tension")
+    d = _si_doc("tension")
     d["schema_version"] = 1
     assert loads(json.dumps(d)).scenario.steps == 2000

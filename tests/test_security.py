@@ -243,7 +243,7 @@ def test_the_largest_honest_upload_still_goes_through(explorer):
     try:
         h = c.wait_ready()
         doc = base_params()
-        doc["parameters"]["f_t"] = 4.5  # [N] (files hold SI values): shows in the plot
+        doc["parameters"]["f_t"] = 4.5  # [N] (files hold --set units): shows in the plot
         data = json.dumps(doc).encode()
         data = data + b" " * (hardening.MAX_UPLOAD_BYTES - len(data))
         frame = msgspec.msgpack.encode(vm.FileTransferPart(

@@ -15,7 +15,7 @@ from ..options import READINGS
 from ..paramfile import dumps as dump_parameter_file
 from ..presets import PRESET_NAMES, list_presets
 from ..results import Comparison, comparison_json, flat_metrics, metric_rows
-from ..scenario import Scenario
+from ..scenario import Scenario, quantity
 from ..validate import summary_counts, validate_claims
 from ._common import (
     CliError,
@@ -205,9 +205,11 @@ def _add_validate(sub: Any) -> None:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
-    if args.steps < 8:
-        raise CliError(f"--steps {args.steps}: must be at least 8")
-    claims = validate_claims(steps_per_cycle=args.steps)
+    try:  # the range of steps, then anything the runs refuse: one line, exit 2
+        claims = validate_claims(steps_per_cycle=int(
+            quantity("steps_per_cycle").check("--steps", args.steps)))
+    except ValueError as e:
+        raise CliError(str(e)) from None
     print("The paper's claims against the model, as-published reading "
           "(verdicts: reproduced / partly / not / n/a)\n")
     for c in claims:
