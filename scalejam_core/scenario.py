@@ -67,7 +67,11 @@ def _check_name(name: str) -> None:
 
 
 def parse_number(name: str, text: str) -> float:
-    """A setting's display value from text: a decimal number (``inf`` only for ``r_0``)."""
+    """A setting's display value from text: a decimal number (``inf`` only for ``r_0``).
+
+    An angle that looks like radians warns (:func:`~scalejam_core.parameters.warn_if_radians`):
+    typed text, a link and a file warn alike; values a program computes do not.
+    """
     q = quantity(name)
     stripped = text.strip()
     try:
@@ -78,6 +82,7 @@ def parse_number(name: str, text: str) -> float:
     if math.isnan(v) or (math.isinf(v) and not (q.allow_inf and v > 0)):
         raise ValueError(f"{name} = {text!r} is not a finite number; valid range "
                          f"{q.range_text(display=True)}")
+    warn_if_radians(name, q, v)
     return v
 
 
@@ -201,7 +206,6 @@ class Scenario:
             if math.isnan(fv) or (math.isinf(fv) and not (q.allow_inf and fv > 0)):
                 raise ValueError(f"{name} = {fv} is not finite; valid range "
                                  f"{q.range_text(display=True)}")
-            warn_if_radians(name, q, fv)
             si = fv if math.isinf(fv) else fv * q.scale
             if name == "cycles":
                 if fv != int(fv):

@@ -102,7 +102,7 @@ def _against(ratio: float | None, increase: float) -> str:
 
 
 def _stiffer(ratio: float | None, than: str) -> str:
-    """A stiffness ratio in words: "35% stiffer than X", "as stiff as X"; "n/a" without one."""
+    """A stiffness ratio in words: "35% stiffer than X", "as stiff as X", or that there is none."""
     if ratio is None:
         return f"not comparable with {than} (no such branch)"
     change = ratio - 1.0
@@ -182,7 +182,7 @@ def validate_claims(steps_per_cycle: int = 2000,
     after = ("the scales carry a near-constant force, so only the spring's rate remains"
              if v == "reproduced" else
              "the scales' force still changes while they slip" if change is not None else
-             "there is no plastic branch to compare")
+             "the jammed run does not break")
     claims.append(Claim(
         3, "a small change in stiffness constant in tension", "section 4, Fig. 4",
         "small change", f"plastic branch {_pct(change)} (jammed plastic / unjammed loading)", v,

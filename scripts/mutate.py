@@ -1,16 +1,19 @@
 """Mutation check of the model's tests: inject physics bugs one at a time, see which are caught.
 
-Each mutant is a textual substitution in one file of ``scalejam_core``, applied to a copy of the
-package in a temporary folder (the repository is never touched). The model tests are then run
-against the copy (``python -m pytest -x -q`` from the temporary folder, so that its
-``scalejam_core`` is the one imported, with ``NUMBA_CACHE_DIR`` in the same folder so the real
-kernel cache is not polluted). A mutant is *caught* when the tests fail, *survives* when they
+Each mutant is a textual substitution in one file of ``scalejam_core`` (or of ``app``, for a
+path starting ``app/``), applied to a copy of both packages in a temporary folder (the repository
+is never touched). The model tests (or the mutant's own ``tests``) are then run against the
+copy (``python -m pytest -x -q`` from the temporary folder, so that its packages are the ones
+imported, with ``NUMBA_CACHE_DIR`` in the same folder so the real kernel cache is not
+polluted). A mutant is *caught* when the tests fail, *survives* when they
 pass. The table and the share caught are printed at the end.
 
     python scripts/mutate.py                # every mutant (about 10 minutes on 2 cores)
     python scripts/mutate.py --list         # the mutants, without running anything
     python scripts/mutate.py secant-x1.1 stribeck-exponent-1   # some of them
     python scripts/mutate.py --jobs 2       # two at a time
+    python scripts/mutate.py $(python scripts/mutate.py --list | awk '$2 == "surface" {print $1}')
+                                            # the layer around the kernel (issue 21)
 
 Survivors are listed in ``EQUIVALENT`` with the reason when they cannot change any result (an
 equivalent mutant); every other survivor is a gap in the tests and should get a test.
@@ -50,13 +53,17 @@ TESTS = [
 class Mutant:
     name: str
     area: str  # tension, bending, friction, kinematics, metrics, options, pressure, ...
-    file: str  # path inside scalejam_core/
+    file: str  # path inside scalejam_core/, or app/... for the explorer's package
     old: str  # must occur exactly once in the file
     new: str
     what: str
+    tests: tuple[str, ...] = ()  # the test files that must catch it (default: TESTS)
 
 
 K, S, F, L, P = "_kernel.py", "spring.py", "friction.py", "loadcases.py", "protocols.py"
+# The layer around the kernel: units, round trips, compare, validate (issue 21).
+SURFACE = ("tests/test_surface_units.py", "tests/test_roundtrip.py",
+           "tests/test_validate_thresholds.py")
 
 MUTANTS: tuple[Mutant, ...] = (
     # --- the five survivors of the issue, and the three the antagonistic pin used to hide ----
@@ -181,14 +188,58 @@ MUTANTS: tuple[Mutant, ...] = (
            "return 3.0 / 4.0 * (r_o**3", "uniform-pressure radius 3/4"),
     Mutant("saint-venant", "options", S, "0.21 * r * (1.0 - r**4 / 12.0)",
            "0.25 * r * (1.0 - r**4 / 12.0)", "Saint-Venant constant 0.21 -> 0.25"),
+    # the layer around the kernel (issue 21)
+    Mutant("break-force-row-in-N", "surface", "results.py",
+           '("break_force_N", "break force", "mN", 1e3, None)',
+           '("break_force_N", "break force", "mN", 1.0, None)',
+           "break force row in N under its mN label (1.189 for 1189)", tests=SURFACE),
+    Mutant("compare-columns-A-over-B", "surface", "cli/model.py",
+           "*[format_value(_over(v, vals[0])) for v in vals[1:]]])\n    for key",
+           "*[format_value(_over(vals[0], v)) for v in vals[1:]]])\n    for key",
+           "compare's B/A columns show A/B", tests=SURFACE),
+    Mutant("compare-vs-first-inverted", "surface", "cli/model.py",
+           "_over(fl.get(k), flat[0].get(k))", "_over(flat[0].get(k), fl.get(k))",
+           "compare --json vs_first is first/design", tests=SURFACE),
+    Mutant("kpa-x100", "surface", "parameters.py", '"display_unit": "kPa", "scale": 1e3',
+           '"display_unit": "kPa", "scale": 1e2', "kPa converted x100: p=50 runs at 5 kPa",
+           tests=SURFACE),
+    Mutant("value-in-si", "surface", "scenario.py",
+           "return v if math.isinf(v) else v / quantity(name).scale", "return v",
+           "Scenario.value() in SI (metres for mm parameters)", tests=SURFACE),
+    Mutant("changes-off-1e-9", "surface", "scenario.py", "    d = si / scale\n",
+           "    d = si / scale * (1.0 + 1e-9)\n", "changes() and links 1e-9 relative off",
+           tests=SURFACE),
+    Mutant("link-rounds-values", "surface", "app/links.py",
+           "urlencode([(k, v) for k, v in pairs",
+           'urlencode([(k, f"{float(v):.9g}" if v[:1].isdigit() else v) for k, v in pairs',
+           "a link's numbers rounded to 9 digits (about 1e-9 relative)", tests=SURFACE),
+    Mutant("hysteresis-5-to-50", "surface", "validate.py", "HYSTERESIS_LOW = 0.05",
+           "HYSTERESIS_LOW = 0.50", "validate's 'low hysteresis' threshold 5% -> 50%",
+           tests=SURFACE),
+    Mutant("small-change-10-to-30", "surface", "validate.py", "SMALL_CHANGE = 0.10",
+           "SMALL_CHANGE = 0.30", "validate's 'small change' threshold 10% -> 30%",
+           tests=SURFACE),
+    Mutant("claim9-never-not", "surface", "validate.py",
+           "if fraction is None or fraction >= 2.0 * HYSTERESIS_LOW:",
+           "if fraction is None:", "claim 9 can never be 'not' (issue 21.3)", tests=SURFACE),
+    Mutant("note-always-short", "surface", "validate.py",
+           "'short of' if gap < 0 else 'over'", "'short of'",
+           "an increase over the claim is called short (issue 21.3)", tests=SURFACE),
+    Mutant("no-radians-warning", "surface", "parameters.py", "0.0 < display <= self.hi",
+           "0.0 < display < 0.0", "radians typed as degrees pass silently (issue 21.7)",
+           tests=SURFACE),
 )
 
 # Survivors that cannot change any result, with the reason (see the module docstring).
 EQUIVALENT: dict[str, str] = {}
 
 
+def _path(root: Path, m: Mutant) -> Path:
+    return root / m.file if m.file.startswith("app/") else root / "scalejam_core" / m.file
+
+
 def _apply(m: Mutant, dest: Path) -> None:
-    path = dest / "scalejam_core" / m.file
+    path = _path(dest, m)
     text = path.read_text()
     count = text.count(m.old)
     if count != 1:
@@ -197,8 +248,9 @@ def _apply(m: Mutant, dest: Path) -> None:
 
 
 def _copy(dest: Path) -> None:
-    shutil.copytree(PACKAGE, dest / "scalejam_core",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    for package in (PACKAGE, ROOT / "app"):
+        shutil.copytree(package, dest / package.name,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
 
 
 def run_one(m: Mutant | None, tests: list[str], timeout: float) -> tuple[str, str, float]:
@@ -212,11 +264,14 @@ def run_one(m: Mutant | None, tests: list[str], timeout: float) -> tuple[str, st
         env = {**os.environ, "NUMBA_CACHE_DIR": str(dest / "numba-cache"),
                "PYTHONDONTWRITEBYTECODE": "1", "PYTHONPATH": str(dest)}
         env.pop("CI", None)  # the developer profile of the property tests is enough here
-        where = subprocess.run([sys.executable, "-c",
-                                "import scalejam_core; print(scalejam_core.__file__)"],
+        where = subprocess.run([sys.executable, "-c", "import scalejam_core, app; "
+                                "print(scalejam_core.__file__); print(app.__file__)"],
                                cwd=dest, env=env, capture_output=True, text=True, check=False)
-        if not where.stdout.strip().startswith(str(dest)):
+        found = where.stdout.split()
+        if len(found) != 2 or not all(f.startswith(str(dest)) for f in found):
             raise SystemExit(f"the copy is not what is imported: {where.stdout}{where.stderr}")
+        if m is not None and m.tests:
+            tests = list(m.tests)
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
                f"--rootdir={ROOT}", "-c", str(ROOT / "pyproject.toml"),
                *[str(ROOT / t) for t in tests]]
@@ -255,11 +310,12 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"unknown mutants: {', '.join(unknown)}")
     chosen = [by_name[n] for n in args.names] if args.names else list(MUTANTS)
     for m in chosen:  # fail early on a substitution that does not apply
-        text = (PACKAGE / m.file).read_text()
+        text = _path(ROOT, m).read_text()
         if text.count(m.old) != 1:
             raise SystemExit(f"mutant {m.name}: {m.old!r} occurs {text.count(m.old)} times "
                              f"in {m.file}")
-    verdict, detail, secs = run_one(None, args.tests, args.timeout)
+    baseline = [*args.tests, *sorted({t for m in chosen for t in m.tests} - set(args.tests))]
+    verdict, detail, secs = run_one(None, baseline, args.timeout)
     if verdict != "survived":
         raise SystemExit(f"the unmutated copy fails the tests: {detail}")
     print(f"unmutated copy passes ({secs:.0f} s); {len(chosen)} mutants", flush=True)

@@ -146,5 +146,5 @@ def test_validate_out_of_range_steps_is_one_line_exit_2(capsys):
         code = main(["validate", "--steps", steps])
         out, err = capsys.readouterr()
         assert code == 2 and out == ""
-        assert err.count("\n") == 1 and err.startswith("scalejam: error: --steps")
-        assert "[8, 1e+06]" in err
+        assert err.count("\n") == 1 and err.startswith(f"scalejam: error: --steps {steps}: ")
+        assert "must be in [8, 1e+06]" in err

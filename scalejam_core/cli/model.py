@@ -205,11 +205,11 @@ def _add_validate(sub: Any) -> None:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
-    try:  # the range of steps, then anything the runs refuse: one line, exit 2
-        claims = validate_claims(steps_per_cycle=int(
-            quantity("steps_per_cycle").check("--steps", args.steps)))
+    try:  # the range of steps, then anything the runs refuse: one line, exit 2 (as simulate)
+        quantity("steps_per_cycle").check("steps", args.steps)
+        claims = validate_claims(steps_per_cycle=args.steps)
     except ValueError as e:
-        raise CliError(str(e)) from None
+        raise CliError(f"--steps {args.steps}: {e}") from None
     print("The paper's claims against the model, as-published reading "
           "(verdicts: reproduced / partly / not / n/a)\n")
     for c in claims:
