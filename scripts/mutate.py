@@ -228,6 +228,17 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("no-radians-warning", "surface", "parameters.py", "0.0 < display <= self.hi",
            "0.0 < display < 0.0", "radians typed as degrees pass silently (issue 21.7)",
            tests=SURFACE),
+    Mutant("file-values-in-si", "surface", "paramfile.py",
+           "if float(text) * scale != si:", "if True:",
+           "files keep SI values (d_s 0.038200000000000005 m, issue 21.7)", tests=SURFACE),
+    Mutant("v2-read-as-display", "surface", "paramfile.py",
+           'si = "schema_version" not in doc or version < 3',
+           'si = "schema_version" not in doc or version < 2',
+           "version 2 files (SI) read as --set units", tests=SURFACE),
+    Mutant("validate-steps-traceback", "surface", "cli/model.py",
+           'except ValueError as e:\n        raise CliError(f"--steps {args.steps}: {e}")',
+           'except KeyError as e:\n        raise CliError(f"--steps {args.steps}: {e}")',
+           "validate --steps 2000000 prints a traceback (issue 21.7)", tests=SURFACE),
 )
 
 # Survivors that cannot change any result, with the reason (see the module docstring).

@@ -106,6 +106,7 @@ def test_seventeen_digit_values_round_trip_exactly(name):
 
 
 def test_steps_options_and_many_settings_round_trip_together():
+    # catches: changes-off-1e-9 (several scaled settings at once, with steps and an option)
     s = (_base().with_options(return_limit="cone")
          .with_text({n: _text(n) for n in ("d_s", "alpha", "pressure", "f_t", "mu_c")})
          .with_steps(700))
@@ -117,6 +118,7 @@ def test_steps_options_and_many_settings_round_trip_together():
 # --- saved files: the shortest text that reads back exactly (issue 21.7) ---------------------
 
 def test_files_hold_the_shortest_text_in_set_units():
+    # catches: file-values-in-si
     raw = dumps(Scenario.from_preset("tension")).decode()
     # Table 1's 38.2 mm, not 0.038200000000000005 (m)
     assert '"d_s": 38.2,' in raw and "0.038200000000000005" not in raw
@@ -142,6 +144,7 @@ def _has_mm_form(si: float) -> bool:
 
 
 def test_a_value_with_no_exact_display_form_is_kept_in_si():
+    # catches: a writer that always writes the display text (the file would not read back)
     s = Scenario.from_preset("tension")
     si = 0.0382
     while _has_mm_form(si):  # a few percent of SI floats have none; find one
@@ -156,6 +159,7 @@ def test_a_value_with_no_exact_display_form_is_kept_in_si():
 
 
 def test_version_2_files_in_si_read_back_the_same_scenario():
+    # catches: v2-read-as-display
     s = _base().with_text({"d_s": "40", "alpha": "45", "pressure": "50", "amplitude": "6"})
     old = {"schema_version": 2, **s.to_dict()}  # what version 2 wrote: SI values
     assert loads(json.dumps(old)).scenario == s
@@ -164,6 +168,7 @@ def test_version_2_files_in_si_read_back_the_same_scenario():
 # --- angles that look like radians warn, the same way everywhere (issue 21.7) ----------------
 
 def test_radians_typed_as_degrees_warn_on_every_surface(tmp_path, capsys):
+    # catches: no-radians-warning
     base = Scenario.from_preset("tension")
     with pytest.warns(AngleUnitWarning, match=r"alpha = 0\.8727 deg looks like .*radians"):
         s = base.with_text({"alpha": "0.8727"})
@@ -181,6 +186,7 @@ def test_radians_typed_as_degrees_warn_on_every_surface(tmp_path, capsys):
 
 
 def test_degrees_do_not_warn():
+    # catches: a radians check that warns for ordinary angles (e.g. "<= 90" for alpha)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         s = Scenario.from_preset("tension").with_text({"alpha": "50", "phi_sc": "30"})

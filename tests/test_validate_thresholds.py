@@ -26,11 +26,6 @@ STEPS = 500
 EPS = 1e-6
 
 
-def test_the_thresholds_are_the_documented_readings():
-    # "'low' is read as under 5%", "'small' is read as within 10%" (the notes and docs/model.md)
-    assert HYSTERESIS_LOW == 0.05 and SMALL_CHANGE == 0.10
-
-
 @pytest.mark.parametrize(("fraction", "verdict"), [
     (0.0, "reproduced"), (0.05 - EPS, "reproduced"), (0.05 + EPS, "partly"),
     (0.10 - EPS, "partly"), (0.10 + EPS, "not"), (0.975, "not"), (None, "not")])
@@ -53,6 +48,7 @@ def test_small_change_at_both_sides_of_each_edge(ratio, verdict):
     (0.85 - EPS, "partly"), (1.50 - EPS, "partly"), (1.50 + EPS, "not"),
     (0.50 + EPS, "partly"), (0.50 - EPS, "not")])
 def test_relative_verdict_at_both_sides_of_each_edge(model, verdict):
+    # catches: a moved REPRODUCED_REL (0.15) or PARTLY_REL (0.50), or < for <=
     from scalejam_core.validate import _rel_verdict
 
     assert _rel_verdict(model, 1.0) == verdict
@@ -88,6 +84,7 @@ def test_flat_faces_with_mu_1_are_not_low_hysteresis():
 
 
 def test_claim_5_note_follows_its_figure():
+    # catches: note-always-short
     # k_B = 0: the straight module's increase is over +40%, not short of it (the issue's
     # "+74% is 85% short: right direction").
     r = _cmp("bending-straight", k_B=0.0).ratios.peak_force
@@ -105,6 +102,7 @@ def test_claim_5_note_follows_its_figure():
 
 
 def test_no_wire_tension_is_no_increase_and_says_so():
+    # catches: note-always-short's kin, a fixed "right direction" (the issue's +0% at f_t = 0)
     # f_t = 0: +0% is no increase, never "right direction"
     claims = _claims(tension={"f_t": 0.0}, bending_straight={"f_t": 0.0},
                      bending_bent={"f_t": 0.0})
@@ -116,6 +114,7 @@ def test_no_wire_tension_is_no_increase_and_says_so():
 
 
 def test_claim_4_words_follow_the_scales_share():
+    # catches: a fixed "far above the spring's" (at f_t = 0.5 N the scales add less)
     cmp = _cmp("tension")
     spring = cmp.unjammed.metrics.peak_force_N
     scales = cmp.jammed.metrics.peak_force_N - spring
@@ -125,10 +124,12 @@ def test_claim_4_words_follow_the_scales_share():
     low = _cmp("tension", f_t=0.5)
     spring, scales = (low.unjammed.metrics.peak_force_N,
                       low.jammed.metrics.peak_force_N - low.unjammed.metrics.peak_force_N)
+    assert scales < spring  # not "far above" here
     assert f"{scales / spring:.2g} times the spring's" in _claims(tension={"f_t": 0.5})[4].note
 
 
 def test_every_judged_claim_can_reach_not():
+    # catches: claim9-never-not (and any verdict fixed to one value)
     reached: dict[int, set[str]] = {}
     for designs in ({}, {"tension": FLAT}, {"bending_straight": {"k_B": 0.0}},
                     {"tension": {"f_t": 0.0}, "bending_straight": {"f_t": 0.0}},
@@ -142,9 +143,16 @@ def test_every_judged_claim_can_reach_not():
 
 
 def test_validate_out_of_range_steps_is_one_line_exit_2(capsys):
+    # catches: validate-steps-traceback
     for steps in ("2000000", "3"):
         code = main(["validate", "--steps", steps])
         out, err = capsys.readouterr()
         assert code == 2 and out == ""
         assert err.count("\n") == 1 and err.startswith(f"scalejam: error: --steps {steps}: ")
         assert "must be in [8, 1e+06]" in err
+
+
+def test_the_thresholds_are_the_documented_readings():
+    # last, so that -x (scripts/mutate.py) reports the behaviour tests above first.
+    # "'low' is read as under 5%", "'small' is read as within 10%" (the notes and docs/model.md)
+    assert HYSTERESIS_LOW == 0.05 and SMALL_CHANGE == 0.10
