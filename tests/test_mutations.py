@@ -39,6 +39,7 @@ def test_every_mutant_applies_exactly_once():
     assert {"tension", "bending", "friction", "kinematics", "metrics", "options",
             "pressure"} <= areas
     for m in mutate.MUTANTS:
-        text = (ROOT / "scalejam_core" / m.file).read_text()
+        text = mutate._path(ROOT, m).read_text()  # scalejam_core/, or app/ (issue 21)
         assert text.count(m.old) == 1, m.name
         assert m.old != m.new, m.name
+        assert all((ROOT / t).is_file() for t in m.tests), m.name
