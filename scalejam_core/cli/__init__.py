@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from ._common import CliError, Command
+from .arm import COMMANDS as ARM_COMMANDS
 from .fit import COMMANDS as FIT_COMMANDS
 from .model import COMMANDS as MODEL_COMMANDS
 from .study import COMMANDS as STUDY_COMMANDS
@@ -21,7 +22,7 @@ __all__ = ["CliError", "Command", "build_parser", "core_commands", "main"]
 
 def core_commands() -> dict[str, Command]:
     """The model library's commands, in the order ``--help`` lists them."""
-    return {**MODEL_COMMANDS, **FIT_COMMANDS, **STUDY_COMMANDS}
+    return {**MODEL_COMMANDS, **ARM_COMMANDS, **FIT_COMMANDS, **STUDY_COMMANDS}
 
 
 def build_parser(extra: dict[str, Command] | None = None) -> argparse.ArgumentParser:
