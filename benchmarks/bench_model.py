@@ -14,10 +14,12 @@ Reports medians (the machines are shared and noisy), and ratios to the baseline:
 * batch: ``simulate_batch`` over 10,000 designs, in element-steps per second (designs x runs x
   samples / wall time), with and without the Python packing of the designs;
 * cold start: a fresh interpreter importing the library and running its first pair, with the
-  compiled-kernel cache warm, and with an empty cache (the first run after installing).
+  compiled-kernel cache warm, and with an empty cache (the first run after installing);
+* arm: one cycle of a 3-module arm (``run_arm``, MODEL.md section 12) at 2,000 steps, all
+  modules jammed, against the single-module bending pair timed alongside it.
 
 Targets (issue 2): pair <= 0.2 ms and >= 100x the plain loop; batch >= 5e7 element-steps/s;
-cold start <= 2 s.
+cold start <= 2 s; arm (issue 22) well under 10 ms.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import numpy as np
 
 from scalejam_core import compare, get_preset, simulate_batch
 from scalejam_core import loadcases as sim_module
+from scalejam_core.arm import Arm, default_protocol, run_arm
 
 PRESETS = ("tension", "bending-straight", "bending-bent", "antagonistic")
 
@@ -138,6 +141,16 @@ def bench_cold(repeats: int) -> dict[str, float]:
     return {"warm_cache_s": warm, "empty_cache_s": statistics.median(empties)}
 
 
+def bench_arm(repeats: int) -> dict[str, float]:
+    """A 3-module cycle at 2,000 steps against the single-module bending pair, interleaved."""
+    arm = Arm.stack(3, jam="all")
+    proto = default_protocol(arm, steps_per_cycle=2000)
+    single = get_preset("bending-straight")
+    arm_s = median_time(lambda: run_arm(arm, proto), repeats)
+    pair_s = median_time(lambda: compare(single.design, single.protocol), repeats)
+    return {"arm_3_modules_s": arm_s, "single_pair_s": pair_s, "ratio": arm_s / pair_s}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and designs")
@@ -164,6 +177,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:<18}{r['total_s']:.3f} s total -> {r['rate_total']:.3g} element-steps/s; "
               f"kernel only {r['kernel_s']:.3f} s -> {r['rate_kernel']:.3g} element-steps/s")
 
+    arm = bench_arm(reps)
+    print("\narm of 3 modules, all jammed, one cycle at 2,000 steps (median)")
+    print(f"  3-module cycle     : {arm['arm_3_modules_s'] * 1e3:.3f} ms")
+    print(f"  single-module pair : {arm['single_pair_s'] * 1e3:.3f} ms "
+          f"(the arm costs {arm['ratio']:.1f}x)")
+
     cold = bench_cold(3 if args.quick else 5)
     print("\ncold start: new interpreter, import + first bending pair (median)")
     print(f"  compiled-kernel cache warm : {cold['warm_cache_s']:.2f} s")
@@ -171,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.json is not None:
         args.json.write_text(json.dumps({"pairs": pairs, "baseline": base, "batch": batch,
-                                         "cold": cold}, indent=2))
+                                         "cold": cold, "arm": arm}, indent=2))
     return 0
 
 

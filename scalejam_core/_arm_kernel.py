@@ -120,7 +120,7 @@ def _sign(x: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def jacobian(theta, length, kin, out):
+def jacobian(theta, length, kin, out, y, extra):
     """J_i = dx_tip/dtheta_i [m/rad] of the configuration ``theta`` (planar, base along y).
 
     Module k is an arc of length l_k turned by theta_k; its chord, of length
@@ -129,11 +129,10 @@ def jacobian(theta, length, kin, out):
     module i's chord and everything distal turn rigidly about its base, J_i = sum_(k>=i) y_k
     = Y_tip - Y_(i-1) (l sin(theta)/theta for one module, Eq. 10's arm). ``KIN_OWN_ARC``: the
     exact gradient of x_tip = sum c_k sin(psi_k), J_i = sum_(k>i) y_k + y_i/2 + c_i' sin(psi_i).
+    ``y`` and ``extra`` are work arrays of the same length.
     """
     n = theta.size
     phi = 0.0
-    y = np.empty(n)
-    extra = np.empty(n)
     for k in range(n):
         th = theta[k]
         c = length[k] * _sinc(0.5 * th)
@@ -198,8 +197,14 @@ def module_torque(th, row, si0, th_n, inv_dt, s, m, jammed, l_kin, l_static, l_r
     big_q, _s, _m, _state, dq = element(th - th0, s, m, row[A_K_E], jammed, l_kin, l_static,
                                         l_return)
     x_mod = length * (_si(th) - si0)  # Eq. (10): X_i = l (Si(theta) - Si(theta_0))
-    xp = length * _sinc(th)  # X_i' = l sin(theta)/theta
-    xpp = length * _sinc_prime(th)
+    if abs(th) < _SERIES_ANGLE:
+        t2 = th * th
+        xp = length * (1.0 - t2 / 6.0 + t2 * t2 / 120.0)  # X_i' = l sin(theta)/theta
+        xpp = length * (-th / 3.0 + th * t2 / 30.0)
+    else:
+        sin_t = math.sin(th)
+        xp = length * sin_t / th
+        xpp = length * (th * math.cos(th) - sin_t) / (th * th)
     k_b, c = row[A_K_B], row[A_C]
     tau = (big_q + row[A_K_SPRING] * (th - th0) + k_b * x_mod * xp  # Eq. (20): d(k_B X^2/2)
            + c * (th - th_n) * inv_dt)
@@ -336,7 +341,9 @@ def run_arm_kernel(rows, jac_mode, kin_mode, ret_mode, t, x, force, theta, torqu
     j_eq = np.empty(n_mod)
     j_c = np.empty(n_mod)
     j_0 = np.empty(n_mod)
-    jacobian(th, length, kin_mode, j_0)
+    work_y = np.empty(n_mod)
+    work_e = np.empty(n_mod)
+    jacobian(th, length, kin_mode, j_0, work_y, work_e)
     trial = np.empty(n_mod)
     th_new = np.empty(n_mod)
     slopes = np.empty(n_mod)
@@ -377,10 +384,10 @@ def run_arm_kernel(rows, jac_mode, kin_mode, ret_mode, t, x, force, theta, torqu
         else:
             for i in range(n_mod):
                 trial[i] = th[i] + dth_prev[i]
-            jacobian(trial, length, kin_mode, j_eq)
+            jacobian(trial, length, kin_mode, j_eq, work_y, work_e)
             for i in range(n_mod):
                 trial[i] = th[i] + 0.5 * dth_prev[i]
-            jacobian(trial, length, kin_mode, j_c)
+            jacobian(trial, length, kin_mode, j_c, work_y, work_e)
         for i in range(n_mod):
             bad = j_eq[i] if j_eq[i] <= j_c[i] else j_c[i]
             if not bad > 0.0:  # the arm curled past the load line

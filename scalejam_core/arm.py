@@ -521,9 +521,9 @@ def run_arm(arm: Arm, protocol: Protocol | None = None) -> ArmResult:
 def _tip_stiffness(arm: Arm, rows: np.ndarray) -> float:
     """1 / sum(J_i^2 / k_i) at theta_0 (MODEL.md section 12)."""
     th0 = rows[:, AK.A_THETA0].copy()
-    j = np.empty(th0.size)
+    j, work_y, work_e = np.empty(th0.size), np.empty(th0.size), np.empty(th0.size)
     AK.jacobian(th0, rows[:, AK.A_L].copy(), 1 if arm.kinematics is ArmKinematics.OWN_ARC
-                else 0, j)
+                else 0, j, work_y, work_e)
     xp = rows[:, AK.A_L] * np.array([AK._sinc(t) for t in th0])
     k = rows[:, AK.A_K_SPRING] + rows[:, AK.A_K_B] * xp**2
     k = k + np.where(rows[:, AK.A_F_T] > 0.0, rows[:, AK.A_K_E], 0.0)
