@@ -50,4 +50,4 @@ def test_every_model_md_section_the_code_cites_has_an_anchor_in_docs():
     anchors = {int(n) for n in re.findall(r'<a id="model-(\d+)"></a>', doc)}
     assert cited, "the code cites no MODEL.md section?"
     assert cited <= anchors, sorted(cited - anchors)
-    assert anchors == set(range(1, 12))  # MODEL.md has sections 1-11
+    assert anchors == set(range(1, 13))  # MODEL.md has sections 1-12
