@@ -39,7 +39,7 @@ from .options import (
     SlipSpeed,
     StribeckVelocityUnit,
 )
-from .parameters import Design, parameter_index
+from .parameters import Design
 from .presets import get_preset
 from .protocols import (
     MAX_SAMPLES,
@@ -482,9 +482,9 @@ def run_arm(arm: Arm, protocol: Protocol | None = None) -> ArmResult:
     state = np.empty((n_mod, n), dtype=np.int8)
     err = np.zeros(3, dtype=np.int64)
     err_value = np.zeros(1)
-    jac = 1 if arm.jacobian is ArmJacobian.LEVER else 0
-    kin = 1 if arm.kinematics is ArmKinematics.OWN_ARC else 0
-    ret = 1 if arm.options.return_limit is ReturnLimit.CONE else 0
+    jac = AK.JAC_LEVER if arm.jacobian is ArmJacobian.LEVER else AK.JAC_CONFIGURATION
+    kin = AK.KIN_OWN_ARC if arm.kinematics is ArmKinematics.OWN_ARC else AK.KIN_CHORD
+    ret = AK.RETURN_CONE if arm.options.return_limit is ReturnLimit.CONE else AK.RETURN_BACKLASH
     AK.run_arm_kernel(rows, jac, kin, ret, protocol.t, protocol.x, force, theta, torque, state,
                       err, err_value)
     if err[0] != AK.OK:
@@ -522,8 +522,8 @@ def _tip_stiffness(arm: Arm, rows: np.ndarray) -> float:
     """1 / sum(J_i^2 / k_i) at theta_0 (MODEL.md section 12)."""
     th0 = rows[:, AK.A_THETA0].copy()
     j, work_y, work_e = np.empty(th0.size), np.empty(th0.size), np.empty(th0.size)
-    AK.jacobian(th0, rows[:, AK.A_L].copy(), 1 if arm.kinematics is ArmKinematics.OWN_ARC
-                else 0, j, work_y, work_e)
+    kin = AK.KIN_OWN_ARC if arm.kinematics is ArmKinematics.OWN_ARC else AK.KIN_CHORD
+    AK.jacobian(th0, rows[:, AK.A_L].copy(), kin, j, work_y, work_e)
     xp = rows[:, AK.A_L] * np.array([AK._sinc(t) for t in th0])
     k = rows[:, AK.A_K_SPRING] + rows[:, AK.A_K_B] * xp**2
     k = k + np.where(rows[:, AK.A_F_T] > 0.0, rows[:, AK.A_K_E], 0.0)
@@ -614,8 +614,3 @@ def compare_patterns(arm: Arm, patterns: Sequence[Iterable[int] | str] = PATTERN
         results=MappingProxyType(results),
         ratios=MappingProxyType({k: Ratios.of(r.metrics, none) for k, r in results.items()}))
 
-
-def override_names() -> Mapping[str, str]:
-    """Each override name and its parameter group (for help texts)."""
-    index = parameter_index()
-    return {name: index[name][0] for name in ARM_OVERRIDES}

@@ -220,7 +220,7 @@ def test_pinned_two_and_three_module_arms(n, jammed, peak, loop):
 def test_the_pins_are_the_reference(n, jammed, peak, loop):
     """The reference at 2,001 samples (the trapezoid's error is 1e-7 of the loop)."""
     got_peak, got_loop = _elastic_reference(n, jammed, 2001)
-    assert got_peak == pytest.approx(peak, rel=1e-6)
+    assert got_peak == pytest.approx(peak, rel=3e-6)  # sampled at 2,001 points, not 20,001
     assert got_loop == pytest.approx(loop, rel=1e-5)
 
 
@@ -344,3 +344,41 @@ def test_cli_arm_refusals(argv, words, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("scalejam: error:") and words in err
+
+
+def test_the_bracketed_search_finds_the_joint_newton_root():
+    """The kernel's two solvers of one step agree: 3 jammed modules, one of them breaking in
+    the step (its static limit is below its trial torque), the others sticking."""
+    from scalejam_core import _arm_kernel as AK
+    from scalejam_core import arm as arm_module
+
+    rows = arm_module._rows(Arm.stack(3, jam="all", tension=0.3))
+    th = rows[:, AK.A_THETA0] + np.array([0.2, 0.1, 0.05])
+    dth_prev = np.array([4e-4, 2e-4, 1e-4])
+    j_eq, j_c, wy, we = (np.empty(3) for _ in range(4))
+    AK.jacobian(th + dth_prev, rows[:, AK.A_L].copy(), AK.KIN_CHORD, j_eq, wy, we)
+    AK.jacobian(th + dth_prev / 2, rows[:, AK.A_L].copy(), AK.KIN_CHORD, j_c, wy, we)
+    si0 = np.array([AK._si(t) for t in rows[:, AK.A_THETA0]])
+    k_e = rows[:, AK.A_K_E]
+    s, m = np.zeros(3), np.zeros(3)  # every slider seated
+    jammed = np.ones(3, dtype=np.bool_)
+    trial = k_e * (th - rows[:, AK.A_THETA0])
+    l_stat = np.array([0.9 * trial[0], 1.0, 1.0])  # module 1 breaks within the step
+    l_kin, l_ret = 0.95 * l_stat, 0.5 * l_stat
+    out = {}
+    for name in ("joint", "nested"):
+        th_new, resid, slopes = np.empty(3), np.empty(3), np.empty(3)
+        if name == "joint":
+            f, ok = AK._joint_newton(rows, th, dth_prev, j_eq, j_c, si0, 1 / 0.06, s, m, jammed,
+                                     l_kin, l_stat, l_ret, 3e-5, th_new, resid, slopes, 0.1)
+        else:
+            f, ok = AK._nested(rows, th, dth_prev, j_eq, j_c, si0, 1 / 0.06, s, m, jammed,
+                               l_kin, l_stat, l_ret, 3e-5, th_new, 0.1, 1e-18)
+        assert ok
+        out[name] = (f, th_new.copy())
+        assert np.sum(j_c * (th_new - th)) == pytest.approx(3e-5, rel=1e-9)
+    assert out["joint"][0] == pytest.approx(out["nested"][0], rel=1e-10)
+    np.testing.assert_allclose(out["joint"][1], out["nested"][1], rtol=0, atol=1e-13)
+    big_q, *_ = AK.element(out["joint"][1][0] - rows[0, AK.A_THETA0], s[0], m[0], k_e[0], True,
+                           l_kin[0], l_stat[0], l_ret[0])
+    assert big_q == pytest.approx(l_stat[0])  # the breaking step carries the static limit

@@ -8,6 +8,7 @@ import dataclasses
 import io
 import json
 import math
+from collections.abc import Mapping
 from typing import Any
 
 from ..arm import (
@@ -230,7 +231,7 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_patterns(head: str, results: Any, ratios: dict[str, Ratios] | Any,
+def _print_patterns(head: str, results: Mapping[str, ArmResult], ratios: Mapping[str, Ratios],
                     as_json: bool) -> int:
     if as_json:
         doc = {"model": "arm", "extension": EXTENSION,
