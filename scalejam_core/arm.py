@@ -394,6 +394,13 @@ class ArmResult:
     resolution: Resolution
 
     @property
+    def end_drift(self) -> float:
+        """End force over peak force: with the default Jacobian and N >= 2, the drift of a
+        non-integrable J (about 1e-5 per cycle, docs/model.md); else backward Euler's lag."""
+        peak = self.metrics.peak_force_N
+        return self.metrics.end_force_N / peak if peak != 0.0 else 0.0
+
+    @property
     def jammed(self) -> tuple[int, ...]:
         """The numbers (1 = proximal) of the modules with a tensioned wire."""
         return tuple(i + 1 for i, m in enumerate(self.modules) if m.f_t_N > 0.0)

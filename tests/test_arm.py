@@ -310,6 +310,8 @@ def test_cli_arm_json(capsys):
     assert doc["pattern"]["peak_force_N"] == pytest.approx(r.metrics.peak_force_N, rel=1e-12)
     assert doc["modules"][0]["slipped"] is r.modules[0].slipped
     assert doc["ratios"]["peak_force"] > 1.0
+    assert doc["end_force_over_peak"] == pytest.approx(r.end_drift, rel=1e-12)
+    assert 0.0 < -r.end_drift < 1e-4
 
 
 def test_cli_arm_set_units_and_csv(tmp_path, capsys):

@@ -207,6 +207,7 @@ def _run(args: argparse.Namespace) -> int:
                "jammed": list(r.jammed), "tension_N": tension,
                "pattern": r.metrics.as_json(), "none": none.metrics.as_json(),
                "ratios": ratios.as_json(), "tip_stiffness_N_per_m": r.tip_stiffness_N_per_m,
+               "end_force_over_peak": r.end_drift,
                "modules": _module_rows(arm, r), "resolution": r.resolution.as_json()}
         print(json.dumps(doc, indent=2, allow_nan=False))
         return 0
@@ -222,6 +223,12 @@ def _run(args: argparse.Namespace) -> int:
     print(text_table(("", f"jammed {jam}", "none", "ratio"), rows))
     print(f"small-deflection tip stiffness: {r.tip_stiffness_N_per_m:.4g} N/m (jammed), "
           f"{none.tip_stiffness_N_per_m:.4g} N/m (none)")
+    drifts = (len(arm.modules) > 1 and arm.jacobian is ArmJacobian.CONFIGURATION
+              and arm.kinematics is ArmKinematics.CHORD)
+    cause = ("the drift of the non-integrable Jacobian, about 1e-5 per cycle, and backward "
+             "Euler's damping lag" if drifts else "backward Euler's damping lag, O(dt)")
+    print(f"end force / peak: {r.end_drift:.2g} (jammed), {none.end_drift:.2g} (none): "
+          f"{cause} (docs/model.md)")
     mod_rows = [(f"module {m['module']}", format_value(m["f_t_N"]), format_value(m["slipped"]),
                  format_value(m["friction_energy_J"] * 1e3), format_value(
                      m["damping_energy_J"] * 1e3)) for m in _module_rows(arm, r)]
