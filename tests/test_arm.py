@@ -384,3 +384,26 @@ def test_the_bracketed_search_finds_the_joint_newton_root():
     big_q, *_ = AK.element(out["joint"][1][0] - rows[0, AK.A_THETA0], s[0], m[0], k_e[0], True,
                            l_kin[0], l_stat[0], l_ret[0])
     assert big_q == pytest.approx(l_stat[0])  # the breaking step carries the static limit
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_seeded_random_arms_dissipate_and_balance_their_energy(seed):
+    """Random N, tensions, radii and lengths (seeded): each module's friction and damping
+    energy is >= 0 and the tip work closes the balance, or the run stops with its step."""
+    rng = np.random.default_rng(20261218 + seed)
+    n = int(rng.integers(2, 5))
+    mods = tuple(ArmModule(f_t=float(rng.choice([0.0, rng.uniform(0.1, 3.0)])),
+                           r_0=float(rng.uniform(0.05, 2.0)), length=float(rng.uniform(0.02, 0.05)))
+                 for _ in range(n))
+    arm = Arm(mods)
+    proto = default_protocol(arm, steps_per_cycle=2000)
+    proto = SinusoidProtocol(amplitude=proto.amplitude * float(rng.uniform(0.3, 1.2)))
+    try:
+        r = run_arm(arm, proto)
+    except ArmRunError as e:
+        assert 0 < e.step <= proto.n_samples - 1
+        return
+    for m in r.modules:
+        assert m.damping_energy_J > 0.0 and m.friction_energy_J >= -1e-12 * _work(r)
+    spent = sum(m.friction_energy_J + m.damping_energy_J + m.stored_energy_J for m in r.modules)
+    assert r.metrics.loop_energy_J == pytest.approx(spent, abs=1e-6 * _work(r))
