@@ -50,11 +50,15 @@ TESTS = [
 class Mutant:
     name: str
     area: str  # tension, bending, friction, kinematics, metrics, options, pressure, ...
-    file: str  # path inside scalejam_core/
+    file: str  # path inside scalejam_core/ (a subpackage's file too: "fit/uncertainty.py")
     old: str  # must occur exactly once in the file
     new: str
     what: str
+    tests: tuple[str, ...] = ()  # the tests that should catch it, instead of the model tests
 
+
+# The fit's statistics are caught by the fit's own tests, not by the model tests.
+FIT_TESTS = ("tests/test_fit_calibration.py",)
 
 K, S, F, L, P = "_kernel.py", "spring.py", "friction.py", "loadcases.py", "protocols.py"
 
@@ -181,6 +185,20 @@ MUTANTS: tuple[Mutant, ...] = (
            "return 3.0 / 4.0 * (r_o**3", "uniform-pressure radius 3/4"),
     Mutant("saint-venant", "options", S, "0.21 * r * (1.0 - r**4 / 12.0)",
            "0.25 * r * (1.0 - r**4 / 12.0)", "Saint-Venant constant 0.21 -> 0.25"),
+    # fit and measurements (issue 21)
+    Mutant("fit-covariance-x1.21", "fit", "fit/uncertainty.py",
+           "cov[np.ix_(live, live)] = 0.5 * (sandwich + sandwich.T)",
+           "cov[np.ix_(live, live)] = 0.605 * (sandwich + sandwich.T)",
+           "fit covariance 1.21 x: standard errors and intervals 10% wide", FIT_TESTS),
+    Mutant("fit-s2-over-dof-plus-3", "fit", "fit/uncertainty.py",
+           "out[i:j] = float(np.mean(r[i:j] ** 2)) * n / (n - p)",
+           "out[i:j] = float(np.mean(r[i:j] ** 2)) * n / (n - p + 3)",
+           "fit residual variance over dof + 3", FIT_TESTS),
+    Mutant("fit-normal-quantile", "fit", "fit/uncertainty.py", "stats.t.ppf(0.975, dof)",
+           "stats.norm.ppf(0.975)", "fit intervals with the normal quantile, not t(n - p)",
+           FIT_TESTS),
+    Mutant("fit-sigma-over-n", "fit", "fit/__init__.py", "math.sqrt(2.0 * cost / dof)",
+           "math.sqrt(2.0 * cost / prob.n)", "fit residual sd over n, not n - p", FIT_TESTS),
 )
 
 # Survivors that cannot change any result, with the reason (see the module docstring).
@@ -259,13 +277,15 @@ def main(argv: list[str] | None = None) -> int:
         if text.count(m.old) != 1:
             raise SystemExit(f"mutant {m.name}: {m.old!r} occurs {text.count(m.old)} times "
                              f"in {m.file}")
-    verdict, detail, secs = run_one(None, args.tests, args.timeout)
+    every = list(dict.fromkeys([*args.tests, *(t for m in chosen for t in m.tests)]))
+    verdict, detail, secs = run_one(None, every, args.timeout)
     if verdict != "survived":
         raise SystemExit(f"the unmutated copy fails the tests: {detail}")
     print(f"unmutated copy passes ({secs:.0f} s); {len(chosen)} mutants", flush=True)
     results: dict[str, tuple[str, str, float]] = {}
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = {pool.submit(run_one, m, args.tests, args.timeout): m for m in chosen}
+        futures = {pool.submit(run_one, m, list(m.tests) or args.tests, args.timeout): m
+                   for m in chosen}
         for fut in concurrent.futures.as_completed(futures):
             m = futures[fut]
             results[m.name] = fut.result()

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -213,19 +212,16 @@ def test_a_stopped_fit_returns_the_best_so_far(how):
 
 def test_cancel_with_an_event_set_from_another_thread():
     event = threading.Event()
-    timer = threading.Timer(0.2, event.set)
 
-    def progress(n, c):  # the first call comes with the first evaluation: start the clock
-        if not timer.is_alive() and not event.is_set():
-            timer.start()
+    def progress(n, c):  # the first call comes with the first evaluation: set it from a thread
+        if not event.is_set():
+            setter = threading.Thread(target=event.set)
+            setter.start()
+            setter.join()  # set before the next evaluation asks: no timing involved
 
-    try:  # a thousand starts: far longer than 0.2 s
-        result, data, start = single_tension_fit(["mu_s", "mu_c"],
-                                                 {"mu_s": 0.036, "mu_c": 0.02},
-                                                 cancel=event, progress=progress, starts=1000)
-    finally:
-        timer.cancel()
-    assert result.stopped and result.n_evaluations > 0
+    result, data, start = single_tension_fit(["mu_s", "mu_c"], {"mu_s": 0.036, "mu_c": 0.02},
+                                             cancel=event, progress=progress, starts=1000)
+    assert result.stopped and result.n_evaluations == 1
     assert result.rmse_N <= start_rmse(start, data)
     assert any("cancelled" in w for w in result.warnings)
 
@@ -413,25 +409,34 @@ def test_progress_printer_is_quiet_at_first_then_prints_lines():
     assert "best cost 0.3 N^2" in lines[1]
 
 
+# The child sends itself SIGINT from its first progress call (the first model evaluation), so
+# the real signal path (handler, KeyboardInterrupt inside the optimiser) runs with no timing.
+_SIGINT_CHILD = """
+import os, signal, sys
+from scalejam_core.cli import fit as cli_fit, main
+shown = cli_fit.Progress.__call__
+def progress(self, evaluations, best_cost):
+    if evaluations == 1:
+        sys.stderr.write("fit: first evaluation\\n")
+        os.kill(os.getpid(), signal.SIGINT)
+    shown(self, evaluations, best_cost)
+cli_fit.Progress.__call__ = progress
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def test_ctrl_c_in_the_cli_stops_with_the_best_so_far(bench_file):
     """A long fit (many starts) shows progress on stderr; SIGINT prints the best so far."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "scalejam_core", "fit", str(bench_file), "tension", "--free",
+    proc = subprocess.run(
+        [sys.executable, "-c", _SIGINT_CHILD, "fit", str(bench_file), "tension", "--free",
          "mu_s,mu_c,G_sc,alpha", "--starts", "1000"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        assert proc.stderr is not None
-        line = proc.stderr.readline()  # the first progress line, after a second of fitting
-        assert line.startswith("fit: "), line
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, err
-    assert "stopped early (best so far)" in out
-    assert "interrupted (Ctrl-C)" in out
-    assert "Traceback" not in err
+        capture_output=True, text=True, env=env, timeout=600, check=False)
+    assert proc.stderr.startswith("fit: first evaluation"), proc.stderr
+    assert proc.returncode == 130, proc.stderr
+    assert "stopped early (best so far)" in proc.stdout
+    assert "interrupted (Ctrl-C) after 1 model evaluations" in proc.stdout
+    assert "Traceback" not in proc.stderr
 
 
 def test_fit_benchmark_runs():
