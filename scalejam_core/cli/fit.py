@@ -43,7 +43,7 @@ def _add_fit(sub: Any) -> None:
         "fit", help="fit parameters to measured force-displacement cycles",
         description="Fit the free parameters of a preset (or a parameter file) to measured "
                     "force-displacement cycles by bounded least squares, driven by the measured "
-                    "displacement history, and report each value with its standard error, 95%% "
+                    "displacement history, and report each value with its standard error, 95% "
                     "interval and the correlations, then the fit quality per curve.",
         epilog=_FILE_HELP + settable_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("data", metavar="DATA.csv", help="the measurement file (see below)")
@@ -67,10 +67,12 @@ def _add_fit(sub: Any) -> None:
                         f"{DEFAULT_STARTS})")
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol starts and the "
                                                        "bootstrap (default 0)")
-    p.add_argument("--interval", choices=[m.value for m in IntervalMethod],
+    p.add_argument("--interval", choices=[m.value for m in IntervalMethod
+                                          if m is not IntervalMethod.NONE],
                    default=IntervalMethod.JACOBIAN.value,
-                   help="how the 95%% intervals are found (default jacobian; profile or "
-                        "bootstrap where the break makes the Jacobian unreliable)")
+                   help="how the 95%% intervals are found (default jacobian, replaced by "
+                        "profile where the Jacobian is unreliable or two parameters correlate "
+                        "beyond |r| = 0.95; none when the residuals are systematic)")
     p.add_argument("--bootstrap", type=int, default=DEFAULT_BOOTSTRAP, metavar="B",
                    help=f"bootstrap replicates (default {DEFAULT_BOOTSTRAP})")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -149,11 +151,13 @@ def fit_table(result: FitResult) -> str:
     lines = [head, "", text_table(("parameter", "value", "± stderr",
                                    f"95% interval ({result.interval.value})", "unit"), rows)]
     crow = [(c.name, format_value(c.wire_tension_N, "g"), c.view.value, f"{c.n_points:,}",
-             format_value(c.rmse_N), format_value(c.r2, ".5f")) for c in result.curves]
+             format_value(c.rmse_N), format_value(c.r2, ".5f"), format_value(c.noise_N),
+             format_value(c.lag1, ".2f"), "systematic" if c.systematic else "like noise")
+            for c in result.curves]
     crow.append(("all", "", "", f"{result.n_points:,}", format_value(result.rmse_N),
-                 format_value(result.r2, ".5f")))
-    lines += ["", text_table(("curve", "tension [N]", "view", "points", "RMSE [N]", "R^2"),
-                             crow)]
+                 format_value(result.r2, ".5f"), "", "", ""))
+    lines += ["", text_table(("curve", "tension [N]", "view", "points", "RMSE [N]", "R^2",
+                              "noise [N]", "lag-1 r", "residuals"), crow)]
     names = result.names
     pairs = [f"{names[a]}~{names[b]} {result.correlation[a][b]:+.3f}"
              for a in range(len(names)) for b in range(a + 1, len(names))

@@ -248,19 +248,22 @@ def _finish(prob: Problem, res: Any, outcomes: list[StartOutcome], interval: Int
     corr = correlation(cov, se, live)
     correlation_warnings(prob.names, corr, warn)
     edges = at_bound(box, values, warn)
-    _relation_warning(prob, z, warn)
+    on_limit = _relation_warning(prob, z, warn)
     _multimodal_warning(prob, outcomes, cost, warn)
-    jac_ci = jacobian_intervals(box, values, se, live, dof)
-    ci, method = _intervals(prob, res, interval, se, jac_ci, n_bootstrap, seed, budget, warn)
-    params = tuple(ParameterEstimate(
-        name=b.name, value=values[b.name],
-        stderr=float(se[i]) if live[i] and math.isfinite(se[i]) else None,
-        ci95=ci[i], ci95_jacobian=jac_ci[i], unit=quantity(b.name).display_unit,
-        start=prob.scenario.value(b.name), bounds=(b.lo, b.hi), at_bound=edges[i])
-        for i, b in enumerate(box))
     prob.reset_best()
     fitted = prob.scenario.with_values(values)
     curves, rmse, r2 = curve_stats(prob, fitted, r)  # plain residuals, whatever the loss
+    jac_ci = jacobian_intervals(box, values, se, live, dof)
+    method = _interval_kind(prob.names, interval, curves, corr, on_limit, warn)
+    ci, method = _intervals(prob, res, method, se, jac_ci, n_bootstrap, seed, budget, warn)
+    shown = method is not IntervalMethod.NONE
+    params = tuple(ParameterEstimate(
+        name=b.name, value=values[b.name],
+        stderr=float(se[i]) if shown and live[i] and math.isfinite(se[i]) else None,
+        ci95=ci[i] if live[i] else None, ci95_jacobian=jac_ci[i],
+        unit=quantity(b.name).display_unit, start=prob.scenario.value(b.name),
+        bounds=(b.lo, b.hi), at_bound=edges[i])
+        for i, b in enumerate(box))
     if prob.progress is not None:
         prob.progress(prob.evaluations, cost)
     return FitResult(
@@ -298,12 +301,47 @@ def _optimum(prob: Problem, res: Any, warn: list[str]
     return z, r, values, cov_z, live
 
 
+def _interval_kind(names: Sequence[str], asked: IntervalMethod, curves: Sequence[CurveFit],
+                   corr: np.ndarray, on_limit: bool, warn: list[str]) -> IntervalMethod:
+    """The intervals to show: none for a misfit; profile where the Jacobian's cannot be trusted.
+
+    A curve whose residuals are systematic (see :mod:`.goodness`) gets a warning in words, and
+    then no interval is shown: every method here assumes independent noise. Where the optimum
+    lies on a limit the model enforces, or two estimates correlate beyond
+    :data:`CORRELATION_LIMIT`, Jacobian intervals are replaced by profile-likelihood ones.
+    """
+    misfits = [c for c in curves if c.systematic]
+    for c in misfits:
+        warn.append(f"curve {c.name!r}: the residuals are systematic, not noise (lag-1 "
+                    f"autocorrelation {c.lag1:.2f}; RMSE {c.rmse_N * 1e3:.3g} mN against "
+                    f"{c.noise_N * 1e3:.3g} mN of noise implied by successive differences): "
+                    "the model misses part of this curve; check its options and reading")
+    if misfits:
+        warn.append("no intervals are shown: with systematic residuals no interval here would "
+                    "hold the truth as often as it claims")
+        return IntervalMethod.NONE
+    if asked is not IntervalMethod.JACOBIAN:
+        return asked
+    p = len(names)
+    pairs = [f"{names[i]} and {names[k]}" for i in range(p) for k in range(i + 1, p)
+             if math.isfinite(corr[i, k]) and abs(corr[i, k]) > CORRELATION_LIMIT]
+    why = (["the optimum lies on a limit the model enforces"] if on_limit else []) + (
+        [f"{', '.join(pairs)} correlate beyond |r| = {CORRELATION_LIMIT}"] if pairs else [])
+    if not why:
+        return asked
+    warn.append(f"the Jacobian intervals are not reliable here ({'; '.join(why)}): the "
+                "intervals shown are profile-likelihood ones")
+    return IntervalMethod.PROFILE
+
+
 def _intervals(prob: Problem, res: Any, interval: IntervalMethod, se: np.ndarray,
                jac_ci: list[tuple[float, float] | None], n_bootstrap: int, seed: int,
                budget: int, warn: list[str]
                ) -> tuple[list[tuple[float, float] | None], IntervalMethod]:
     """The intervals shown, by ``interval``; the Jacobian's when the others are stopped."""
     dof = prob.n - len(prob.box)
+    if interval is IntervalMethod.NONE:
+        return [None] * len(prob.box), interval
     try:
         if interval is IntervalMethod.PROFILE:
             return profile(prob, res, se, t_quantile(dof) ** 2 / dof, warn), interval
@@ -315,8 +353,8 @@ def _intervals(prob: Problem, res: Any, interval: IntervalMethod, se: np.ndarray
     return list(jac_ci), IntervalMethod.JACOBIAN
 
 
-def _relation_warning(prob: Problem, z: np.ndarray, warn: list[str]) -> None:
-    """Warn when a finite-difference step from the optimum crosses a relation (mu_c <= mu_s)."""
+def _relation_warning(prob: Problem, z: np.ndarray, warn: list[str]) -> bool:
+    """Warn (and True) when a finite-difference step from the optimum crosses a relation."""
     for i, b in enumerate(prob.box):
         for sign in (1.0, -1.0):
             zz = z.copy()
@@ -326,7 +364,8 @@ def _relation_warning(prob: Problem, z: np.ndarray, warn: list[str]) -> None:
                 warn.append(f"the optimum lies on a limit the model enforces (moving {b.name} "
                             "by a finite-difference step gives a design it refuses, such as "
                             "mu_c > mu_s): the Jacobian there is not reliable")
-                return
+                return True
+    return False
 
 
 def _multimodal_warning(prob: Problem, outcomes: list[StartOutcome], cost: float,

@@ -10,6 +10,7 @@ import numpy as np
 from ..measurements import CurveView, overlay_curves
 from ..scenario import Scenario
 from .bounds import FitBound
+from .goodness import implied_noise, lag1, systematic
 from .problem import Loss, Problem
 from .uncertainty import IntervalMethod
 
@@ -49,6 +50,13 @@ class CurveFit:
     force_model_N: np.ndarray = field(repr=False)
     rmse_N: float = 0.0
     r2: float | None = None  # None when the measured force is constant
+    lag1: float | None = None  # lag-1 autocorrelation of the residuals (see .goodness)
+    noise_N: float = 0.0  # the noise sd the residuals imply, from successive differences
+
+    @property
+    def systematic(self) -> bool:
+        """Whether the residuals run in stretches (a misfit), not like noise."""
+        return systematic(self.lag1, self.n_points)
 
     @property
     def n_points(self) -> int:
@@ -62,7 +70,8 @@ class CurveFit:
     def as_json(self) -> dict[str, Any]:
         return {"name": self.name, "wire_tension_N": self.wire_tension_N,
                 "view": self.view.value, "n_points": self.n_points, "rmse_N": self.rmse_N,
-                "r2": self.r2}
+                "r2": self.r2, "lag1": self.lag1, "noise_N": self.noise_N,
+                "systematic": self.systematic}
 
 
 @dataclass(frozen=True)
@@ -150,7 +159,7 @@ def curve_stats(prob: Problem, sc: Scenario, r: np.ndarray
             name=c.name, wire_tension_N=o.wire_tension_N, view=o.view, rows=c.rows,
             t_s=o.t_s, displacement_m=c.displacement_m, force_measured_N=c.force_N,
             force_model_N=_ro(c.force_N + ri), rmse_N=float(np.sqrt(np.mean(ri ** 2))),
-            r2=_r2(c.force_N, ri)))
+            r2=_r2(c.force_N, ri), lag1=lag1(ri), noise_N=implied_noise(ri)))
     return curves, float(np.sqrt(np.mean(r ** 2))), _r2(prob.measured, r)
 
 

@@ -28,6 +28,7 @@ class IntervalMethod(str, Enum):
     JACOBIAN = "jacobian"  # s^2 (J^T J)^-1 at the optimum, t quantile with n - p dof
     PROFILE = "profile"  # profile likelihood: refit the others with one parameter fixed
     BOOTSTRAP = "bootstrap"  # residual bootstrap, percentile interval
+    NONE = "none"  # none shown: the residuals are systematic, the model does not fit
 
 
 
