@@ -1,8 +1,8 @@
 """Measured force-displacement cycles: the CSV a bench test writes, read strictly.
 
-A measurement file is comma-separated text with one header row; lines starting with ``#`` are
-comments and blank lines are skipped. Column names carry their unit as a suffix, as in
-``scalejam simulate --csv``:
+A measurement file is comma-separated text (by default) with one header row; lines starting
+with ``#`` are comments and blank lines are skipped. Column names carry their unit as a
+suffix, as in ``scalejam simulate --csv``:
 
 * ``displacement_m`` or ``displacement_mm`` (required): the spring extension in tension, the tip
   displacement x_e in bending;
@@ -11,6 +11,12 @@ comments and blank lines are skipped. Column names carry their unit as a suffix,
   scenario's protocol duration (cycles x period);
 * ``wire_tension_N`` (optional, per row) and ``curve`` (optional, any label): rows that differ
   in either belong to different curves of one joint fit.
+
+Other shapes are read too: units in brackets (``position [mm]``, ``force [mN]``; ``position``
+is displacement and ``time`` is t), a ``;``-separated file (its header has semicolons and no
+commas) with decimal commas, the columns a caller names (``columns=``, ``--columns``; the rest
+are ignored), and a ``scalejam simulate --csv`` file, read as its jammed run's cycle (the
+:attr:`Measurement.note` says so).
 
 Every refusal is one ``ValueError`` naming the row (the line number of the file, header and
 comments counted, so that an editor finds it), the column, the value and what is allowed. A
@@ -22,7 +28,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -57,6 +63,10 @@ _UNITS: dict[str, dict[str, float]] = {
     "wire_tension": {"N": 1.0},
 }
 _REQUIRED = ("displacement", "force")
+# other names a bench file (or --columns) may give a base: position [mm] is displacement_mm
+_ALIASES = {"position": "displacement", "time": "t", "tension": "wire_tension"}
+# ``scalejam simulate --csv`` writes one force per run: the jammed one is fitted by default
+_SIMULATED_RUNS = ("jammed", "unjammed")
 _LABEL = "curve"
 # SampledProtocol accepts |x| <= 1 m; the wire tension's range is LoadCase.f_t's.
 _DISPLACEMENT_LIMIT = 1.0  # [m]
@@ -121,6 +131,7 @@ class Measurement:
     curves: tuple[MeasuredCurve, ...]
     columns: tuple[str, ...] = ()  # the header as given
     source: str = _WHAT
+    note: str = ""  # how the file was read, when it is not plain (a simulated cycle)
 
     @property
     def n_points(self) -> int:
@@ -162,8 +173,13 @@ class Measurement:
         return _build(list(cols), rows, list(range(1, n + 1)), source, numeric=True)
 
 
-def read_measurements(path: str | Path) -> Measurement:
-    """Read a measurement file; the size limit is checked before a byte is parsed."""
+def read_measurements(path: str | Path, columns: Mapping[str, str] | None = None
+                      ) -> Measurement:
+    """Read a measurement file; the size limit is checked before a byte is parsed.
+
+    ``columns`` maps a base (displacement or position, force, t or time, wire_tension, curve)
+    to the file's column that holds it; see :func:`parse_measurements`.
+    """
     p = Path(path)
     try:
         size = p.stat().st_size
@@ -175,11 +191,18 @@ def read_measurements(path: str | Path) -> Measurement:
         raise ValueError(f"{p}: is a directory; give a {_WHAT} (CSV)") from None
     except OSError as e:
         raise ValueError(f"{p}: {e.strerror or e}") from None
-    return parse_measurements(data, source=str(p))
+    return parse_measurements(data, source=str(p), columns=columns)
 
 
-def parse_measurements(data: bytes | str, source: str = _WHAT) -> Measurement:
-    """Parse a measurement CSV (bytes or text); see the module docstring for the format."""
+def parse_measurements(data: bytes | str, source: str = _WHAT,
+                       columns: Mapping[str, str] | None = None) -> Measurement:
+    """Parse a measurement CSV (bytes or text); see the module docstring for the format.
+
+    A header without commas but with semicolons makes a ``;``-separated file, whose numbers
+    may have decimal commas (``1,5``). ``columns`` maps bases to the file's column names
+    (``{"position": "displacement_mm", "force": "Kraft [mN]"}``); the file's other columns are
+    then ignored. A ``scalejam simulate --csv`` file is read as its jammed run's cycle.
+    """
     raw = data.encode() if isinstance(data, str) else bytes(data)
     if len(raw) > MAX_MEASUREMENT_BYTES:
         raise ValueError(f"{source} is {len(raw):,} bytes; the limit is "
@@ -201,7 +224,8 @@ def parse_measurements(data: bytes | str, source: str = _WHAT) -> Measurement:
     if len(lines) - 1 > MAX_MEASUREMENT_ROWS:
         raise ValueError(f"{source} has {len(lines) - 1:,} data rows; the limit is "
                          f"{MAX_MEASUREMENT_ROWS:,}")
-    reader = csv.reader(lines, strict=True)
+    semicolons = "," not in lines[0] and ";" in lines[0]
+    reader = csv.reader(lines, strict=True, delimiter=";" if semicolons else ",")
     try:
         parsed = list(reader)
     except csv.Error as e:
@@ -211,7 +235,55 @@ def parse_measurements(data: bytes | str, source: str = _WHAT) -> Measurement:
         raise ValueError(f"{source}: a quoted cell spans several lines; each row must be "
                          "one line")
     header = [h.strip() for h in parsed[0]]
-    return _build(header, parsed[1:], numbers[1:], source, header_row=numbers[0])
+    names, note = _select(header, columns, source, numbers[0])
+    return _build(names, parsed[1:], numbers[1:], source, header_row=numbers[0],
+                  comma=semicolons, shown=header, note=note)
+
+
+def _canonical(name: str) -> str:
+    """``position [mm]`` -> ``displacement_mm``: units in brackets, and the aliases."""
+    base, unit = name, ""
+    if name.endswith("]") and "[" in name:
+        base, _, unit = name[:-1].partition("[")
+        base, unit = base.strip(), unit.strip()
+    elif "_" in name:
+        head, _, tail = name.rpartition("_")
+        if _ALIASES.get(head, head) in _UNITS:
+            base, unit = head, tail
+    base = _ALIASES.get(base, base)
+    return f"{base}_{unit}" if unit else base
+
+
+def _select(header: list[str], columns: Mapping[str, str] | None, source: str, row: int
+            ) -> tuple[list[str | None], str]:
+    """The canonical name of each header cell (None: ignored), and a note on the choice."""
+    if columns:
+        where = {h: j for j, h in enumerate(header)}
+        out: list[str | None] = [None] * len(header)
+        for base, name in columns.items():
+            key = _ALIASES.get(base.strip(), base.strip())
+            if key not in (*_UNITS, _LABEL):
+                raise ValueError(f"columns: {base!r} is not a measurement column; map one of "
+                                 f"{', '.join([*_UNITS, *_ALIASES, _LABEL])}")
+            if name not in where:
+                raise ValueError(f"columns: {base}={name!r}: {source} has no column {name!r} "
+                                 f"(row {row} has {', '.join(header)})")
+            unit = _canonical(name).rpartition("_")[2] if key != _LABEL else ""
+            if key != _LABEL and ("_" not in _canonical(name) or unit not in _UNITS[key]):
+                raise ValueError(f"columns: {base}={name!r} carries no unit of {key} "
+                                 f"({', '.join(_UNITS[key])}); name a column such as "
+                                 f"{key}_{next(iter(_UNITS[key]))} or '{key} [unit]'")
+            out[where[name]] = key if key == _LABEL else f"{key}_{unit}"
+        return out, ""
+    for run in _SIMULATED_RUNS:
+        if f"{run}_force_N" in header and "force_N" not in header:
+            keep = {"t_s", "displacement_m", f"{_SIMULATED_RUNS[0]}_force_N"}
+            return ([("force_N" if h == f"{_SIMULATED_RUNS[0]}_force_N" else h)
+                     if h in keep else None for h in header],
+                    "a scalejam simulate cycle: the jammed run's force (jammed_force_N) is "
+                    "fitted, at the scenario's jammed tension; to fit another column, map it "
+                    "with --columns force=NAME")
+    return [_canonical(h) if h else h for h in header], ""
 
 
 def _column_kind(name: str, source: str, row: int) -> tuple[str, float]:
@@ -228,16 +300,23 @@ def _column_kind(name: str, source: str, row: int) -> tuple[str, float]:
             raise ValueError(f"{source}: row {row}, column {name!r}: unknown unit {unit!r} "
                              f"for {base}; known: {', '.join(_UNITS[base])}")
         return base, _UNITS[base][unit]
-    hint = " (the file must be comma-separated)" if (";" in name or "\t" in name) else ""
+    hint = (" (the file must be comma- or semicolon-separated)" if (";" in name or "\t" in name)
+            else "")
     raise ValueError(f"{source}: row {row}, column {name!r} is not a measurement column"
                      f"{hint}; the columns are {_columns_text()}")
 
 
-def _build(header: list[str], rows: Sequence[Sequence[object]], numbers: Sequence[int],
-           source: str, header_row: int = 0, numeric: bool = False) -> Measurement:
+def _build(header: Sequence[str | None], rows: Sequence[Sequence[object]],
+           numbers: Sequence[int], source: str, header_row: int = 0, numeric: bool = False,
+           comma: bool = False, shown: Sequence[str] | None = None, note: str = ""
+           ) -> Measurement:
+    """The curves of the rows; ``header``: canonical names (None: a column not read)."""
+    shown = [str(h) for h in header] if shown is None else shown
     where = f"row {header_row}, " if header_row else ""
     kinds: dict[str, tuple[int, float, str]] = {}  # base -> (column index, factor, name)
     for j, name in enumerate(header):
+        if name is None:
+            continue
         if not name:
             raise ValueError(f"{source}: {where}column {j + 1} of the header is empty")
         base, factor = _column_kind(name, source, header_row)
@@ -261,14 +340,14 @@ def _build(header: list[str], rows: Sequence[Sequence[object]], numbers: Sequenc
     for i, (cells, line) in enumerate(zip(rows, numbers, strict=True)):
         if len(cells) != width:
             raise ValueError(f"{source}: row {line} has {len(cells)} cells; the header has "
-                             f"{width} columns ({', '.join(header)})")
-        for base, (j, factor, name) in kinds.items():
+                             f"{width} columns ({', '.join(shown)})")
+        for base, (j, factor, _) in kinds.items():
             cell = cells[j]
             if base == _LABEL:
                 assert labels is not None
                 labels.append(str(cell).strip())
                 continue
-            values[base][i] = _number(cell, source, line, name, numeric) * factor
+            values[base][i] = _number(cell, source, line, shown[j], numeric, comma) * factor
     x = values["displacement"]
     _check_range(x, -_DISPLACEMENT_LIMIT, _DISPLACEMENT_LIMIT, kinds["displacement"], numbers,
                  source)
@@ -303,16 +382,17 @@ def _build(header: list[str], rows: Sequence[Sequence[object]], numbers: Sequenc
                     f"({curve.t_s[k]:g} s) in curve {curve.name!r}; time must increase "
                     "strictly within a curve")
         curves.append(curve)
-    return Measurement(curves=tuple(curves), columns=tuple(header), source=source)
+    return Measurement(curves=tuple(curves), columns=tuple(shown), source=source, note=note)
 
 
-def _number(cell: object, source: str, line: int, name: str, numeric: bool) -> float:
+def _number(cell: object, source: str, line: int, name: str, numeric: bool,
+            comma: bool = False) -> float:
     if numeric and isinstance(cell, float):
         v = cell
     else:
         text = str(cell).strip()
         try:
-            v = float(text)
+            v = float(text.replace(",", ".", 1) if comma and "." not in text else text)
         except ValueError:
             raise ValueError(f"{source}: row {line}, column {name!r} = {text!r} is not a "
                              "number") from None

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 from scalejam_core import CurveView, Measurement, Scenario, overlay_curves, parse_measurements
 from scalejam_core import measurements as M
+from scalejam_core.measurements import read_measurements
 
 
 def rows(n: int, start: int = 0, tension: float | None = None, label: str | None = None,
@@ -94,7 +97,7 @@ HEADER = "t_s,displacement_mm,force_N"
                                    "displacement_m or displacement_mm"),
     ("t_s,displacement_mm,force_N,temperature_C\n", "row 1, column 'temperature_C' is not a "
                                                     "measurement column"),
-    ("t_s;displacement_mm;force_N\n", "(the file must be comma-separated)"),
+    ("t_s\tdisplacement_mm\tforce_N\n", "(the file must be comma- or semicolon-separated)"),
     # duplicate headers
     ("t_s,displacement_mm,force_N,force_N\n", "row 1, column 'force_N' appears twice in the "
                                               "header (columns 3 and 4)"),
@@ -167,3 +170,71 @@ def test_a_missing_file_and_a_directory_are_named(tmp_path):
 def test_non_utf8_is_refused_with_its_row():
     with pytest.raises(ValueError, match="row 3 is not UTF-8 text"):
         parse_measurements(HEADER.encode() + b"\n1,2,3\n\xff,1,1\n")
+
+
+# --- other shapes of file (issue 21.5) --------------------------------------------------------
+
+def _plain(n: int = 12) -> str:
+    rows = [f"{0.1 * i!r},{0.5 * i!r},{0.01 * i * i!r}" for i in range(n)]
+    return "t_s,displacement_mm,force_N\n" + "\n".join(rows) + "\n"
+
+
+def test_semicolons_and_decimal_commas_read_as_the_comma_file():
+    plain = parse_measurements(_plain())
+    semi = parse_measurements(_plain().replace(",", ";").replace(".", ","))
+    for a, b in zip(plain.curves, semi.curves, strict=True):
+        np.testing.assert_array_equal(a.displacement_m, b.displacement_m)
+        np.testing.assert_array_equal(a.force_N, b.force_N)
+        np.testing.assert_array_equal(a.t_s, b.t_s)
+    lines = _plain().replace(",", ";").replace(".", ",").splitlines()
+    with pytest.raises(ValueError, match=r"row 3 has 4 cells; the header has 3 columns"):
+        parse_measurements("\n".join([*lines[:2], lines[2] + ";7", *lines[3:]]))
+    with pytest.raises(ValueError, match=r"row 2, column 'force_N' = '0,0,1' is not a number"):
+        parse_measurements("\n".join([lines[0], "0;0;0,0,1", *lines[2:]]))
+
+
+def test_units_in_brackets_and_aliases():
+    text = _plain().replace("t_s,displacement_mm,force_N", "time [s],position [mm],force [mN]")
+    m = parse_measurements(text)
+    plain = parse_measurements(_plain())
+    np.testing.assert_array_equal(m.curves[0].displacement_m, plain.curves[0].displacement_m)
+    np.testing.assert_allclose(m.curves[0].force_N, plain.curves[0].force_N * 1e-3, rtol=1e-15)
+    with pytest.raises(ValueError, match=r"column 'force_kN': unknown unit 'kN' for force"):
+        parse_measurements(_plain().replace("force_N", "force [kN]"))
+
+
+def test_columns_map_names_and_ignore_the_rest():
+    text = _plain().replace("t_s,displacement_mm,force_N", "zeit,weg_mm,kraft [N]")
+    with pytest.raises(ValueError, match="column 'zeit' is not a measurement column"):
+        parse_measurements(text)
+    m = parse_measurements(text, columns={"position": "weg_mm", "force": "kraft [N]"})
+    plain = parse_measurements(_plain())
+    np.testing.assert_array_equal(m.curves[0].force_N, plain.curves[0].force_N)
+    assert m.curves[0].t_s is None and m.columns == ("zeit", "weg_mm", "kraft [N]")
+    for columns, words in (({"position": "way_mm", "force": "kraft [N]"},
+                            "has no column 'way_mm'"),
+                           ({"position": "zeit", "force": "kraft [N]"},
+                            "position='zeit' carries no unit of displacement"),
+                           ({"speed": "zeit"}, "'speed' is not a measurement column")):
+        with pytest.raises(ValueError, match=words):
+            parse_measurements(text, columns=columns)
+
+
+def test_a_simulated_cycle_can_be_fitted(tmp_path, capsys):
+    from scalejam_core.cli import main
+
+    sim = tmp_path / "sim.csv"
+    assert main(["simulate", "tension", "--set", "mu_s=0.036", "--csv", str(sim)]) == 0
+    capsys.readouterr()
+    m = read_measurements(sim)
+    assert "jammed run's force (jammed_force_N)" in m.note
+    assert len(m.curves) == 1 and m.curves[0].wire_tension_N is None
+    assert main(["fit", str(sim), "tension", "--free", "mu_s", "--starts", "1", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "jammed_force_N" in err  # said which run's force is fitted
+    doc = json.loads(out)
+    assert doc["parameters"]["mu_s"]["value"] == pytest.approx(0.036, rel=1e-3)
+    # another run by --columns (its tension is the jammed one: the map names only columns)
+    m2 = read_measurements(sim, columns={"displacement": "displacement_m",
+                                         "force": "unjammed_force_N"})
+    assert not np.array_equal(m2.curves[0].force_N, m.curves[0].force_N)

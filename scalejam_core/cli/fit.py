@@ -34,6 +34,10 @@ _FILE_HELP = f"""measurement file (CSV, at most {MAX_MEASUREMENT_BYTES // 2**20}
   wire_tension_N                      optional, per row; each tension is its own curve
   curve                               optional label; each label is its own curve
   every curve needs at least {MIN_CURVE_ROWS} rows; time must increase within a curve.
+  Units may be in brackets (position [mm], force [mN]; position is displacement, time is t);
+  a header with semicolons and no commas makes a ;-separated file with decimal commas;
+  --columns names the file's columns instead; a `scalejam simulate --csv` file is read as
+  its jammed run (jammed_force_N, at the scenario's jammed tension).
 
 """
 
@@ -51,6 +55,9 @@ def _add_fit(sub: Any) -> None:
     for action in p._actions:  # the model runs on the measured samples: no --steps
         if "--steps" in action.option_strings:
             action.help = argparse.SUPPRESS
+    p.add_argument("--columns", default=None, metavar="BASE=COLUMN,...",
+                   help="which of the file's columns hold what, e.g. "
+                        "position=displacement_mm,force=force_N (others are ignored)")
     p.add_argument("--free", required=True, metavar="NAME,NAME",
                    help="the parameters to fit, comma-separated (any --set name), e.g. "
                         "mu_s,mu_c")
@@ -116,6 +123,19 @@ class Progress:
         if self.shown and self.tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def _columns(text: str | None) -> dict[str, str] | None:
+    if text is None:
+        return None
+    out: dict[str, str] = {}
+    for item in text.split(","):
+        base, sep, name = item.partition("=")
+        if not (sep and base.strip() and name.strip()):
+            raise CliError(f"--columns {text!r}: expected BASE=COLUMN,..., e.g. "
+                           "position=displacement_mm,force=force_N")
+        out[base.strip()] = name.strip()
+    return out
 
 
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
@@ -202,9 +222,11 @@ def _run_fit(args: argparse.Namespace) -> int:
         raise CliError("--steps does not apply to fit: the model runs on the measured samples")
     scenario, pins = scenario_from_args(args)
     try:
-        data = read_measurements(args.data)
+        data = read_measurements(args.data, columns=_columns(args.columns))
     except ValueError as e:
         raise CliError(str(e)) from None
+    if data.note and not args.quiet:
+        print(f"{args.data}: {data.note}", file=sys.stderr)
     bounds = _bounds(args.bounds)
     progress = None if args.quiet else Progress(sys.stderr)
     try:
