@@ -13,6 +13,11 @@ evaluation, beside the baseline: one evaluation of the residual function alone (
 overhead (scipy's trust-region steps, the statistics) is the difference.
 
 Target (issue: fitting): a two-parameter fit of one curve in under 2 s on this machine.
+
+Then the measurement reader: ``read_measurements`` on a generated file of 10^6 rows (10^5 with
+``--quick``; displacement_mm, force_N and wire_tension_N at ten tensions, 19 MiB), against
+``pandas.read_csv`` on the same file in the same run, medians of three. Target (issue 21.6):
+within 3 x pandas.
 """
 
 from __future__ import annotations
@@ -21,11 +26,14 @@ import argparse
 import os
 import statistics
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from scalejam_core import Measurement, SampledProtocol, Scenario, fit, simulate
+from scalejam_core.measurements import read_measurements
 
 TRUTH = {"mu_s": 0.036, "mu_c": 0.02, "G_sc": 1.5, "alpha": 52.0}
 FREE = {2: ["mu_s", "mu_c"], 4: ["mu_s", "mu_c", "G_sc", "alpha"]}
@@ -70,6 +78,43 @@ def evaluation_time(start: Scenario, data: Measurement, repeats: int) -> float:
     return statistics.median(times)
 
 
+def write_measurement_file(path: Path, rows: int, seed: int = 0) -> None:
+    """A bench-like file of three numbers a row (19 MiB at 10^6 rows): ten tensions."""
+    rng = np.random.default_rng(seed)
+    per = rows // 10
+    x = 10.0 * (1.0 - np.cos(2.0 * np.pi * np.arange(per) / per))
+    f = np.tile(0.15 * x, 10) + rng.normal(0.0, 0.01, 10 * per)
+    w = np.repeat(np.arange(1, 11), per)
+    with path.open("w") as out:
+        out.write("displacement_mm,force_N,wire_tension_N\n")
+        out.writelines(f"{a:.4f},{b:.5f},{c}\n"
+                       for a, b, c in zip(np.tile(x, 10).tolist(), f.tolist(), w.tolist(),
+                                          strict=True))
+
+
+def parse_comparison(rows: int, repeats: int = 3) -> tuple[float, float]:
+    """Median seconds of read_measurements and of pandas.read_csv on one generated file."""
+    import pandas as pd  # noqa: PLC0415
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.csv"
+        write_measurement_file(path, rows)
+        ours, theirs = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            m = read_measurements(path)
+            ours.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            frame = pd.read_csv(path)
+            theirs.append(time.perf_counter() - t0)
+        assert m.n_points == len(frame) == rows, (m.n_points, len(frame))
+        size = path.stat().st_size
+    t_ours, t_pd = statistics.median(ours), statistics.median(theirs)
+    print(f"read_measurements, {rows:,} rows ({size / 2**20:.1f} MiB): {t_ours:.3f} s; "
+          f"pandas.read_csv: {t_pd:.3f} s; ratio {t_ours / t_pd:.2f} (target within 3)")
+    return t_ours, t_pd
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="one repeat, 500 points per curve")
@@ -96,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             t = statistics.median(times)
             print(f"{p:>4} {n_curves:>6} {t:>9.3f} {evals:>12,} {t / evals * 1e3:>15.3f} "
                   f"{base * 1e3:>20.3f} {str(ok).lower():>10}")
+    print()
+    parse_comparison(100_000 if args.quick else 1_000_000)
     return 0
 
 

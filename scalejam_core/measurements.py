@@ -27,12 +27,15 @@ file over :data:`MAX_MEASUREMENT_BYTES` is refused before it is parsed. Values a
 from __future__ import annotations
 
 import csv
+import io
+import itertools
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,6 +57,8 @@ MAX_MEASUREMENT_ROWS = MAX_SAMPLES
 # Fewer points than this cannot show a loading and an unloading branch.
 MIN_CURVE_ROWS = 10
 _WHAT = "measurement file"
+_ODD_BREAKS = "\x0b\x0c\x1c\x1d\x1e"  # and, beyond ASCII, the three below
+_ODD_BREAKS_RE = re.compile("[\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]")
 
 # column base name -> {unit suffix: factor to SI}
 _UNITS: dict[str, dict[str, float]] = {
@@ -212,20 +217,29 @@ def parse_measurements(data: bytes | str, source: str = _WHAT,
     except UnicodeDecodeError as e:
         bad_row = raw[:e.start].count(b"\n") + 1
         raise ValueError(f"{source}: row {bad_row} is not UTF-8 text") from None
-    lines: list[str] = []
-    numbers: list[int] = []
-    for i, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if stripped and not stripped.startswith("#"):
-            lines.append(line)
-            numbers.append(i)
+    lines, numbers = _data_lines(text)
     if not lines:
         raise ValueError(f"{source}: no header row; the columns are {_columns_text()}")
     if len(lines) - 1 > MAX_MEASUREMENT_ROWS:
         raise ValueError(f"{source} has {len(lines) - 1:,} data rows; the limit is "
                          f"{MAX_MEASUREMENT_ROWS:,}")
-    semicolons = "," not in lines[0] and ";" in lines[0]
-    reader = csv.reader(lines, strict=True, delimiter=";" if semicolons else ",")
+    head = lines.head()
+    semicolons = "," not in head and ";" in head
+    delimiter = ";" if semicolons else ","
+    try:
+        first = next(csv.reader([head], strict=True, delimiter=delimiter))
+    except csv.Error:
+        first = None  # the full reader below names the row
+    if first is not None and len(lines) > 1:
+        header = [h.strip() for h in first]
+        names, note = _select(header, columns, source, int(numbers[0]))
+        fast = _read_columns(lines, names, delimiter, semicolons)
+        if fast is not None:
+            return _build(names, [], numbers[1:], source, header_row=int(numbers[0]),
+                          shown=header, note=note, cells=fast)
+    # the strict reader, row by row: every refusal names its row and column
+    rows = list(lines)
+    reader = csv.reader(rows, strict=True, delimiter=delimiter)
     try:
         parsed = list(reader)
     except csv.Error as e:
@@ -235,9 +249,118 @@ def parse_measurements(data: bytes | str, source: str = _WHAT,
         raise ValueError(f"{source}: a quoted cell spans several lines; each row must be "
                          "one line")
     header = [h.strip() for h in parsed[0]]
-    names, note = _select(header, columns, source, numbers[0])
-    return _build(names, parsed[1:], numbers[1:], source, header_row=numbers[0],
+    names, note = _select(header, columns, source, int(numbers[0]))
+    return _build(names, parsed[1:], numbers[1:], source, header_row=int(numbers[0]),
                   comma=semicolons, shown=header, note=note)
+
+
+class _Lines(Sequence[str]):
+    """The header and data lines of a file (no comments, no blank lines), kept as one text."""
+
+    def __init__(self, data: bytes, count: int) -> None:
+        self.data, self.n = data, count  # UTF-8, each line ending in a line break
+        self._split: list[str] | None = None
+
+    def head(self) -> str:
+        """The first line (the header)."""
+        return self.data[:self.data.index(b"\n")].decode()
+
+    def body(self) -> bytes:
+        """The data lines (the header's dropped) as one text."""
+        return self.data[self.data.index(b"\n") + 1:]
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i: Any) -> Any:
+        if self._split is None:
+            self._split = self.data.decode().split("\n")[:self.n]
+        return self._split[i]
+
+
+def _data_lines(text: str) -> tuple[_Lines, np.ndarray]:
+    """The lines that are neither blank nor comments, and their line numbers (from 1).
+
+    Vectorised: only lines whose first byte is blank, ``#`` or beyond ASCII are looked at.
+    """
+    odd = (any(c in text for c in _ODD_BREAKS) if text.isascii()
+           else _ODD_BREAKS_RE.search(text) is not None)
+    if odd:  # line breaks str.splitlines knows and a bench file does not
+        text = "\n".join(text.splitlines())
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    data = text.encode()
+    arr = np.frombuffer(data, dtype=np.uint8)
+    breaks = np.flatnonzero(arr == 10)
+    starts = np.concatenate(([0], breaks + 1))
+    ends = np.concatenate((breaks, [len(data)]))
+    first = np.full(starts.size, 10, dtype=np.uint8)  # an empty last line reads as a break
+    inside = starts < len(data)
+    first[inside] = arr[starts[inside]]
+    maybe = np.flatnonzero(np.isin(first, np.frombuffer(b" \t\n\x0b\x0c#", np.uint8))
+                           | (first >= 0x80))
+    skipped = [int(i) for i in maybe
+               if not (line := data[starts[i]:ends[i]].decode().strip()) or line[0] == "#"]
+    pieces, last = [], 0
+    for i in skipped:
+        pieces.append(data[last:starts[i]])
+        last = int(starts[i + 1]) if i + 1 < starts.size else len(data)
+    pieces.append(data[last:])
+    body = b"".join(pieces)
+    if body and not body.endswith(b"\n"):
+        body += b"\n"
+    keep = np.ones(starts.size, dtype=bool)
+    keep[np.asarray(skipped, dtype=np.int64)] = False
+    numbers = np.flatnonzero(keep) + 1
+    return _Lines(body, int(numbers.size)), numbers
+
+
+def _read_columns(lines: _Lines, names: Sequence[str | None], delimiter: str,
+                  comma: bool) -> dict[int, np.ndarray] | None:
+    """The read columns of the data lines, parsed at once by pandas (its C reader).
+
+    None when anything is off (a cell that is not a finite number, a short or long row, an
+    empty cell, a quoted line break, an unknown column): then the strict reader runs and names
+    the row. Numbers parse to the same doubles as ``float()`` (tests/test_measurements.py).
+    """
+    import pandas as pd  # noqa: PLC0415 (a large import; only measurement files need it)
+
+    width = len(names)
+    used = [j for j, n in enumerate(names) if n is not None]
+    if any(not names[j] or _column_base(str(names[j])) is None for j in used):
+        return None
+    label = [j for j in used if names[j] == _LABEL]
+    dtype: dict[int, Any] = {j: (str if j in label else np.float64) for j in used}
+    try:
+        frame = pd.read_csv(io.BytesIO(lines.body()), sep=delimiter, header=None,
+                            names=list(range(width)), dtype=dtype, engine="c",
+                            decimal="," if comma else ".",
+                            skip_blank_lines=False, comment=None, quotechar='"',
+                            doublequote=True, na_filter=True, keep_default_na=True)
+    except (ValueError, pd.errors.ParserError):
+        return None
+    numeric = [j for j in used if j not in label]
+    others = [j for j in range(width) if j not in numeric]  # a short row leaves them empty
+    if len(frame) != len(lines) - 1 or bool(frame[others].isna().to_numpy().any()):
+        return None
+    out: dict[int, np.ndarray] = {}
+    for j in used:
+        col = frame[j].to_numpy()
+        if j in label:
+            out[j] = np.array([str(v).strip() for v in col], dtype=object)
+        else:
+            if col.dtype != np.float64 or not bool(np.isfinite(col).all()):
+                return None
+            out[j] = col
+    return out
+
+
+def _column_base(name: str) -> str | None:
+    """The base of a canonical column name, or None when it is not a measurement column."""
+    if name == _LABEL:
+        return _LABEL
+    base, _, unit = name.rpartition("_")
+    return base if base in _UNITS and unit in _UNITS[base] else None
 
 
 def _canonical(name: str) -> str:
@@ -307,10 +430,13 @@ def _column_kind(name: str, source: str, row: int) -> tuple[str, float]:
 
 
 def _build(header: Sequence[str | None], rows: Sequence[Sequence[object]],
-           numbers: Sequence[int], source: str, header_row: int = 0, numeric: bool = False,
-           comma: bool = False, shown: Sequence[str] | None = None, note: str = ""
-           ) -> Measurement:
-    """The curves of the rows; ``header``: canonical names (None: a column not read)."""
+           numbers: Sequence[int] | np.ndarray, source: str, header_row: int = 0,
+           numeric: bool = False, comma: bool = False, shown: Sequence[str] | None = None,
+           note: str = "", cells: Mapping[int, np.ndarray] | None = None) -> Measurement:
+    """The curves of the rows; ``header``: canonical names (None: a column not read).
+
+    ``cells``: the columns already parsed (column index -> values), instead of ``rows``.
+    """
     shown = [str(h) for h in header] if shown is None else shown
     where = f"row {header_row}, " if header_row else ""
     kinds: dict[str, tuple[int, float, str]] = {}  # base -> (column index, factor, name)
@@ -332,9 +458,22 @@ def _build(header: Sequence[str | None], rows: Sequence[Sequence[object]],
             units = " or ".join(f"{base}_{u}" for u in _UNITS[base])
             raise ValueError(f"{source}: {where}the header has no {units} column; the "
                              f"columns are {_columns_text()}")
-    if not rows:
+    n = len(numbers)
+    if not n:
         raise ValueError(f"{source}: no data rows after the header")
-    width = len(header)
+    if cells is not None:
+        values = {b: cells[j] * factor for b, (j, factor, _) in kinds.items() if b != _LABEL}
+        labels = cells[kinds[_LABEL][0]] if _LABEL in kinds else None
+    else:
+        values, labels = _parse_rows(rows, numbers, kinds, shown, source, numeric, comma)
+    return _curves(values, labels, kinds, numbers, source, shown, note)
+
+
+def _parse_rows(rows: Sequence[Sequence[object]], numbers: Sequence[int] | np.ndarray,
+                kinds: Mapping[str, tuple[int, float, str]], shown: Sequence[str], source: str,
+                numeric: bool, comma: bool) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
+    """The read columns, cell by cell: the first bad cell raises, naming its row and column."""
+    width = len(shown)
     values: dict[str, np.ndarray] = {b: np.empty(len(rows)) for b in kinds if b != _LABEL}
     labels: list[str] | None = [] if _LABEL in kinds else None
     for i, (cells, line) in enumerate(zip(rows, numbers, strict=True)):
@@ -348,22 +487,25 @@ def _build(header: Sequence[str | None], rows: Sequence[Sequence[object]],
                 labels.append(str(cell).strip())
                 continue
             values[base][i] = _number(cell, source, line, shown[j], numeric, comma) * factor
+    return values, None if labels is None else np.array(labels, dtype=object)
+
+
+def _curves(values: dict[str, np.ndarray], labels: np.ndarray | None,
+            kinds: Mapping[str, tuple[int, float, str]], numbers: Sequence[int] | np.ndarray,
+            source: str, shown: Sequence[str], note: str) -> Measurement:
+    """The curves of the parsed columns: ranges checked, rows grouped by label and tension."""
     x = values["displacement"]
     _check_range(x, -_DISPLACEMENT_LIMIT, _DISPLACEMENT_LIMIT, kinds["displacement"], numbers,
                  source)
     if "wire_tension" in values:
         _check_range(values["wire_tension"], *_TENSION_RANGE, kinds["wire_tension"], numbers,
                      source)
-    keys: dict[tuple[str | None, float | None], list[int]] = {}
     tension = values.get("wire_tension")
-    for i in range(len(rows)):
-        key = (labels[i] if labels is not None else None,
-               float(tension[i]) if tension is not None else None)
-        keys.setdefault(key, []).append(i)
     lines = np.asarray(numbers, dtype=np.int64)
     curves = []
-    for (label, ft), idx in keys.items():
-        index = np.asarray(idx)
+    for index in _groups(labels, tension, x.size):
+        label = None if labels is None else str(labels[index[0]])
+        ft = None if tension is None else float(tension[index[0]])
         curve = MeasuredCurve(
             label=label, wire_tension_N=ft, displacement_m=_ro(x[index]),
             force_N=_ro(values["force"][index]),
@@ -383,6 +525,28 @@ def _build(header: Sequence[str | None], rows: Sequence[Sequence[object]],
                     "strictly within a curve")
         curves.append(curve)
     return Measurement(curves=tuple(curves), columns=tuple(shown), source=source, note=note)
+
+
+def _first_seen(a: np.ndarray) -> np.ndarray:
+    """A code per element: 0 for the first distinct value to appear, 1 for the next, ..."""
+    import pandas as pd  # noqa: PLC0415 (a large import; only measurement files need it)
+
+    # + 0.0: -0.0 and 0.0 are one tension
+    return np.asarray(pd.factorize(a + 0.0 if a.dtype.kind == "f" else a)[0], dtype=np.int64)
+
+
+def _groups(labels: np.ndarray | None, tension: np.ndarray | None, n: int
+            ) -> list[np.ndarray]:
+    """The row indices of each (label, tension) pair, pairs in the order they first appear."""
+    keys = [_first_seen(k) for k in (labels, tension) if k is not None]
+    if not keys:
+        return [np.arange(n)]
+    code = keys[0]
+    if len(keys) == 2:
+        code = _first_seen(code * (int(keys[1].max()) + 1) + keys[1])
+    order = np.argsort(code, kind="stable")
+    edges = np.searchsorted(code[order], np.arange(int(code.max()) + 2))
+    return [order[a:b] for a, b in itertools.pairwise(edges)]
 
 
 def _number(cell: object, source: str, line: int, name: str, numeric: bool,
@@ -406,7 +570,7 @@ def _number(cell: object, source: str, line: int, name: str, numeric: bool,
 
 
 def _check_range(a: np.ndarray, lo: float, hi: float, kind: tuple[int, float, str],
-                 numbers: Sequence[int], source: str) -> None:
+                 numbers: Sequence[int] | np.ndarray, source: str) -> None:
     bad = np.flatnonzero((a < lo) | (a > hi))
     if bad.size:
         i = int(bad[0])

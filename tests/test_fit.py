@@ -443,7 +443,9 @@ def test_fit_benchmark_runs():
     r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_fit.py"), "--quick"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
-    rows = [line.split() for line in r.stdout.splitlines()[2:]]
+    table, _, parse = r.stdout.partition("\n\n")
+    rows = [line.split() for line in table.splitlines()[2:]]
     assert [(row[0], row[1]) for row in rows] == [("2", "1"), ("4", "1"), ("2", "3"),
                                                   ("4", "3")]
     assert all(int(row[3].replace(",", "")) > 0 for row in rows)
+    assert parse.startswith("read_measurements, 100,000 rows") and "pandas.read_csv" in parse

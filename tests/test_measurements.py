@@ -238,3 +238,31 @@ def test_a_simulated_cycle_can_be_fitted(tmp_path, capsys):
     m2 = read_measurements(sim, columns={"displacement": "displacement_m",
                                          "force": "unjammed_force_N"})
     assert not np.array_equal(m2.curves[0].force_N, m.curves[0].force_N)
+
+
+def test_the_vectorised_reader_agrees_with_the_strict_one():
+    """A valid file goes through pandas; from_arrays cell by cell: the same curves, bit for bit."""
+    rng = np.random.default_rng(3)
+    n = 60
+    x = rng.normal(0.0, 1e-3, n)
+    f = rng.normal(0.0, 1.0, n) * 10.0 ** rng.integers(-9, 3, n)
+    w = np.repeat([2.0, 0.0, 2.0], n // 3)
+    label = np.repeat(["b", "a", "a"], n // 3)
+    lines = ["# comment", "", "curve,displacement_m,force_N,wire_tension_N"]
+    for k in range(n):
+        lines.append(f"{label[k]},{float(x[k])!r},{float(f[k])!r},{float(w[k])!r}")
+        if k == 7:
+            lines += ["   ", "  # an indented comment"]
+    fast = parse_measurements("\r\n".join(lines) + "\r\n")
+    strict = Measurement.from_arrays(x, f, wire_tension_N=w, curve=list(label))
+    assert [c.name for c in fast.curves] == [c.name for c in strict.curves] == \
+        ["b (2 N)", "a (0 N)", "a (2 N)"]
+    for a, b in zip(fast.curves, strict.curves, strict=True):
+        np.testing.assert_array_equal(a.displacement_m, b.displacement_m)
+        np.testing.assert_array_equal(a.force_N, b.force_N)
+    # file line numbers: the header is line 3, two skipped lines after the eighth data row
+    assert fast.curves[0].rows[:3].tolist() == [4, 5, 6]
+    assert fast.curves[0].rows[-1] == 3 + 20 + 2
+    bad = [*lines[:12], "a,0.001,oops,2.0", *lines[13:]]
+    with pytest.raises(ValueError, match=r"row 13, column 'force_N' = 'oops' is not a number"):
+        parse_measurements("\n".join(bad))
