@@ -60,6 +60,9 @@ class Mutant:
     tests: tuple[str, ...] = ()  # the test files that must catch it (default: TESTS)
 
 
+# The fit's statistics are caught by the fit's own tests, not by the model tests.
+FIT_TESTS = ("tests/test_fit_calibration.py",)
+
 K, S, F, L, P = "_kernel.py", "spring.py", "friction.py", "loadcases.py", "protocols.py"
 # The layer around the kernel: units, round trips, compare, validate (issue 21).
 SURFACE = ("tests/test_surface_units.py", "tests/test_roundtrip.py",
@@ -239,6 +242,20 @@ MUTANTS: tuple[Mutant, ...] = (
            'except ValueError as e:\n        raise CliError(f"--steps {args.steps}: {e}")',
            'except KeyError as e:\n        raise CliError(f"--steps {args.steps}: {e}")',
            "validate --steps 2000000 prints a traceback (issue 21.7)", tests=SURFACE),
+    # fit and measurements (issue 21)
+    Mutant("fit-covariance-x1.21", "fit", "fit/uncertainty.py",
+           "cov[np.ix_(live, live)] = 0.5 * (sandwich + sandwich.T)",
+           "cov[np.ix_(live, live)] = 0.605 * (sandwich + sandwich.T)",
+           "fit covariance 1.21 x: standard errors and intervals 10% wide", FIT_TESTS),
+    Mutant("fit-s2-over-dof-plus-3", "fit", "fit/uncertainty.py",
+           "out[i:j] = float(np.mean(r[i:j] ** 2)) * n / (n - p)",
+           "out[i:j] = float(np.mean(r[i:j] ** 2)) * n / (n - p + 3)",
+           "fit residual variance over dof + 3", FIT_TESTS),
+    Mutant("fit-normal-quantile", "fit", "fit/uncertainty.py", "stats.t.ppf(0.975, dof)",
+           "stats.norm.ppf(0.975)", "fit intervals with the normal quantile, not t(n - p)",
+           FIT_TESTS),
+    Mutant("fit-sigma-over-n", "fit", "fit/__init__.py", "math.sqrt(2.0 * cost / dof)",
+           "math.sqrt(2.0 * cost / prob.n)", "fit residual sd over n, not n - p", FIT_TESTS),
 )
 
 # Survivors that cannot change any result, with the reason (see the module docstring).
@@ -332,7 +349,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"unmutated copy passes ({secs:.0f} s); {len(chosen)} mutants", flush=True)
     results: dict[str, tuple[str, str, float]] = {}
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = {pool.submit(run_one, m, args.tests, args.timeout): m for m in chosen}
+        futures = {pool.submit(run_one, m, list(m.tests) or args.tests, args.timeout): m
+                   for m in chosen}
         for fut in concurrent.futures.as_completed(futures):
             m = futures[fut]
             results[m.name] = fut.result()

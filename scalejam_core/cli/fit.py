@@ -34,6 +34,10 @@ _FILE_HELP = f"""measurement file (CSV, at most {MAX_MEASUREMENT_BYTES // 2**20}
   wire_tension_N                      optional, per row; each tension is its own curve
   curve                               optional label; each label is its own curve
   every curve needs at least {MIN_CURVE_ROWS} rows; time must increase within a curve.
+  Units may be in brackets (position [mm], force [mN]; position is displacement, time is t);
+  a header with semicolons and no commas makes a ;-separated file with decimal commas;
+  --columns names the file's columns instead; a `scalejam simulate --csv` file is read as
+  its jammed run (jammed_force_N, at the scenario's jammed tension).
 
 """
 
@@ -43,7 +47,7 @@ def _add_fit(sub: Any) -> None:
         "fit", help="fit parameters to measured force-displacement cycles",
         description="Fit the free parameters of a preset (or a parameter file) to measured "
                     "force-displacement cycles by bounded least squares, driven by the measured "
-                    "displacement history, and report each value with its standard error, 95%% "
+                    "displacement history, and report each value with its standard error, 95% "
                     "interval and the correlations, then the fit quality per curve.",
         epilog=_FILE_HELP + settable_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("data", metavar="DATA.csv", help="the measurement file (see below)")
@@ -51,6 +55,9 @@ def _add_fit(sub: Any) -> None:
     for action in p._actions:  # the model runs on the measured samples: no --steps
         if "--steps" in action.option_strings:
             action.help = argparse.SUPPRESS
+    p.add_argument("--columns", default=None, metavar="BASE=COLUMN,...",
+                   help="which of the file's columns hold what, e.g. "
+                        "position=displacement_mm,force=force_N (others are ignored)")
     p.add_argument("--free", required=True, metavar="NAME,NAME",
                    help="the parameters to fit, comma-separated (any --set name), e.g. "
                         "mu_s,mu_c")
@@ -67,10 +74,12 @@ def _add_fit(sub: Any) -> None:
                         f"{DEFAULT_STARTS})")
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol starts and the "
                                                        "bootstrap (default 0)")
-    p.add_argument("--interval", choices=[m.value for m in IntervalMethod],
+    p.add_argument("--interval", choices=[m.value for m in IntervalMethod
+                                          if m is not IntervalMethod.NONE],
                    default=IntervalMethod.JACOBIAN.value,
-                   help="how the 95%% intervals are found (default jacobian; profile or "
-                        "bootstrap where the break makes the Jacobian unreliable)")
+                   help="how the 95%% intervals are found (default jacobian, replaced by "
+                        "profile where the Jacobian is unreliable or two parameters correlate "
+                        "beyond |r| = 0.95; none when the residuals are systematic)")
     p.add_argument("--bootstrap", type=int, default=DEFAULT_BOOTSTRAP, metavar="B",
                    help=f"bootstrap replicates (default {DEFAULT_BOOTSTRAP})")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -116,6 +125,19 @@ class Progress:
             self.stream.flush()
 
 
+def _columns(text: str | None) -> dict[str, str] | None:
+    if text is None:
+        return None
+    out: dict[str, str] = {}
+    for item in text.split(","):
+        base, sep, name = item.partition("=")
+        if not (sep and base.strip() and name.strip()):
+            raise CliError(f"--columns {text!r}: expected BASE=COLUMN,..., e.g. "
+                           "position=displacement_mm,force=force_N")
+        out[base.strip()] = name.strip()
+    return out
+
+
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
     out: dict[str, tuple[float, float]] = {}
     for item in items:
@@ -149,11 +171,13 @@ def fit_table(result: FitResult) -> str:
     lines = [head, "", text_table(("parameter", "value", "± stderr",
                                    f"95% interval ({result.interval.value})", "unit"), rows)]
     crow = [(c.name, format_value(c.wire_tension_N, "g"), c.view.value, f"{c.n_points:,}",
-             format_value(c.rmse_N), format_value(c.r2, ".5f")) for c in result.curves]
+             format_value(c.rmse_N), format_value(c.r2, ".5f"), format_value(c.noise_N),
+             format_value(c.lag1, ".2f"), "systematic" if c.systematic else "like noise")
+            for c in result.curves]
     crow.append(("all", "", "", f"{result.n_points:,}", format_value(result.rmse_N),
-                 format_value(result.r2, ".5f")))
-    lines += ["", text_table(("curve", "tension [N]", "view", "points", "RMSE [N]", "R^2"),
-                             crow)]
+                 format_value(result.r2, ".5f"), "", "", ""))
+    lines += ["", text_table(("curve", "tension [N]", "view", "points", "RMSE [N]", "R^2",
+                              "noise [N]", "lag-1 r", "residuals"), crow)]
     names = result.names
     pairs = [f"{names[a]}~{names[b]} {result.correlation[a][b]:+.3f}"
              for a in range(len(names)) for b in range(a + 1, len(names))
@@ -198,9 +222,11 @@ def _run_fit(args: argparse.Namespace) -> int:
         raise CliError("--steps does not apply to fit: the model runs on the measured samples")
     scenario, pins = scenario_from_args(args)
     try:
-        data = read_measurements(args.data)
+        data = read_measurements(args.data, columns=_columns(args.columns))
     except ValueError as e:
         raise CliError(str(e)) from None
+    if data.note and not args.quiet:
+        print(f"{args.data}: {data.note}", file=sys.stderr)
     bounds = _bounds(args.bounds)
     progress = None if args.quiet else Progress(sys.stderr)
     try:
