@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scalejam_core import compare, get_preset, simulate_batch
+from scalejam_core import _engine, compare, get_preset, simulate_batch
 from scalejam_core import loadcases as sim_module
 
 PRESETS = ("tension", "bending-straight", "bending-bent", "antagonistic")
@@ -59,7 +59,7 @@ def bench_pairs(repeats: int) -> dict[str, dict[str, float]]:
         p = get_preset(name)
         cached = median_time(lambda p=p: compare(p.design, p.protocol), repeats)
         cold = median_time(lambda p=p: compare(p.design, p.protocol), repeats,
-                           setup=sim_module._kinematics.cache_clear)
+                           setup=_engine._kinematics.cache_clear)
         out[name] = {"cached_s": cached, "cold_s": cold}
     return out
 
@@ -99,12 +99,9 @@ def bench_batch(n_designs: int, repeats: int) -> dict[str, dict[str, float]]:
         # kernel only: the designs packed once, outside the timing
         coef = np.stack([sim_module.pack(d)[0] for d in designs])
         tens = np.array([sim_module.wire_tensions(d) for d in designs])
-        metrics = np.empty((n_designs, 2, sim_module.K.N_METRICS))
 
-        def kernel(coef=coef, tens=tens, metrics=metrics, p=p):
-            theta, rate, row = sim_module._shared_kinematics(coef, p.protocol)
-            sim_module.K.run_parallel(coef, tens, p.protocol.x, p.protocol.xdot, theta, rate,
-                                      row, p.protocol.turn_index, metrics)
+        def kernel(coef=coef, tens=tens, p=p):
+            _engine.run_metrics(coef, tens, p.protocol)
 
         kern = median_time(kernel, repeats)
         out[name] = {"designs": n_designs, "element_steps": element_steps,

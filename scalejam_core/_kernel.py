@@ -1,8 +1,9 @@
 """The compiled time-stepping kernel: scale element, bending kinematics, forces and metrics.
 
-Private. :mod:`scalejam_core.simulate` packs a :class:`~scalejam_core.parameters.Design` into a
-coefficient row (the ``C_*`` indices below), checks every input, and calls :func:`run_serial`
-or :func:`run_parallel`. The plain-Python baseline of the benchmark is ``run_design.py_func``:
+Private: :mod:`scalejam_core._engine` is its only importer. It packs designs into coefficient
+rows (the ``C_*`` indices below), checks every input, and calls :func:`run_serial`,
+:func:`run_parallel` or :func:`run_rows`; state codes and metric slots are in
+:mod:`scalejam_core._layout`. The plain-Python baseline of the benchmark is ``run_design.py_func``:
 the same per-step loop, interpreted.
 
 The scale element (MODEL.md section 5) is a Jenkins element in the generalized coordinate q
@@ -27,7 +28,34 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .friction import _flank_ratio, _indicator, _stribeck
+from ._layout import (
+    ELASTIC_SUMS,
+    FREE,
+    M_BREAK_F,
+    M_BREAK_INDEX,
+    M_BREAK_STEP,
+    M_BREAK_X,
+    M_END_F,
+    M_K_EL,
+    M_K_PL,
+    M_K_SEC,
+    M_LOOP,
+    M_PEAK_F,
+    M_PEAK_X,
+    M_START_F,
+    N_METRICS,
+    N_SUMS,
+    PLASTIC_SUMS,
+    RIDE_UP,
+    S_COUNT,
+    S_F,
+    S_X,
+    S_XF,
+    S_XX,
+    SLIDE_DOWN,
+    STICK,
+)
+from .friction import flank_ratio, slip_indicator, stribeck
 
 # Coefficient row layout --------------------------------------------------------------------------
 C_CASE = 0  # 0 tension, 1 bending
@@ -59,19 +87,6 @@ KIN_PAPER, KIN_ARC_TIP, KIN_LEVER, KIN_ARC_PATH = 0, 1, 2, 3
 ARM_WORK, ARM_R, ARM_R_E = 0, 1, 2
 RETURN_BACKLASH, RETURN_CONE = 0, 1
 LAW_SEATED, LAW_LITERAL = 0, 1
-
-# Scale state codes (public as scalejam_core.results.ScaleState).
-STICK, RIDE_UP, SLIDE_DOWN, FREE = 0, 1, -1, 2
-
-# Metric slots; NaN marks "does not exist" inside the kernel and is turned into None outside.
-(M_PEAK_F, M_PEAK_X, M_BREAK_F, M_BREAK_X, M_K_EL, M_K_PL, M_K_SEC, M_LOOP, M_END_F,
- M_START_F) = range(10)
-M_BREAK_INDEX = 10
-# The force step between the two samples before the break: the loading branch's change over
-# one sample, how far a sampled break can be from the true one (the step into the break itself
-# can hold the stick-slip drop, which does not shrink with the step).
-M_BREAK_STEP = 11
-N_METRICS = 12
 
 # Below this |theta| [rad] the kinematic ratios use their series limits: the truncated terms are
 # O(theta^2) < 1e-16 relative, so the closed forms and the limits agree to machine precision.
@@ -285,14 +300,14 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
     length, theta_0 = c[C_L], c[C_THETA0]
     r_e, arm_mode, k_b, sigma_b = c[C_R_E], int(c[C_ARM]), c[C_K_B], c[C_SIGMA_B]
 
-    g_static = _flank_ratio(mu_s, sin_a, cos_a)  # Eq. (7) at C = mu_s
+    g_static = flank_ratio(mu_s, sin_a, cos_a)  # Eq. (7) at C = mu_s
 
     s = np.zeros(n_runs)
     m = np.zeros(n_runs)
     prev_state = np.zeros(n_runs)
     broke = np.zeros(n_runs, dtype=np.bool_)
     # running sums per run: loading-branch least squares before (e) and after (p) the break
-    sums = np.zeros((n_runs, 10))
+    sums = np.zeros((n_runs, N_SUMS))
     for r in range(n_runs):
         for j in range(N_METRICS):
             metrics[r, j] = math.nan
@@ -318,9 +333,9 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
             else:
                 arm_inv = 1.0 / r_e
         # --- friction (shared by the runs) -----------------------------------------------------
-        c_mag = _stribeck(abs(v_scale * qd), mu_s, mu_c, v_0, sigma_s)  # Eq. (6)/(15)
-        g_kin = _flank_ratio(c_mag, sin_a, cos_a)  # Eq. (7), riding up
-        g_cone = _flank_ratio(-c_mag, sin_a, cos_a)  # Eq. (7) with C reversed
+        c_mag = stribeck(abs(v_scale * qd), mu_s, mu_c, v_0, sigma_s)  # Eq. (6)/(15)
+        g_kin = flank_ratio(c_mag, sin_a, cos_a)  # Eq. (7), riding up
+        g_cone = flank_ratio(-c_mag, sin_a, cos_a)  # Eq. (7) with C reversed
         # --- spring and module -----------------------------------------------------------------
         tau_spring = k_spring * q  # Eq. (9) f_s = k_s dl, or Eq. (17) tau_s = k dtheta
         f_spring = tau_spring * arm_inv
@@ -358,11 +373,11 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                     q, s[r], m[r], k_e, l_kin, l_static, l_return)
                 s[r] = s_new
                 m[r] = m_new
-                ind = _indicator(abs(q_tr) / lever, f_t, 1.0, mu_s, sin_a, cos_a)
+                ind = slip_indicator(abs(q_tr) / lever, f_t, 1.0, mu_s, sin_a, cos_a)
             else:  # LAW_LITERAL: Eqs. (4), (5), (8)/(14), (16) as printed
                 q_tr = k_e * (q - s[r])
                 d = _sign(qd)
-                ind = _indicator(q_tr / lever, f_t, d, mu_s, sin_a, cos_a)  # Eq. (4)
+                ind = slip_indicator(q_tr / lever, f_t, d, mu_s, sin_a, cos_a)  # Eq. (4)
                 f_e_trial = q_tr + tau_spring + tau_module
                 # the static limit: f_s = 2 r_eff f_t mu_s / d_s; tau_s = r_eff f_t mu_s
                 f_s_limit = lever * f_t * mu_s
@@ -400,26 +415,33 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                     metrics[r, M_BREAK_X] = xn
                     metrics[r, M_BREAK_INDEX] = n
                     metrics[r, M_BREAK_STEP] = f_prev[r] - f_prev2[r] if n > 1 else 0.0
-                off = 5 if broke[r] else 0
+                off = PLASTIC_SUMS if broke[r] else ELASTIC_SUMS
                 dx = xn - x[0]
                 df = f_total - metrics[r, M_START_F]
-                sums[r, off] += 1.0
-                sums[r, off + 1] += dx
-                sums[r, off + 2] += df
-                sums[r, off + 3] += dx * dx
-                sums[r, off + 4] += dx * df
+                sums[r, off + S_COUNT] += 1.0
+                sums[r, off + S_X] += dx
+                sums[r, off + S_F] += df
+                sums[r, off + S_XX] += dx * dx
+                sums[r, off + S_XF] += dx * df
             prev_state[r] = state
             f_prev2[r] = f_prev[r]
             f_prev[r] = f_total
     for r in range(n_runs):
         metrics[r, M_END_F] = f_prev[r]
-        metrics[r, M_K_EL] = _slope(sums[r, 0], sums[r, 1], sums[r, 2], sums[r, 3], sums[r, 4])
-        metrics[r, M_K_PL] = _slope(sums[r, 5], sums[r, 6], sums[r, 7], sums[r, 8], sums[r, 9])
+        metrics[r, M_K_EL] = _branch_slope(sums[r], ELASTIC_SUMS)
+        metrics[r, M_K_PL] = _branch_slope(sums[r], PLASTIC_SUMS)
         dx_peak = metrics[r, M_PEAK_X] - x[0]
         if dx_peak != 0.0:
             k_sec = (metrics[r, M_PEAK_F] - metrics[r, M_START_F]) / dx_peak
             # a subnormal stroke can overflow the quotient: then no secant exists
             metrics[r, M_K_SEC] = k_sec if math.isfinite(k_sec) else math.nan
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _branch_slope(sums, off):
+    """The least-squares slope of the branch whose sums start at ``sums[off]``."""
+    return _slope(sums[off + S_COUNT], sums[off + S_X], sums[off + S_F], sums[off + S_XX],
+                  sums[off + S_XF])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -478,7 +500,7 @@ def kinematics_table(coef, x, theta_table, rate_table):
         bending_kinematics(coef[j], x, theta_table[j], rate_table[j])
 
 
-# Entry points of the array path (scalejam_core.batch) ---------------------------------------------
+# Entry points of the array path (scalejam_core._engine, for scalejam_core.batch) ------------------
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -495,7 +517,7 @@ def run_rows(coef, tensions, x, xdot, theta_table, rate_table, kin_row, turn, me
 @njit(cache=True, nogil=True, error_model="numpy")
 def stroke_limits(coef, x_lo, x_hi):
     """Row i: the open range (x_lo, x_hi) [m] of protocol displacement that keeps the bending
-    angle of coefficient row i inside its kinematics' domain (``loadcases._check_stroke``)."""
+    angle of coefficient row i inside its kinematics' domain (``_engine.check_stroke``)."""
     for i in range(coef.shape[0]):
         kin, length, r_e = int(coef[i, C_KIN]), coef[i, C_L], coef[i, C_R_E]
         x0 = tip_path(coef[i, C_THETA0], kin, length, r_e)

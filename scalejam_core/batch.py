@@ -1,8 +1,9 @@
 """The array path: a base scenario plus columns of parameters -> metric arrays, no Design objects.
 
-Pipeline: ``Scenario`` + ``{name: array}`` -> :func:`pack_columns` (numpy: the kernel's
-coefficient rows, the wire tensions and which designs are valid) -> :func:`run_packed` (the
-compiled kernel, the bending kinematics shared per geometry) -> :class:`ColumnResult`, whose
+Pipeline: ``Scenario`` + ``{name: array}`` -> :func:`pack_columns` (which designs are valid, and
+the kernel's coefficient rows and wire tensions, packed by :func:`_engine.pack`, the same code
+that packs one Design) -> :func:`run_packed` (the compiled kernel, the bending kinematics shared
+per geometry) -> :class:`ColumnResult`, whose
 :meth:`~ColumnResult.flat` arrays carry the names ``scalejam simulate --json`` prints
 (``jammed_<key>``, ``unjammed_<key>``, ``ratio_<key>``).
 
@@ -12,11 +13,10 @@ so may the protocol's ``amplitude``, ``period`` and ``cycles`` (designs that sha
 are run together). Options and the load case are the base scenario's.
 
 Exactness: each design's coefficient row is bit for bit the row :func:`loadcases.pack` builds for
-the same Design. The derived constants come from :func:`spring.derive` itself, evaluated once per
-distinct geometry; everything else is the same arithmetic in the same order, in numpy (whose
-+, -, *, / are correctly rounded, as Python's are), with sin and cos taken by :mod:`math` on the
-distinct values (numpy's SIMD versions may differ in the last bit). So the metrics equal those of
-``compare`` for the same design and steps (``tests/test_batch_arrays.py`` checks both).
+the same Design: both are :func:`_engine.pack`, on floats there and on arrays here, and the
+derived constants come from :func:`spring.derive` itself, evaluated once per distinct geometry.
+So the metrics equal those of ``compare`` for the same design and steps
+(``tests/test_batch_arrays.py`` checks both).
 
 Invalid designs (a value out of its range, mu_c > mu_s, r_i >= r_o, r_o >= d_s/2,
 theta_0 >= pi, pressure in tension or above p_max, a stroke outside the kinematics' domain, a
@@ -35,27 +35,30 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import numba
 import numpy as np
 
-from . import _kernel as K
-from .loadcases import (
-    _ENERGY_FLOOR,
-    _MAX_SHARED_KINEMATICS,
-    _ROUND_OFF_ENERGY,
-    AUTO_TOLERANCE,
-    _check_stroke,
-    pack,
+from . import _engine as E
+from ._engine import AUTO_TOLERANCE, shared_kinematics
+from ._engine import run_metrics as run_packed
+from ._layout import (
+    M_BREAK_F,
+    M_BREAK_X,
+    M_END_F,
+    M_K_EL,
+    M_K_PL,
+    M_K_SEC,
+    M_LOOP,
+    M_PEAK_F,
+    N_METRICS,
 )
-from .options import CoulombBase, ModuleDamping, PressureCoupling, SlipSpeed, StribeckVelocityUnit
 from .parameters import Design, parameter_index
-from .protocols import MAX_SAMPLES, PROTOCOL_QUANTITIES, SinusoidProtocol, check_sample_budget
+from .protocols import MAX_SAMPLES, SinusoidProtocol, check_sample_budget
 from .results import METRIC_KEYS, RATIO_KEYS, BatchMetrics
 from .scenario import PROTOCOL_SETTINGS, Scenario, parse_steps, quantity, setting_names
-from .spring import derive
+from .spring import derive, initial_bend
 
 __all__ = ["INVALID_REASONS", "ColumnResult", "Packed", "column_names", "design_scenario",
-           "pack_columns", "run_columns", "run_packed", "shared_kinematics"]
+           "pack_columns", "run_columns", "run_packed", "shared_kinematics", "stroke_ok"]
 
 # Codes of ColumnResult.reason (0: valid). CF-style flag meanings in a dataset's attributes.
 INVALID_REASONS: tuple[str, ...] = (
@@ -75,14 +78,12 @@ _RANGE, _RI_RO, _MU, _RO_DS, _THETA0, _P_TENSION, _P_MAX, _STROKE, _BUDGET = ran
 # Inputs of spring.derive: a column among these changes the derived constants.
 _DERIVE_INPUTS = ("E_s", "G_s", "w", "h", "d_s", "n_c", "l_s0", "E_sc", "G_sc", "r_o", "r_i",
                   "r_0")
-_DERIVED = ("r_eff", "lever", "k_element", "k_spring", "theta_0")
-_KIN_COLS = np.array([K.C_KIN, K.C_L, K.C_R_E, K.C_THETA0, K.C_THETA_MAX])
 
 # Metric key of the CLI's JSON -> kernel metric slot (wire tension and self-locking aside).
-_SLOTS = {"peak_force_N": K.M_PEAK_F, "break_force_N": K.M_BREAK_F,
-          "break_displacement_m": K.M_BREAK_X, "elastic_stiffness_N_per_m": K.M_K_EL,
-          "plastic_stiffness_N_per_m": K.M_K_PL, "secant_stiffness_N_per_m": K.M_K_SEC,
-          "loop_energy_J": K.M_LOOP, "end_force_N": K.M_END_F}
+_SLOTS = {"peak_force_N": M_PEAK_F, "break_force_N": M_BREAK_F,
+          "break_displacement_m": M_BREAK_X, "elastic_stiffness_N_per_m": M_K_EL,
+          "plastic_stiffness_N_per_m": M_K_PL, "secant_stiffness_N_per_m": M_K_SEC,
+          "loop_energy_J": M_LOOP, "end_force_N": M_END_F}
 
 
 def column_names() -> tuple[str, ...]:
@@ -109,7 +110,7 @@ class Packed:
 class ColumnResult:
     """Metrics of n designs, jammed (run 0) and unjammed (run 1).
 
-    ``metrics`` holds the kernel's slots (``_kernel.M_*``), NaN where a metric does not exist
+    ``metrics`` holds the kernel's slots (``_layout.M_*``), NaN where a metric does not exist
     and for every slot of an invalid design. ``steps_per_cycle`` is what each design was run at
     (0 when invalid); ``converged`` says, with automatic steps, whether its metrics settled
     within the budget (``None`` with fixed steps).
@@ -148,12 +149,12 @@ class ColumnResult:
                     out[f"{tag}_{key}"] = self.metrics[:, j, _SLOTS[key]].copy()
         m = self.metrics
         # results.Ratios.of, column by column; plastic: results.loading_stiffness(unjammed)
-        u_loading = np.where(np.isnan(m[:, 1, K.M_K_PL]) & np.isnan(m[:, 1, K.M_BREAK_F]),
-                             m[:, 1, K.M_K_EL], m[:, 1, K.M_K_PL])
-        pairs = {"peak_force": (m[:, 0, K.M_PEAK_F], m[:, 1, K.M_PEAK_F]),
-                 "elastic_stiffness": (m[:, 0, K.M_K_EL], m[:, 1, K.M_K_EL]),
-                 "plastic_stiffness": (m[:, 0, K.M_K_PL], u_loading),
-                 "secant_stiffness": (m[:, 0, K.M_K_SEC], m[:, 1, K.M_K_SEC])}
+        u_loading = np.where(np.isnan(m[:, 1, M_K_PL]) & np.isnan(m[:, 1, M_BREAK_F]),
+                             m[:, 1, M_K_EL], m[:, 1, M_K_PL])
+        pairs = {"peak_force": (m[:, 0, M_PEAK_F], m[:, 1, M_PEAK_F]),
+                 "elastic_stiffness": (m[:, 0, M_K_EL], m[:, 1, M_K_EL]),
+                 "plastic_stiffness": (m[:, 0, M_K_PL], u_loading),
+                 "secant_stiffness": (m[:, 0, M_K_SEC], m[:, 1, M_K_SEC])}
         for key in RATIO_KEYS:
             a, b = pairs[key]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -213,25 +214,17 @@ def _out_of_range(name: str, a: np.ndarray) -> np.ndarray:
     return bad
 
 
-def _math_map(fn: Callable[[float], float], a: Any) -> Any:
-    """``fn`` (a scalar :mod:`math` function) of each value, evaluated once per distinct value."""
-    if np.ndim(a) == 0:
-        return fn(float(a))
-    u, inv = np.unique(a, return_inverse=True)
-    return np.array([fn(v) for v in u.tolist()], dtype=np.float64)[inv.reshape(-1)]
-
-
 def _derived(design: Design, cols: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """spring.derive's constants: scalars, or arrays when a geometry column varies."""
     varied = [k for k in _DERIVE_INPUTS if k in cols]
     if not varied:
         d = derive(design)
-        return {f: getattr(d, f) for f in _DERIVED}
+        return {f: getattr(d, f) for f in E.DERIVED}
     stack = np.stack([cols[k] for k in varied], axis=1)
     uniq, inv = np.unique(stack, axis=0, return_inverse=True)
     index = parameter_index()
     groups = {g: dict(vars(getattr(design, g))) for g in ("spring", "scales", "module")}
-    table = np.empty((uniq.shape[0], len(_DERIVED)))
+    table = np.empty((uniq.shape[0], len(E.DERIVED)))
     for j, row in enumerate(uniq.tolist()):
         for k, v in zip(varied, row, strict=True):
             groups[index[k][0]][k] = v
@@ -243,9 +236,9 @@ def _derived(design: Design, cols: Mapping[str, np.ndarray]) -> dict[str, Any]:
             module=types.SimpleNamespace(**groups["module"]),
             load=design.load, options=design.options)
         d = derive(ns)
-        table[j] = [getattr(d, f) for f in _DERIVED]
+        table[j] = [getattr(d, f) for f in E.DERIVED]
     inv = inv.reshape(-1)
-    return {f: table[inv, i] for i, f in enumerate(_DERIVED)}
+    return {f: table[inv, i] for i, f in enumerate(E.DERIVED)}
 
 
 def _validity(base: Scenario, cols: Mapping[str, np.ndarray], n: int) -> np.ndarray:
@@ -268,7 +261,7 @@ def _validity(base: Scenario, cols: Mapping[str, np.ndarray], n: int) -> np.ndar
     mark(("mu_c", "mu_s"), _MU, lambda: v("mu_c") > v("mu_s"))
     mark(("r_o", "d_s"), _RO_DS, lambda: v("r_o") >= v("d_s") / 2.0)
     if bending:
-        mark(("l_s0", "r_0"), _THETA0, lambda: v("l_s0") / v("r_0") >= math.pi)
+        mark(("l_s0", "r_0"), _THETA0, lambda: initial_bend(v("l_s0"), v("r_0")) >= math.pi)
     else:
         mark(("pressure",), _P_TENSION, lambda: v("pressure") > 0.0)
     mark(("pressure", "p_max"), _P_MAX, lambda: v("pressure") > v("p_max"))
@@ -291,11 +284,12 @@ def design_scenario(base: Scenario, columns: Mapping[str, Any], i: int) -> Scena
 
 def _raise_for(base: Scenario, cols: Mapping[str, np.ndarray], i: int, code: int,
                steps: int) -> None:
-    """Raise the error a Design (or _check_stroke) gives for design ``i``, naming the index."""
+    """Raise the error a Design (or the stroke check) gives for design ``i``, naming it."""
     try:
         s = design_scenario(base, cols, i)
         protocol = dataclasses.replace(s.protocol, steps_per_cycle=steps)
-        _check_stroke(s.design, pack(s.design)[0], protocol)
+        rows, _ = E.pack_design(s.design)
+        E.check_stroke(s.design, rows.coef[0], protocol)
     except ValueError as e:
         raise ValueError(f"design {i}: {e}") from None
     raise ValueError(f"design {i}: {INVALID_REASONS[code]}")  # pragma: no cover - checks agree
@@ -315,142 +309,19 @@ def pack_columns(base: Scenario, columns: Mapping[str, Any]) -> Packed:
     ok = reason == 0
     safe = {k: (a if ok.all() else np.where(ok, a, base.si(k))) for k, a in cols.items()}
     design = base.design
-    opt = design.options
-    bending = design.load.kind == "bending"
 
     def v(name: str) -> Any:
         return safe[name] if name in safe else base.si(name)
 
-    base_row, _ = pack(design)
-    c = np.empty((n, K.N_COEF))
-    c[:] = base_row
-    d = _derived(design, safe)
-    # loadcases.pack, entry by entry, in the same order of operations
-    c[:, K.C_LEVER] = d["lever"]
-    c[:, K.C_K_E] = d["k_element"]
-    c[:, K.C_K_SPRING] = d["k_spring"]
-    alpha = v("alpha")
-    sin_a, cos_a = _math_map(math.sin, alpha), _math_map(math.cos, alpha)
-    c[:, K.C_SIN_A] = sin_a
-    c[:, K.C_COS_A] = cos_a
-    c[:, K.C_MU_S] = v("mu_s")
-    c[:, K.C_MU_C] = v("mu_c")
-    c[:, K.C_SIGMA_S] = v("sigma_s")
-    c[:, K.C_V0] = v("v_0") * (1e-3 if opt.stribeck_velocity_unit is StribeckVelocityUnit.MM_PER_S
-                               else 1.0)
-    v_scale = d["r_eff"] if bending else 2.0 * d["r_eff"] / (v("n_c") * v("d_s"))
-    if opt.slip_speed is SlipSpeed.PER_CONTACT:
-        v_scale = v_scale / (2.0 * math.pi / v("phi_sc"))
-    c[:, K.C_V_SCALE] = v_scale
-    halve = not bending and opt.coulomb_base is CoulombBase.AS_PRINTED
-    c[:, K.C_CB] = d["lever"] * v("mu_c") * (0.5 if halve else 1.0)
-    c[:, K.C_L] = v("l_s0")
-    c[:, K.C_THETA0] = d["theta_0"]
-    c[:, K.C_R_E] = v("r_e")
-    p_hat = v("pressure") / v("p_max") if bending else 0.0
-    c[:, K.C_K_B] = v("k_B") * (1.0 + v("a_k") * p_hat)
-    sigma_b = v("sigma_B") * (1.0 + v("a_s") * p_hat)
-    c[:, K.C_SIGMA_B] = np.abs(sigma_b) if opt.module_damping is ModuleDamping.DISSIPATIVE \
-        else sigma_b
-    # loadcases.wire_tensions
-    tensions = np.empty((n, 2))
-    jammed_only = opt.pressure_coupling is PressureCoupling.JAMMED_ONLY
-    for j, name in enumerate(("f_t", "f_t_unjammed")):
-        f_t = v(name)
-        eff = f_t + v("c_int") * p_hat
-        tensions[:, j] = np.where(f_t <= 0.0, f_t, eff) if jammed_only else eff
-    locking = np.broadcast_to(sin_a - v("mu_s") * cos_a <= 0.0, (n,)).copy()
+    rows = E.pack(v, _derived(design, safe), design.options, design.load.kind == "bending", n)
     keys = np.empty((n, 3))
     for j, name in enumerate(PROTOCOL_SETTINGS):
         keys[:, j] = v(name)
-    return Packed(coef=c, tensions=tensions, self_locking=locking, reason=reason,
-                  protocol_keys=keys)
+    return Packed(coef=rows.coef, tensions=rows.tensions, self_locking=rows.self_locking,
+                  reason=reason, protocol_keys=keys)
 
 
 # --- running ----------------------------------------------------------------------------------
-
-
-def shared_kinematics(coef: np.ndarray, protocol: SinusoidProtocol | Any
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Kinematics tables for the distinct bending geometries of the rows, and each row's index.
-
-    Index -1 tells the kernel to compute a design's kinematics itself (tension designs, and
-    every design when the rows have more distinct geometries than the tables may hold).
-    """
-    n = coef.shape[0]
-    row = np.full(n, -1, dtype=np.int64)
-    bend = np.flatnonzero(coef[:, K.C_CASE] == K.BENDING)
-    if bend.size == 0:
-        return np.zeros((1, 0)), np.zeros((1, 0)), row
-    keys = coef[np.ix_(bend, _KIN_COLS)]
-    uniq, first, inv = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    if uniq.shape[0] > _MAX_SHARED_KINEMATICS:
-        return np.zeros((1, 0)), np.zeros((1, 0)), row
-    theta = np.empty((uniq.shape[0], protocol.n_samples))
-    rate = np.empty_like(theta)
-    K.kinematics_table(np.ascontiguousarray(coef[bend[first]]), protocol.x, theta, rate)
-    row[bend] = inv.reshape(-1)
-    return theta, rate, row
-
-
-def run_packed(coef: np.ndarray, tensions: np.ndarray, protocol: SinusoidProtocol | Any, *,
-               threads: int | None = None) -> np.ndarray:
-    """Kernel metrics (n, 2, N_METRICS) of coefficient rows over ``protocol``.
-
-    ``threads``: None uses numba's thread count; 1 runs on the calling thread alone (no
-    threading layer, so several calls may run at once); more sets numba's count for this call.
-    """
-    coef = np.ascontiguousarray(coef, dtype=np.float64)
-    tensions = np.ascontiguousarray(tensions, dtype=np.float64)
-    metrics = np.empty((coef.shape[0], tensions.shape[1], K.N_METRICS))
-    theta, rate, row = shared_kinematics(coef, protocol)
-    args = (coef, tensions, protocol.x, protocol.xdot, theta, rate, row, protocol.turn_index,
-            metrics)
-    if threads == 1:
-        K.run_rows(*args)
-        return metrics
-    old = numba.get_num_threads()
-    if threads is not None:
-        ceiling = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
-        numba.set_num_threads(max(1, min(threads, ceiling)))
-    try:
-        K.run_parallel(*args)
-    finally:
-        numba.set_num_threads(old)
-    return metrics
-
-
-def _snap(metrics: np.ndarray, stroke: float) -> None:
-    """loadcases._snap_round_off over many designs, vectorised: round-off loop energies and
-    end/start forces set to 0 (tests/test_batch_arrays.py holds the two equal)."""
-    peak = np.abs(metrics[:, :, K.M_PEAK_F])
-    loop = metrics[:, :, K.M_LOOP]
-    loop[np.abs(loop) <= _ROUND_OFF_ENERGY * peak * stroke] = 0.0
-    for slot in (K.M_END_F, K.M_START_F):
-        v = metrics[:, :, slot]
-        v[np.abs(v) <= _ROUND_OFF_ENERGY * peak] = 0.0
-
-
-def _rel(a: np.ndarray, b: np.ndarray, floor: np.ndarray) -> np.ndarray:
-    return np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), floor)
-
-
-def _change(a: np.ndarray, b: np.ndarray, stroke_b: float) -> np.ndarray:
-    """loadcases._change per design, from metric rows a (coarser) and b (finer)."""
-    worst = np.zeros(a.shape[0])
-    for j in range(a.shape[1]):
-        pa, pb = a[:, j, K.M_PEAK_F], b[:, j, K.M_PEAK_F]
-        f_floor = 1e-12 + 1e-9 * np.abs(pb)
-        worst = np.maximum(worst, _rel(pa, pb, f_floor))
-        ba, bb = a[:, j, K.M_BREAK_F], b[:, j, K.M_BREAK_F]
-        both = ~np.isnan(ba) & ~np.isnan(bb)
-        worst = np.where(both, np.maximum(worst, _rel(ba, bb, f_floor)), worst)
-        step = np.abs(b[:, j, K.M_BREAK_STEP]) / np.maximum(np.abs(bb), f_floor)
-        worst = np.where(both, np.maximum(worst, step), worst)
-        worst[np.isnan(ba) != np.isnan(bb)] = math.inf  # a break at one resolution only
-        e_floor = 1e-18 + _ENERGY_FLOOR * (np.abs(pb) * stroke_b)
-        worst = np.maximum(worst, _rel(a[:, j, K.M_LOOP], b[:, j, K.M_LOOP], e_floor))
-    return worst
 
 
 def _steps_of(base: Scenario, steps: int | str | None) -> tuple[int, bool]:
@@ -489,7 +360,7 @@ def run_columns(base: Scenario, columns: Mapping[str, Any], *, steps: int | str 
     if invalid == "raise" and reason.any():
         i = int(np.flatnonzero(reason)[0])
         _raise_for(base, cols, i, int(reason[i]), start)
-    metrics = np.full((n, 2, K.N_METRICS), np.nan)
+    metrics = np.full((n, 2, N_METRICS), np.nan)
     used = np.zeros(n, dtype=np.int64)
     converged = np.zeros(n, dtype=bool) if auto else None
     keys = packed.protocol_keys
@@ -518,11 +389,12 @@ def run_columns(base: Scenario, columns: Mapping[str, Any], *, steps: int | str 
             protocol = SinusoidProtocol(amplitude=amplitude, period=period, cycles=cycles,
                                         steps_per_cycle=n_steps)
             if bending:
-                rows = _stroke_ok(base, cols, packed, rows, protocol, reason, invalid)
-            m = run_packed(packed.coef[rows], packed.tensions[rows], protocol, threads=threads)
+                rows = stroke_ok(base, cols, packed, rows, protocol, reason, invalid)
+            m = E.run_metrics(packed.coef[rows], packed.tensions[rows], protocol,
+                              threads=threads)
             stroke = float(np.ptp(protocol.x))
             if snap:
-                _snap(m, stroke)
+                E.snap(m, stroke)
             return m, rows, stroke
 
         prev, rows, _ = run(rows, start)
@@ -530,19 +402,8 @@ def run_columns(base: Scenario, columns: Mapping[str, Any], *, steps: int | str 
         used[rows] = start
         if not auto:
             continue
-        change = np.full(rows.size, math.inf)
-        active = rows
-        n_steps = start
-        while (active.size and cycles * 2 * n_steps + 1 <= max_samples
-               and 2 * n_steps <= PROTOCOL_QUANTITIES["steps_per_cycle"].hi):
-            n_steps *= 2
-            cur, kept, stroke = run(active, n_steps)
-            ch = _change(metrics[kept], cur, stroke)
-            metrics[kept] = cur
-            used[kept] = n_steps
-            pos = np.searchsorted(rows, kept)
-            change[pos] = ch
-            active = kept[ch > tolerance]
+        used[rows], change = E.refine(run, metrics, rows, start, cycles, tolerance=tolerance,
+                                      max_samples=max_samples)
         assert converged is not None
         converged[rows] = change <= tolerance
     bad = reason != 0
@@ -554,15 +415,11 @@ def run_columns(base: Scenario, columns: Mapping[str, Any], *, steps: int | str 
                         reason=reason, steps_per_cycle=used, converged=converged)
 
 
-def _stroke_ok(base: Scenario, cols: Mapping[str, np.ndarray], packed: Packed, rows: np.ndarray,
-               protocol: SinusoidProtocol, reason: np.ndarray, invalid: str) -> np.ndarray:
-    """The rows whose bending stroke stays in the kinematics' domain; the others are marked."""
-    coef = np.ascontiguousarray(packed.coef[rows])
-    x_lo, x_hi = np.empty(rows.size), np.empty(rows.size)
-    K.stroke_limits(coef, x_lo, x_hi)
-    x = protocol.x
-    bad = ((np.abs(coef[:, K.C_THETA0]) >= coef[:, K.C_THETA_MAX])
-           | (x.max() >= x_hi) | (x.min() <= x_lo))
+def stroke_ok(base: Scenario, cols: Mapping[str, np.ndarray], packed: Packed, rows: np.ndarray,
+              protocol: SinusoidProtocol, reason: np.ndarray, invalid: str) -> np.ndarray:
+    """The rows whose bending stroke stays in the kinematics' domain; the others are marked
+    (``reason``) or, with ``invalid="raise"``, the first raises."""
+    bad = E.stroke_bad(packed.coef[rows], protocol)
     if not bad.any():
         return rows
     if invalid == "raise":

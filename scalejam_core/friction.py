@@ -2,12 +2,12 @@
 
 The scalar laws the compiled kernel (:mod:`scalejam_core._kernel`) calls each step, written once:
 
-* Eq. (6)/(15), :func:`_stribeck`: |C(v)| = mu_c + (mu_s - mu_c) exp(-(v/v_0)^2) + sigma_s |v|,
+* Eq. (6)/(15), :func:`stribeck`: |C(v)| = mu_c + (mu_s - mu_c) exp(-(v/v_0)^2) + sigma_s |v|,
   the steady-state curve of the LuGre model (:data:`scalejam_core.references.LUGRE`), floored at 0;
-* Eq. (7), :func:`_flank_ratio`: the force that slides a flank of slope alpha against wire
+* Eq. (7), :func:`flank_ratio`: the force that slides a flank of slope alpha against wire
   tension f_t, f_j(C)/f_t = (cos a + C sin a) / (sin a - C cos a); +inf when tan a <= C (the face
   is self-locking: no finite f_j slides it);
-* Eq. (4), :func:`_indicator`: i = f_j sin a - f_t cos a - sense mu_s (f_j cos a + f_t sin a);
+* Eq. (4), :func:`slip_indicator`: i = f_j sin a - f_t cos a - sense mu_s (f_j cos a + f_t sin a);
   i > 0 slips.
 
 They are compiled with numba and also callable from Python (tests check them against the
@@ -20,7 +20,7 @@ import math
 
 from numba import njit
 
-__all__: list[str] = []
+__all__ = ["flank_ratio", "slip_indicator", "stribeck"]
 
 # A negative viscous term sigma_s |v| can push the Stribeck curve below zero at high speed; a
 # friction force that drives the motion is not friction, so the magnitude is floored here.
@@ -28,7 +28,7 @@ _MIN_FRICTION = 0.0
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _stribeck(v_abs: float, mu_s: float, mu_c: float, v_0: float, sigma_s: float) -> float:
+def stribeck(v_abs: float, mu_s: float, mu_c: float, v_0: float, sigma_s: float) -> float:
     """|C(v)| of Eq. (6)/(15) for a slip speed magnitude v_abs [m/s]."""
     r = v_abs / v_0
     c = mu_c + (mu_s - mu_c) * math.exp(-r * r) + sigma_s * v_abs  # Eq. (6)
@@ -36,7 +36,7 @@ def _stribeck(v_abs: float, mu_s: float, mu_c: float, v_0: float, sigma_s: float
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _flank_ratio(c: float, sin_a: float, cos_a: float) -> float:
+def flank_ratio(c: float, sin_a: float, cos_a: float) -> float:
     """f_j / f_t of Eq. (7) for a signed friction coefficient c; +inf when self-locking."""
     den = sin_a - c * cos_a  # Eq. (7) denominator: <= 0 means tan(alpha) <= C
     if den <= 0.0:
@@ -45,7 +45,7 @@ def _flank_ratio(c: float, sin_a: float, cos_a: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _indicator(f_j: float, f_t: float, sense: float, mu_s: float, sin_a: float,
+def slip_indicator(f_j: float, f_t: float, sense: float, mu_s: float, sin_a: float,
                cos_a: float) -> float:
     """Eq. (4): i = f_j sin a - f_t cos a - sense mu_s (f_j cos a + f_t sin a); i > 0 slips."""
     return f_j * sin_a - f_t * cos_a - sense * mu_s * (f_j * cos_a + f_t * sin_a)

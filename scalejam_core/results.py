@@ -12,7 +12,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from . import _kernel as K
+from . import _layout as L
 from .parameters import LoadCaseKind
 
 __all__ = ["METRIC_KEYS", "RATIO_KEYS", "BatchMetrics", "Comparison", "MetricRow", "Metrics",
@@ -23,10 +23,10 @@ __all__ = ["METRIC_KEYS", "RATIO_KEYS", "BatchMetrics", "Comparison", "MetricRow
 class ScaleState(IntEnum):
     """What the scale chain is doing at a sample."""
 
-    SLIDE_DOWN = K.SLIDE_DOWN  # sliding back toward the seat
-    STICK = K.STICK  # jammed: elastic
-    RIDE_UP = K.RIDE_UP  # slipping up a flank: the plastic plateau
-    FREE = K.FREE  # unjammed: no wire tension, the scales carry nothing
+    SLIDE_DOWN = L.SLIDE_DOWN  # sliding back toward the seat
+    STICK = L.STICK  # jammed: elastic
+    RIDE_UP = L.RIDE_UP  # slipping up a flank: the plastic plateau
+    FREE = L.FREE  # unjammed: no wire tension, the scales carry nothing
 
 
 def _opt(v: float) -> float | None:
@@ -56,19 +56,19 @@ class Metrics:
     def from_row(cls, row: np.ndarray, wire_tension: float, self_locking: bool) -> Metrics:
         return cls(
             wire_tension_N=float(wire_tension),
-            peak_force_N=float(row[K.M_PEAK_F]),
-            peak_displacement_m=float(row[K.M_PEAK_X]),
-            break_force_N=_opt(row[K.M_BREAK_F]),
-            break_displacement_m=_opt(row[K.M_BREAK_X]),
-            elastic_stiffness_N_per_m=_opt(row[K.M_K_EL]),
-            plastic_stiffness_N_per_m=_opt(row[K.M_K_PL]),
-            secant_stiffness_N_per_m=_opt(row[K.M_K_SEC]),
-            loop_energy_J=float(row[K.M_LOOP]),
-            end_force_N=float(row[K.M_END_F]),
-            start_force_N=float(row[K.M_START_F]),
+            peak_force_N=float(row[L.M_PEAK_F]),
+            peak_displacement_m=float(row[L.M_PEAK_X]),
+            break_force_N=_opt(row[L.M_BREAK_F]),
+            break_displacement_m=_opt(row[L.M_BREAK_X]),
+            elastic_stiffness_N_per_m=_opt(row[L.M_K_EL]),
+            plastic_stiffness_N_per_m=_opt(row[L.M_K_PL]),
+            secant_stiffness_N_per_m=_opt(row[L.M_K_SEC]),
+            loop_energy_J=float(row[L.M_LOOP]),
+            end_force_N=float(row[L.M_END_F]),
+            start_force_N=float(row[L.M_START_F]),
             self_locking=bool(self_locking),
-            break_index=None if math.isnan(row[K.M_BREAK_INDEX]) else int(row[K.M_BREAK_INDEX]),
-            break_step_N=_opt(row[K.M_BREAK_STEP]),
+            break_index=None if math.isnan(row[L.M_BREAK_INDEX]) else int(row[L.M_BREAK_INDEX]),
+            break_step_N=_opt(row[L.M_BREAK_STEP]),
         )
 
     JSON_KEYS = (
@@ -305,14 +305,14 @@ class BatchMetrics:
 
         return cls(
             wire_tension_N=tensions.copy(),
-            peak_force_N=m[:, :, K.M_PEAK_F].copy(),
-            peak_displacement_m=m[:, :, K.M_PEAK_X].copy(),
-            break_force_N=masked(K.M_BREAK_F),
-            break_displacement_m=masked(K.M_BREAK_X),
-            elastic_stiffness_N_per_m=masked(K.M_K_EL),
-            plastic_stiffness_N_per_m=masked(K.M_K_PL),
-            secant_stiffness_N_per_m=masked(K.M_K_SEC),
-            loop_energy_J=m[:, :, K.M_LOOP].copy(),
-            end_force_N=m[:, :, K.M_END_F].copy(),
+            peak_force_N=m[:, :, L.M_PEAK_F].copy(),
+            peak_displacement_m=m[:, :, L.M_PEAK_X].copy(),
+            break_force_N=masked(L.M_BREAK_F),
+            break_displacement_m=masked(L.M_BREAK_X),
+            elastic_stiffness_N_per_m=masked(L.M_K_EL),
+            plastic_stiffness_N_per_m=masked(L.M_K_PL),
+            secant_stiffness_N_per_m=masked(L.M_K_SEC),
+            loop_energy_J=m[:, :, L.M_LOOP].copy(),
+            end_force_N=m[:, :, L.M_END_F].copy(),
             self_locking=self_locking.copy(),
         )

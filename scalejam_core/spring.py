@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from .options import EffectiveRadius, ScaleSection, SpringBendingRate, WireTorsion
 from .parameters import Design, ScaleParams, SpringParams
@@ -19,6 +20,7 @@ __all__ = [
     "bending_rate",
     "derive",
     "effective_radius",
+    "initial_bend",
     "saint_venant_torsion_constant",
     "scale_section_moments",
     "torsion_rate",
@@ -135,6 +137,11 @@ def spring_bending_stiffness(
     return k_t_s + k_b_s + k_b_s + k_b_sc
 
 
+def initial_bend(l_s0: Any, r_0: Any) -> Any:
+    """theta_0 [rad], the module's initial bend, of floats or arrays (0 when r_0 = inf)."""
+    return l_s0 / r_0  # Table 1: theta_0 = l_s0/r_0
+
+
 def derive(design: Design) -> Derived:
     """All derived constants of ``design`` under ``design.options``."""
     sp, sc, opt = design.spring, design.scales, design.options
@@ -153,7 +160,7 @@ def derive(design: Design) -> Derived:
         lever, k_element, k_spring, theta_0 = 2.0 * r_eff / sp.d_s, k_sc, k_s, 0.0  # Eq. (8)
     else:
         lever, k_element, k_spring = r_eff, k_t_sc, k_bend  # Eq. (16): tau_sc = f_j r_eff
-        theta_0 = sp.l_s0 / design.module.r_0  # Table 1: theta_0 = l_s0/r_0 (0 when r_0 = inf)
+        theta_0 = initial_bend(sp.l_s0, design.module.r_0)
     return Derived(
         r_eff=r_eff, a_sc=annulus_area(sc.r_o, sc.r_i), j_s=j_s, I_s=I_s, j_sc=j_sc, I_sc=I_sc,
         k_s=k_s, k_sc=k_sc, k_t_s=k_t_s, k_b_s=k_b_s, k_t_sc=k_t_sc, k_b_sc=k_b_sc,

@@ -59,7 +59,7 @@ def test_batch_refuses_bad_input():
 
 
 def test_batch_with_more_geometries_than_the_shared_tables():
-    from scalejam_core.loadcases import _MAX_SHARED_KINEMATICS
+    from scalejam_core._engine import MAX_SHARED_KINEMATICS as _MAX_SHARED_KINEMATICS
     from scalejam_core.protocols import SinusoidProtocol
 
     p = get_preset("bending-straight")

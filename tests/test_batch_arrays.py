@@ -11,7 +11,7 @@ from contextlib import redirect_stdout
 import numpy as np
 import pytest
 
-from scalejam_core import batch
+from scalejam_core import _engine, batch
 from scalejam_core import loadcases as lc
 from scalejam_core.options import ModelOptions
 from scalejam_core.results import flat_metrics
@@ -82,11 +82,12 @@ def test_packed_rows_are_the_rows_pack_builds(preset):
             row, _ = lc.pack(s.design)
             np.testing.assert_array_equal(packed.coef[i], row)
             assert tuple(packed.tensions[i]) == lc.wire_tensions(s.design)
-            assert packed.self_locking[i] == lc._self_locking(s.design)
+            a, mu_s = s.design.scales.alpha, s.design.friction.mu_s
+            assert packed.self_locking[i] == (math.sin(a) - mu_s * math.cos(a) <= 0.0)
         for i in np.flatnonzero(packed.reason)[:10]:  # each masked design is refused by Design
             with pytest.raises(ValueError):
                 s = batch.design_scenario(base, cols, int(i))
-                lc._check_stroke(s.design, lc.pack(s.design)[0], s.protocol)
+                _engine.check_stroke(s.design, lc.pack(s.design)[0], s.protocol)
 
 
 @pytest.mark.parametrize("preset", PRESETS)
@@ -243,7 +244,7 @@ def test_masked_designs_are_nan_with_their_reason():
 
 def test_many_geometries_fall_back_to_per_design_kinematics():
     base = Scenario.from_preset("bending-straight").with_steps(30)
-    n = lc._MAX_SHARED_KINEMATICS + 5
+    n = _engine.MAX_SHARED_KINEMATICS + 5
     cols = {"l_s0": np.linspace(0.030, 0.040, n)}
     packed = batch.pack_columns(base, cols)
     _, _, row = batch.shared_kinematics(packed.coef, base.protocol)
@@ -280,7 +281,7 @@ def test_protocol_columns_group_designs():
 
 
 def test_round_off_snapping_is_the_single_runs():
-    """batch._snap is loadcases._snap_round_off over many rows, at and around its thresholds."""
+    """The engine's vectorised snap is the one-run rule row by row, at and around its thresholds."""
     from scalejam_core import _kernel as K
 
     rng = np.random.default_rng(9)
@@ -294,8 +295,13 @@ def test_round_off_snapping_is_the_single_runs():
         m[:, :, slot] = np.choose(pick, [m[:, :, slot], limit, -limit,
                                          np.nextafter(limit, np.inf)])
     want = m.copy()
-    lc._snap_round_off(want.reshape(-1, K.N_METRICS), proto)
+    for row in want.reshape(-1, K.N_METRICS):  # the rule for one run, a row at a time
+        if abs(row[K.M_LOOP]) <= 1e-12 * abs(row[K.M_PEAK_F]) * stroke:
+            row[K.M_LOOP] = 0.0
+        for slot in (K.M_END_F, K.M_START_F):
+            if abs(row[slot]) <= 1e-12 * abs(row[K.M_PEAK_F]):
+                row[slot] = 0.0
     got = m.copy()
-    batch._snap(got, stroke)
+    _engine.snap(got, stroke)
     np.testing.assert_array_equal(got, want)
     assert (got != m).any()  # the thresholds were hit

@@ -179,7 +179,7 @@ def test_every_option_value_runs_finite():
 
 def test_stribeck_curve_has_its_gaussian_shape():
     """Eq. (6): at v = v_0 the drop from mu_s to mu_c has fallen to e^-1, at 2 v_0 to e^-4."""
-    from scalejam_core.friction import _stribeck
+    from scalejam_core.friction import stribeck as _stribeck
 
     mu_s, mu_c, v_0 = 0.05, 0.01, 2e-4
     drop = mu_s - mu_c

@@ -174,7 +174,8 @@ def test_secant_stiffness_is_the_chord_to_the_peak(preset_name, reading):
 def test_jit_matches_the_interpreted_loop():
     """The compiled kernel and the same source run as Python agree to round-off."""
     from scalejam_core import _kernel as K
-    from scalejam_core.loadcases import _kinematics_of, pack
+    from scalejam_core._engine import kinematics_of as _kinematics_of
+    from scalejam_core.loadcases import pack
 
     for name in ("tension", "bending-bent"):
         p = get_preset(name)

@@ -15,6 +15,7 @@ import numpy as np
 import trimesh
 
 from ..parameters import Design
+from ..spring import initial_bend
 from .frames import axis_frame, helix
 from .sweep import Complex, extrude_faces, polar_complex
 
@@ -230,7 +231,7 @@ def build_geometry(design: Design, settings: MeshSettings | None = None) -> Geom
     if design.load.kind == "bending" and module_radius > 0:
         cx_m = _module_complex(module_radius, st)
         xi = np.linspace(0.0, 1.0, st.module_slices)
-        theta_0 = sp.l_s0 / design.module.r_0
+        theta_0 = initial_bend(sp.l_s0, design.module.r_0)
         mv = module_vertices(cx_m, xi, sp.l_s0, theta_0)
         module = Part.compact(extrude_faces(cx_m, xi.size), mv)
     return Geometry(

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..results import ScaleState, SimulationResult
+from ..spring import initial_bend
 from .frames import axis_frame, matrix_to_wxyz, rotate_about_x
 from .parts import Geometry, module_vertices, scale_frames, spring_vertices
 
@@ -89,7 +90,7 @@ def pose_at(geom: Geometry, *, extension: float = 0.0, theta: float | None = Non
         length, th = sp.l_s0 + extension, 0.0
     else:
         length = sp.l_s0
-        th = sp.l_s0 / d.module.r_0 if theta is None else theta
+        th = initial_bend(sp.l_s0, d.module.r_0) if theta is None else theta
     pos, R, spring, mod = _shape(geom, float(length), float(th))
     n = geom.n_scales
     if not bending and slider_offset != 0.0:

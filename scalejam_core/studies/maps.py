@@ -14,16 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _kernel as K
-from ..batch import (
-    INVALID_REASONS,
-    ColumnResult,
-    _snap,
-    _stroke_ok,
-    pack_columns,
-    run_columns,
-    shared_kinematics,
-)
+from .. import _engine as E
+from .._layout import N_METRICS
+from ..batch import INVALID_REASONS, ColumnResult, pack_columns, run_columns, stroke_ok
 from ..loadcases import compare
 from ..results import flat_metrics
 from ..scenario import Scenario, quantity, setting_names
@@ -208,33 +201,16 @@ def robustness(scenario: Scenario, band: float | Mapping[str, float] = 0.2, *,
     reason = packed.reason.copy()
     rows = np.flatnonzero(reason == 0)
     if fixed.design.load.kind == "bending" and rows.size:
-        rows = _stroke_ok(fixed, cols, packed, rows, protocol, reason, "mask")
+        rows = stroke_ok(fixed, cols, packed, rows, protocol, reason, "mask")
     m = rows.size
     ns = protocol.n_samples
-    metrics = np.full((n, 2, K.N_METRICS), np.nan)
+    metrics = np.full((n, 2, N_METRICS), np.nan)
     band_out = {t: np.full((len(pcts), ns), np.nan) for t in ("jammed", "unjammed")}
     if m:
-        coef = np.ascontiguousarray(packed.coef[rows])
-        tens = np.ascontiguousarray(packed.tensions[rows])
-        table_t, table_r, krow = shared_kinematics(coef, protocol)
-        bending = fixed.design.load.kind == "bending"
-        if bending and (krow < 0).any():
-            theta, rate = np.empty((m, ns)), np.empty((m, ns))
-            for i in range(m):
-                K.bending_kinematics(coef[i], protocol.x, theta[i], rate[i])
-        elif bending:
-            theta, rate = table_t[krow], table_r[krow]
-        else:
-            theta, rate = np.zeros((m, 0)), np.zeros((m, 0))
-        sc, ind, off = (np.empty((m, 2, ns)) for _ in range(3))
-        st = np.empty((m, 2, ns), dtype=np.int8)
-        spring, module = np.empty((m, ns)), np.empty((m, ns))
-        met = np.empty((m, 2, K.N_METRICS))
-        K.run_serial(coef, tens, protocol.x, protocol.xdot, theta, rate, protocol.turn_index,
-                     True, sc, st, ind, off, spring, module, met)
-        _snap(met, float(np.ptp(protocol.x)))
-        metrics[rows] = met
-        force = sc + spring[:, None, :] + module[:, None, :]  # (m, 2, n_samples), as _run
+        series = E.run_series(packed.coef[rows], packed.tensions[rows], protocol)
+        E.snap(series.metrics, float(np.ptp(protocol.x)))
+        metrics[rows] = series.metrics
+        force = series.force  # (m, 2, n_samples)
         for j, tag in enumerate(("jammed", "unjammed")):
             band_out[tag] = np.percentile(force[:, j, :], pcts, axis=0)
     steps_used = np.where(reason == 0, protocol.steps_per_cycle, 0)
