@@ -23,7 +23,7 @@ import numpy as np
 from ..batch import INVALID_REASONS
 from .dataset import metric_names, to_dataset, utc_now
 from .spec import SweepSpec
-from .sweep import CHUNK_RANGE, DEFAULT_CHUNK, Executor, InProcess, SweepPlan, _layout
+from .sweep import CHUNK_RANGE, DEFAULT_CHUNK, Executor, InProcess, SweepPlan, sweep_layout
 
 __all__ = ["METHODS", "SensitivityResult", "run_sensitivity"]
 
@@ -138,7 +138,7 @@ def run_sensitivity(spec: SweepSpec, metric: str, method: str = "sobol", *,
                                    conf_level=conf_level, num_levels=MORRIS_LEVELS, seed=s.seed)
         keys = ("mu_star", "mu_star_conf", "sigma", "mu")
     indices = {k: np.asarray(r[k], dtype=np.float64) for k in keys}
-    lay = _layout(plan, spec, utc_now())
+    lay = sweep_layout(plan, spec, utc_now())
     coords = {n: x[:, j] for j, n in enumerate(plan.sample_names)}
     ds = to_dataset(lay, coords, values)
     words = {"S1": "first-order Sobol index", "ST": "total Sobol index",

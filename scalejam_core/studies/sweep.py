@@ -42,7 +42,7 @@ from .netcdf3 import Netcdf3File
 from .spec import SweepSpec
 
 __all__ = ["CHUNK_RANGE", "DEFAULT_CHUNK", "DaskExecutor", "InProcess", "SweepPlan",
-           "SweepSummary", "compute_chunk", "dask_client", "run_sweep"]
+           "SweepSummary", "compute_chunk", "dask_client", "run_sweep", "sweep_layout"]
 
 # Designs per chunk: enough that a task's overhead (packing, a Dask round trip, a disk write)
 # is small against its kernel time, few enough that progress and resume are fine-grained.
@@ -335,7 +335,9 @@ def sidecars(out: Path) -> tuple[Path, Path]:
     return out.with_name(out.name + ".partial"), out.with_name(out.name + ".journal")
 
 
-def _layout(plan: SweepPlan, spec: SweepSpec, created: str) -> Layout:
+def sweep_layout(plan: SweepPlan, spec: SweepSpec, created: str) -> Layout:
+    """The dataset layout of a sweep (or a sensitivity study) of ``plan``: variables and the
+    CF attributes, ``created`` the UTC time stamp."""
     attrs = {"title": "scalejam design sweep", "Conventions": "CF-1.8",
              "source": f"scalejam {__version__} sweep", "scalejam_version": __version__,
              "created_utc": created, "spec": spec.canonical(),
@@ -404,7 +406,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
             raise ValueError(f"the unfinished sweep in {str(partial)!r} was started from another "
                              "spec, chunk size or scalejam version; rerun that, or remove it "
                              "and its .journal to start again")
-        lay = _layout(plan, spec, head["created_utc"])
+        lay = sweep_layout(plan, spec, head["created_utc"])
         nc = Netcdf3File(partial, lay.sizes, lay.variables, lay.attrs, create=False)
         with open(partial, "rb") as fh:
             if fh.read(len(nc.header)) != nc.header:
@@ -414,7 +416,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
         _write_journal(journal, head, sorted(done))
     else:
         created = utc_now()
-        lay = _layout(plan, spec, created)
+        lay = sweep_layout(plan, spec, created)
         nc = Netcdf3File(partial, lay.sizes, lay.variables, lay.attrs, create=True)
         for name, values in plan.grid:
             nc.write(name, 0, values)
@@ -520,25 +522,3 @@ def _count_reasons(out: Path) -> dict[str, int]:
         codes = np.bincount(np.asarray(f.variables["invalid_reason"].data).ravel(),
                             minlength=len(INVALID_REASONS))
     return {INVALID_REASONS[i]: int(n) for i, n in enumerate(codes) if n}
-
-
-def plan_dataset(spec: SweepSpec, executor: Executor | None = None,
-                 chunk: int = DEFAULT_CHUNK, chunk_range: tuple[int, int] = CHUNK_RANGE) -> Any:
-    """A (small) sweep run into an in-memory ``xarray.Dataset`` with the file's layout."""
-    from .dataset import to_dataset  # noqa: PLC0415
-
-    plan = SweepPlan.from_spec(spec, chunk, chunk_range)
-    lay = _layout(plan, spec, utc_now())
-    values: dict[str, np.ndarray] = {}
-    ex: Executor = InProcess() if executor is None else executor
-    for k, arrays in ex.map_unordered(plan, range(plan.n_chunks)):
-        start, stop = plan.bounds(k)
-        for name, a in arrays.items():
-            if name not in values:
-                values[name] = np.empty(plan.n_designs, dtype=a.dtype)
-            values[name][start:stop] = a
-    coords = {name: v for name, v in plan.grid}
-    if plan.sample is not None:
-        coords.update({n: plan.sample[:, j] for j, n in enumerate(plan.sample_names)})
-    return to_dataset(lay, coords, values)
-
