@@ -110,10 +110,6 @@ class Geometry:
     wire_local: np.ndarray  # bore centre points of one scale, in its frame (3, 3)
     module_radius: float
 
-    @property
-    def coil_radius(self) -> float:
-        return self.design.spring.d_s / 2.0
-
 
 def _oriented(faces: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     m = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
