@@ -14,15 +14,18 @@ import numpy as np
 
 from .parameters import Quantity
 
-__all__ = ["MAX_SAMPLES", "Protocol", "SampledProtocol", "SinusoidProtocol",
-           "check_sample_budget"]
+__all__ = ["DEFAULT_SERVE_MAX_SAMPLES", "MAX_SAMPLES", "Protocol", "SampledProtocol",
+           "SinusoidProtocol", "check_sample_budget"]
 
 # The most samples one run may have. A run holds about 110 bytes per sample (time, displacement,
 # rate, and per run the scale force, state, slip indicator and slider offset, plus the shared
 # spring and module forces), so this is about 0.45 GB: cycles and steps per cycle are each
 # bounded, but their product is what allocates. The explorer uses a smaller budget of its own
-# (``scalejam serve --max-samples``).
+# (``scalejam serve --max-samples``), by default DEFAULT_SERVE_MAX_SAMPLES.
 MAX_SAMPLES = 4_000_000
+# The explorer's per-run budget unless ``--max-samples`` says otherwise: a tab's run, its pins
+# and their time series stay near 20 MB each, so many tabs fit on a small server.
+DEFAULT_SERVE_MAX_SAMPLES = 200_000
 
 
 def check_sample_budget(n_samples: int, budget: int, *, cycles: int | None = None,

@@ -1,7 +1,13 @@
 """Result values: one run's time series and metrics, a jammed/unjammed comparison, a batch.
 
-Every array is read-only and has one sample per protocol sample. Nothing here holds inf or NaN:
-a metric that does not exist for a run (no break, say) is ``None``; in a batch it is masked.
+Every array is read-only and has one sample per protocol sample.
+
+A metric that does not exist for a run (no break, say) is **missing**, and missing has one
+representation per kind of container: ``None`` in a Python value (:class:`Metrics`,
+:class:`Ratios`, :func:`flat_metrics`, and ``null`` in JSON), NaN in a float array (the kernel's
+slots, ``batch.ColumnResult``, the studies' maps, bands and datasets). :class:`BatchMetrics`
+predates the rule and keeps its public ``numpy.ma`` fields: they mask exactly the NaN entries
+of the kernel's slots (and hold 0 under the mask). Nothing else holds inf or NaN.
 """
 
 from __future__ import annotations

@@ -34,13 +34,15 @@ import numpy as np
 
 from ..fileio import loads_strict
 from ..options import READINGS
+from ..paramfile import MAX_PARAMETER_FILE_BYTES
 from ..presets import PRESET_NAMES
 from ..scenario import STEPS_AUTO, Scenario, parse_steps, quantity, setting_names
 
 __all__ = ["MAX_DESIGNS", "MAX_GRID_COUNT", "MAX_SAMPLE_N", "MAX_SPEC_BYTES", "SAMPLE_METHODS",
            "SampleSpec", "SweepSpec", "load_spec", "parse_spec"]
 
-MAX_SPEC_BYTES = 1 << 20  # a sweep file is a few hundred bytes; refuse anything over 1 MiB
+# A sweep file is a few hundred bytes: refuse anything over the parameter file's 1 MiB cap.
+MAX_SPEC_BYTES = MAX_PARAMETER_FILE_BYTES
 MAX_GRID_COUNT = 100_000  # points of one grid entry
 MAX_SAMPLE_N = 1 << 20  # points of a sample (1,048,576)
 MAX_DESIGNS = 10_000_000  # grid points x sample points of one sweep
