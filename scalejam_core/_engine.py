@@ -30,6 +30,7 @@ import numpy as np
 from . import _kernel as K
 from ._layout import (
     M_BREAK_F,
+    M_BREAK_NEXT_STEP,
     M_BREAK_STEP,
     M_END_F,
     M_LOOP,
@@ -374,10 +375,12 @@ def change(a: np.ndarray, b: np.ndarray, stroke_b: float) -> np.ndarray:
 
     The break is the first slipping sample, and the samples of N steps are among those of 2N,
     so both resolutions can name the same late sample: their break forces then agree while
-    both are up to a sample late. So the break's uncertainty also counts: the loading force's
-    step over the sample before the break, at the finer resolution (the kernel's break step;
-    the step into the break can hold the stick-slip drop, which no refinement removes). A break
-    at one resolution only is an infinite change.
+    both are up to a sample late. So the break's uncertainty also counts, at the finer
+    resolution: the loading force's step over the sample before the break, and the slipping
+    force's step over the sample after it (near the stroke's end the slip speed, and with it
+    |C(v)|, changes fast, and a break a sample late is far from the true one; issue 21.4). The
+    step into the break is not counted: it can hold the stick-slip drop, which no refinement
+    removes. A break at one resolution only is an infinite change.
     """
     worst = np.zeros(a.shape[0])
     for j in range(a.shape[1]):
@@ -389,6 +392,8 @@ def change(a: np.ndarray, b: np.ndarray, stroke_b: float) -> np.ndarray:
         worst = np.where(both, np.maximum(worst, _rel(ba, bb, f_floor)), worst)
         step = np.abs(b[:, j, M_BREAK_STEP]) / np.maximum(np.abs(bb), f_floor)
         worst = np.where(both, np.maximum(worst, step), worst)
+        after = np.abs(b[:, j, M_BREAK_NEXT_STEP]) / np.maximum(np.abs(bb), f_floor)
+        worst = np.where(both & ~np.isnan(after), np.maximum(worst, after), worst)
         worst[np.isnan(ba) != np.isnan(bb)] = math.inf
         e_floor = 1e-18 + ENERGY_FLOOR * (np.abs(pb) * stroke_b)
         worst = np.maximum(worst, _rel(a[:, j, M_LOOP], b[:, j, M_LOOP], e_floor))

@@ -33,6 +33,7 @@ from ._layout import (
     FREE,
     M_BREAK_F,
     M_BREAK_INDEX,
+    M_BREAK_NEXT_STEP,
     M_BREAK_STEP,
     M_BREAK_X,
     M_END_F,
@@ -406,6 +407,8 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                 metrics[r, M_START_F] = f_total
             else:
                 metrics[r, M_LOOP] += 0.5 * (f_total + f_prev[r]) * (xn - x[n - 1])
+                if metrics[r, M_BREAK_INDEX] == n - 1:  # (False while NaN: no break yet)
+                    metrics[r, M_BREAK_NEXT_STEP] = f_total - f_prev[r]
             if loading:
                 slipping = state not in (STICK, FREE)
                 was_slipping = prev_state[r] not in (STICK, FREE)

@@ -18,7 +18,11 @@ M_BREAK_INDEX = 10
 # one sample, how far a sampled break can be from the true one (the step into the break itself
 # can hold the stick-slip drop, which does not shrink with the step).
 M_BREAK_STEP = 11
-N_METRICS = 12
+# The force step over the sample after the break: how fast the slipping force moves where the
+# break sits, so how far a break one sample late can be from the true one (near the stroke's
+# end, where the slip speed and with it |C(v)| change fast, this is the larger of the two).
+M_BREAK_NEXT_STEP = 12
+N_METRICS = 13
 
 # The kernel's running least-squares sums of one loading branch (count, sum of dx, of dF, of
 # dx^2, of dx dF), the elastic branch (before the break) first, the plastic branch after it.

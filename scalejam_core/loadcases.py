@@ -11,14 +11,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
 
 from . import _engine as E
+from ._layout import M_K_PL
 from .options import ForceArm, ModuleDamping, ReturnLimit, ScaleLaw
 from .parameters import Design
-from .protocols import MAX_SAMPLES, Protocol, SinusoidProtocol, check_sample_budget
+from .protocols import (
+    MAX_SAMPLES,
+    Protocol,
+    SampledProtocol,
+    SinusoidProtocol,
+    check_sample_budget,
+)
 from .results import BatchMetrics, Comparison, Metrics, Ratios, Resolution, SimulationResult
 from .spring import Derived
 
@@ -43,10 +51,25 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _check_args(design: object, protocol: object) -> None:
+    """A TypeError naming the argument when ``design`` or ``protocol`` is not one."""
+    if not isinstance(design, Design):
+        raise TypeError(f"design must be a scalejam_core.Design (e.g. get_preset('tension')"
+                        f".design); got {type(design).__name__} {design!r:.60}")
+    _check_protocol(protocol)
+
+
+def _check_protocol(protocol: object) -> None:
+    if not isinstance(protocol, (SinusoidProtocol, SampledProtocol)):
+        raise TypeError("protocol must be a scalejam_core.SinusoidProtocol or SampledProtocol; "
+                        f"got {type(protocol).__name__} {protocol!r:.60}")
+
+
 def _run(design: Design, protocol: Protocol, tensions: Sequence[float] | None = None
          ) -> tuple[list[SimulationResult], np.ndarray]:
     """Runs of ``design`` at ``tensions`` (default: its effective jammed and unjammed ones),
     and their snapped metrics (1, runs, slots)."""
+    _check_args(design, protocol)
     rows, _ = E.pack_design(design)
     coef = rows.coef[0]
     E.check_stroke(design, coef, protocol)
@@ -81,8 +104,13 @@ def simulate(design: Design, protocol: Protocol, wire_tension: float | None = No
 
     ``wire_tension`` is taken as given: the section 7 pressure coupling is not added to it.
     """
+    _check_args(design, protocol)
     if wire_tension is None:
         wire_tension = wire_tensions(design)[0]
+    elif isinstance(wire_tension, bool) or not isinstance(wire_tension, numbers.Real):
+        raise TypeError(f"wire_tension must be a number of newtons in [0, 1000] (or None for "
+                        f"the design's own); got {type(wire_tension).__name__} "
+                        f"{wire_tension!r:.60}")
     elif not (math.isfinite(wire_tension) and 0.0 <= wire_tension <= 1000.0):
         raise ValueError(f"wire_tension = {wire_tension!r} N is out of range; valid [0, 1000] N")
     return _run(design, protocol, [float(wire_tension)])[0][0]
@@ -100,7 +128,8 @@ def _compare(design: Design, protocol: Protocol) -> tuple[Comparison, np.ndarray
     return Comparison(jammed=jammed, unjammed=unjammed,
                       ratios=Ratios.of(jammed.metrics, unjammed.metrics),
                       resolution=Resolution(steps_per_cycle=steps),
-                      warnings=_energy_warnings(design, jammed, unjammed)), metrics
+                      warnings=(_energy_warnings(design, jammed, unjammed)
+                                + _plastic_warnings(protocol, jammed, unjammed))), metrics
 
 
 def _work_scale(r: SimulationResult) -> float:
@@ -131,6 +160,41 @@ def _energy_causes(design: Design) -> list[str]:
                       "at (docs/model.md, 'The return limit when kinetic friction exceeds "
                       "static'); return_limit=cone cannot")
     return causes
+
+
+# A plastic stiffness fitted over fewer loading samples after the break than this is a rough
+# figure (a slope through two or three points near the stroke's end), and the result says so.
+FEW_PLASTIC_SAMPLES = 10
+
+
+def _plastic_samples(protocol: Protocol, m: Metrics) -> int:
+    """The loading samples the plastic stiffness is fitted on: the break to the turn."""
+    return 0 if m.break_index is None else protocol.turn_index - m.break_index + 1
+
+
+def _plastic_warnings(protocol: Protocol, *runs: SimulationResult,
+                      changes: tuple[float, ...] = (), tolerance: float = 0.0
+                      ) -> tuple[str, ...]:
+    """Warnings for a plastic stiffness that is a rough figure: fitted over few samples, or
+    (``changes``: its relative change per run at the last doubling of automatic steps, which
+    do not watch it) still changing by more than ``tolerance``."""
+    out = []
+    for j, (tag, r) in enumerate(zip(("jammed", "unjammed"), runs, strict=True)):
+        k = r.metrics.plastic_stiffness_N_per_m
+        if k is None:
+            continue
+        n = _plastic_samples(protocol, r.metrics)
+        fit = (f"a least-squares slope over the {n} loading sample{'s' if n != 1 else ''} "
+               "between the break and the stroke's end")
+        if n < FEW_PLASTIC_SAMPLES:
+            out.append(f"the {tag} run's plastic stiffness ({k:,.6g} N/m) is {fit}, fewer than "
+                       f"{FEW_PLASTIC_SAMPLES}: treat it as rough (the break sits near the "
+                       "stroke's end; more steps per cycle give the fit more samples)")
+        elif j < len(changes) and changes[j] > tolerance:
+            out.append(f"the {tag} run's plastic stiffness ({k:,.6g} N/m), {fit}, is not part "
+                       f"of the automatic steps' test and still changed by {changes[j]:.2%} "
+                       "at the last doubling: treat it as rough")
+    return tuple(out)
 
 
 def _energy_warnings(design: Design, *runs: SimulationResult,
@@ -166,6 +230,7 @@ def compare_auto(design: Design, protocol: SinusoidProtocol, *,
     converged, and how much the metrics still changed. Not converging is a warning, not an
     error: the finest result within the budget is returned.
     """
+    _check_args(design, protocol)
     if not isinstance(protocol, SinusoidProtocol):
         raise ValueError("automatic steps need an Eq. (19) protocol; a sampled protocol has "
                          "the samples it was given")
@@ -175,11 +240,13 @@ def compare_auto(design: Design, protocol: SinusoidProtocol, *,
                         steps_per_cycle=protocol.steps_per_cycle)
     prev, metrics = _compare(design, protocol)
     one = np.zeros(1, dtype=np.int64)
+    plastic = [metrics[0, :, M_K_PL].copy()]  # each resolution's plastic stiffnesses
 
     def run_at(rows: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray, float]:
         nonlocal prev
         finer = dataclasses.replace(protocol, steps_per_cycle=steps)
         prev, m = _compare(design, finer)
+        plastic.append(m[0, :, M_K_PL].copy())
         return m, rows, float(np.ptp(finer.x))
 
     used, changes = E.refine(run_at, metrics, one, protocol.steps_per_cycle, protocol.cycles,
@@ -187,6 +254,13 @@ def compare_auto(design: Design, protocol: SinusoidProtocol, *,
     steps, change = int(used[0]), float(changes[0])
     converged = change <= tolerance
     warnings = _energy_warnings(design, prev.jammed, prev.unjammed, settled=converged)
+    a, b = plastic[-2:] if len(plastic) > 1 else (plastic[0], plastic[0])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k_change = np.abs(a - b) / np.maximum(np.abs(a), np.abs(b))
+    warnings += _plastic_warnings(
+        dataclasses.replace(protocol, steps_per_cycle=steps), prev.jammed, prev.unjammed,
+        changes=tuple(float(c) if np.isfinite(c) else 0.0 for c in k_change),
+        tolerance=tolerance)
     if not converged:
         shown = "a break appears at one resolution only" if math.isinf(change) else (
             f"they still changed by {change:.2%}")
@@ -209,6 +283,7 @@ def simulate_batch(designs: Sequence[Design], protocol: Protocol, *, parallel: b
     (``batch.run_columns`` takes parameter columns instead and never builds one), and run
     through the same engine.
     """
+    _check_protocol(protocol)
     if len(designs) == 0:
         raise ValueError("designs is empty; give at least one Design")
     coef = np.empty((len(designs), E.N_COEF))
