@@ -74,7 +74,7 @@ Values = Callable[[str], Any]
 
 def math_map(fn: Callable[[float], float], a: Any) -> Any:
     """``fn`` (a scalar :mod:`math` function) of each value, evaluated once per distinct value."""
-    if np.ndim(a) == 0:
+    if not isinstance(a, np.ndarray):
         return fn(float(a))
     u, inv = np.unique(a, return_inverse=True)
     return np.array([fn(v) for v in u.tolist()], dtype=np.float64)[inv.reshape(-1)]
@@ -89,59 +89,80 @@ class Rows:
     self_locking: np.ndarray  # (n,) tan(alpha) <= mu_s
 
 
+def _where(cond: Any, a: Any, b: Any) -> Any:
+    """``np.where`` for arrays, a plain choice for one value."""
+    if isinstance(cond, np.ndarray):
+        return np.where(cond, a, b)
+    return a if cond else b
+
+
+def _stack(cols: Mapping[int, Any], n: int, width: int) -> np.ndarray:
+    """The (n, width) array of columns 0..width-1, each a float or an array of n (one row of
+    floats is converted at once: the same values, an order of magnitude faster)."""
+    vals = [cols[i] for i in range(width)]
+    if n == 1 and all(isinstance(x, (int, float)) for x in vals):
+        return np.array([vals], dtype=np.float64)
+    out = np.empty((n, width))
+    for i, x in enumerate(vals):
+        out[:, i] = x
+    return out
+
+
 def pack(v: Values, d: Mapping[str, Any], opt: ModelOptions, bending: bool, n: int) -> Rows:
     """The coefficient rows, effective wire tensions and self-locking of n designs.
 
     ``v(name)``: a parameter's SI value, one float or an array of n; ``d``: the
     :data:`DERIVED` constants, likewise.
     """
-    c = np.zeros((n, K.N_COEF))
-    c[:, K.C_CASE] = K.BENDING if bending else K.TENSION
-    c[:, K.C_LEVER] = d["lever"]
-    c[:, K.C_K_E] = d["k_element"]
-    c[:, K.C_K_SPRING] = d["k_spring"]
+    c: dict[int, Any] = {}  # column -> a float, or an array of n
+    c[K.C_CASE] = K.BENDING if bending else K.TENSION
+    c[K.C_LEVER] = d["lever"]
+    c[K.C_K_E] = d["k_element"]
+    c[K.C_K_SPRING] = d["k_spring"]
     alpha = v("alpha")
     sin_a, cos_a = math_map(math.sin, alpha), math_map(math.cos, alpha)
-    c[:, K.C_SIN_A] = sin_a
-    c[:, K.C_COS_A] = cos_a
-    c[:, K.C_MU_S] = v("mu_s")
-    c[:, K.C_MU_C] = v("mu_c")
-    c[:, K.C_SIGMA_S] = v("sigma_s")
-    c[:, K.C_V0] = v("v_0") * (1e-3 if opt.stribeck_velocity_unit is StribeckVelocityUnit.MM_PER_S
+    c[K.C_SIN_A] = sin_a
+    c[K.C_COS_A] = cos_a
+    c[K.C_MU_S] = v("mu_s")
+    c[K.C_MU_C] = v("mu_c")
+    c[K.C_SIGMA_S] = v("sigma_s")
+    c[K.C_V0] = v("v_0") * (1e-3 if opt.stribeck_velocity_unit is StribeckVelocityUnit.MM_PER_S
                                else 1.0)
     # Eq. (1): v = 2 r_eff dl_s/dt / (n_c d_s); Eq. (10): v = -r_eff dtheta/dt (sign unused).
     v_scale = d["r_eff"] if bending else 2.0 * d["r_eff"] / (v("n_c") * v("d_s"))
     if opt.slip_speed is SlipSpeed.PER_CONTACT:
         v_scale = v_scale / (2.0 * math.pi / v("phi_sc"))  # scales per turn
-    c[:, K.C_V_SCALE] = v_scale
+    c[K.C_V_SCALE] = v_scale
     # Base Coulomb force per newton of wire tension: f_Cb = 2 r_eff f_t mu_c / d_s = K f_t mu_c
     # (doubled reading), r_eff f_t mu_c / d_s (as printed); bending tau_Cb = r_eff f_t mu_c.
     halve = not bending and opt.coulomb_base is CoulombBase.AS_PRINTED
-    c[:, K.C_CB] = d["lever"] * v("mu_c") * (0.5 if halve else 1.0)
-    c[:, K.C_RETURN] = (K.RETURN_CONE if opt.return_limit is ReturnLimit.CONE
+    c[K.C_CB] = d["lever"] * v("mu_c") * (0.5 if halve else 1.0)
+    c[K.C_RETURN] = (K.RETURN_CONE if opt.return_limit is ReturnLimit.CONE
                         else K.RETURN_BACKLASH)
-    c[:, K.C_LAW] = K.LAW_LITERAL if opt.scale_law is ScaleLaw.LITERAL else K.LAW_SEATED
-    c[:, K.C_L] = v("l_s0")
-    c[:, K.C_THETA0] = d["theta_0"]
-    c[:, K.C_KIN] = _KIN[opt.kinematics]
-    c[:, K.C_R_E] = v("r_e")
-    c[:, K.C_ARM] = _ARM[opt.force_arm]
+    c[K.C_LAW] = K.LAW_LITERAL if opt.scale_law is ScaleLaw.LITERAL else K.LAW_SEATED
+    c[K.C_L] = v("l_s0")
+    c[K.C_THETA0] = d["theta_0"]
+    c[K.C_KIN] = _KIN[opt.kinematics]
+    c[K.C_R_E] = v("r_e")
+    c[K.C_ARM] = _ARM[opt.force_arm]
     p_hat = v("pressure") / v("p_max") if bending else 0.0
-    c[:, K.C_K_B] = v("k_B") * (1.0 + v("a_k") * p_hat)  # section 7: k_B(p)
+    c[K.C_K_B] = v("k_B") * (1.0 + v("a_k") * p_hat)  # section 7: k_B(p)
     sigma_b = v("sigma_B") * (1.0 + v("a_s") * p_hat)  # section 7: sigma_B(p)
-    c[:, K.C_SIGMA_B] = (np.abs(sigma_b) if opt.module_damping is ModuleDamping.DISSIPATIVE
+    c[K.C_SIGMA_B] = (np.abs(sigma_b) if opt.module_damping is ModuleDamping.DISSIPATIVE
                          else sigma_b)
-    c[:, K.C_THETA_MAX] = _THETA_MAX[opt.kinematics]
+    c[K.C_THETA_MAX] = _THETA_MAX[opt.kinematics]
     # Effective (jammed, unjammed) wire tensions, section 7: f_t,eff = f_t + c_int p_hat; with
     # the jammed-only coupling a slack wire does not hold the scales against the module.
-    tensions = np.empty((n, 2))
+    tensions: dict[int, Any] = {}
     jammed_only = opt.pressure_coupling is PressureCoupling.JAMMED_ONLY
     for j, name in enumerate(("f_t", "f_t_unjammed")):
         f_t = v(name)
         eff = f_t + v("c_int") * p_hat
-        tensions[:, j] = np.where(f_t <= 0.0, f_t, eff) if jammed_only else eff
-    locking = np.broadcast_to(sin_a - v("mu_s") * cos_a <= 0.0, (n,)).copy()
-    return Rows(coef=c, tensions=tensions, self_locking=locking)
+        tensions[j] = _where(f_t <= 0.0, f_t, eff) if jammed_only else eff
+    locking = sin_a - v("mu_s") * cos_a <= 0.0
+    return Rows(coef=_stack(c, n, K.N_COEF), tensions=_stack(tensions, n, 2),
+                self_locking=(locking.copy() if isinstance(locking, np.ndarray)
+                              else np.full(n, bool(locking))))
 
 
 def design_values(design: Design) -> Values:
