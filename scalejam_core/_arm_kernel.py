@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .friction import _flank_ratio, _stribeck
+from .friction import flank_ratio, stribeck
 
 # Module coefficient row -----------------------------------------------------------------------
 A_L = 0  # module length l_i [m]
@@ -330,7 +330,7 @@ def run_arm_kernel(rows, jac_mode, kin_mode, ret_mode, t, x, force, theta, torqu
     g_static = np.empty(n_mod)
     for i in range(n_mod):
         si0[i] = _si(th[i])
-        g_static[i] = _flank_ratio(rows[i, A_MU_S], rows[i, A_SIN_A], rows[i, A_COS_A])
+        g_static[i] = flank_ratio(rows[i, A_MU_S], rows[i, A_SIN_A], rows[i, A_COS_A])
     s = np.zeros(n_mod)  # slider offsets (0: seated)
     m = np.zeros(n_mod)
     dth_prev = np.zeros(n_mod)
@@ -365,16 +365,16 @@ def run_arm_kernel(rows, jac_mode, kin_mode, ret_mode, t, x, force, theta, torqu
         for i in range(n_mod):
             f_t = rows[i, A_F_T]
             rate = dth_prev[i] / dt_prev if dt_prev > 0.0 else 0.0
-            c_mag = _stribeck(abs(rows[i, A_V_SCALE] * rate), rows[i, A_MU_S], rows[i, A_MU_C],
+            c_mag = stribeck(abs(rows[i, A_V_SCALE] * rate), rows[i, A_MU_S], rows[i, A_MU_C],
                               rows[i, A_V0], rows[i, A_SIGMA_S])  # Eq. (6)/(15)
-            g_kin = _flank_ratio(c_mag, rows[i, A_SIN_A], rows[i, A_COS_A])  # Eq. (7)
+            g_kin = flank_ratio(c_mag, rows[i, A_SIN_A], rows[i, A_COS_A])  # Eq. (7)
             lever = rows[i, A_LEVER]
             l_kin[i] = math.inf if math.isinf(g_kin) else lever * f_t * g_kin
             l_stat[i] = math.inf if math.isinf(g_static[i]) else lever * f_t * g_static[i]
             if ret_mode == RETURN_BACKLASH:  # as the single module (docs/model.md)
                 l_ret[i] = min(l_kin[i], l_stat[i]) - 2.0 * rows[i, A_CB] * f_t
             else:
-                l_ret[i] = lever * f_t * _flank_ratio(-c_mag, rows[i, A_SIN_A],
+                l_ret[i] = lever * f_t * flank_ratio(-c_mag, rows[i, A_SIN_A],
                                                       rows[i, A_COS_A])
         # --- the Jacobian from the predictor ------------------------------------------------
         if jac_mode == JAC_LEVER:

@@ -250,7 +250,7 @@ class MetricRow:
 
 
 # (Metrics field, words, display unit, SI -> display factor, Ratios field)
-_ROWS: tuple[tuple[str, str, str, float, str | None], ...] = (
+METRIC_ROWS: tuple[tuple[str, str, str, float, str | None], ...] = (
     ("wire_tension_N", "wire tension", "N", 1.0, None),
     ("peak_force_N", "peak force", "mN", 1e3, "peak_force"),
     ("break_force_N", "break force", "mN", 1e3, None),
@@ -267,7 +267,7 @@ _ROWS: tuple[tuple[str, str, str, float, str | None], ...] = (
 def metric_rows(cmp: Comparison) -> list[MetricRow]:
     """The metrics table of a comparison, values in display units (None: does not exist)."""
     rows = []
-    for key, label, unit, scale, ratio_key in _ROWS:
+    for key, label, unit, scale, ratio_key in METRIC_ROWS:
         vals = []
         for run in (cmp.jammed, cmp.unjammed):
             v = getattr(run.metrics, key)
