@@ -14,11 +14,11 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from scalejam_core.cli import CliError
+from scalejam_core.cli import CliError, Command, LazyCommand
 from scalejam_core.cli import main as core_main
 from scalejam_core.presets import PRESET_NAMES
 
-from .report_cli import COMMANDS as REPORT_COMMANDS
+from . import require_explorer
 
 __all__ = ["main"]
 
@@ -33,7 +33,7 @@ MAX_TOKEN_FILE_BYTES = 4096
 
 def _add_serve(sub: Any) -> None:
     p = sub.add_parser(
-        "serve", help="start the 3D explorer in the browser",
+        "serve",
         description="Start the explorer: a web page with the scaled spring in 3D, jammed and "
                     "unjammed side by side, sliders for every parameter and the hysteresis "
                     "plots. Open the printed URL in a browser.",
@@ -149,6 +149,7 @@ def _require_token(args: argparse.Namespace) -> bool:
 
 
 def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
+    require_explorer("scalejam serve")
     if not 0 <= args.port <= 65535:
         raise CliError(f"--port {args.port}: must be in [0, 65535]")
     if args.max_sessions < 1:
@@ -205,11 +206,18 @@ def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
     return 0
 
 
-COMMANDS = {"serve": (_add_serve, _serve), **REPORT_COMMANDS}
+COMMANDS: dict[str, Command] = {"serve": (_add_serve, _serve)}
+# the app's commands for the core's command line (each module imported when chosen; named from
+# this module's own name, so they follow the package wherever it is installed)
+APP_COMMANDS: dict[str, LazyCommand] = {
+    "serve": (__name__, "start the 3D explorer in the browser"),
+    "report": (f"{__package__}.report_cli",
+               "write a one-file design review (HTML, opens offline)"),
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return core_main(argv, extra=COMMANDS)
+    return core_main(argv, extra=APP_COMMANDS)
 
 
 if __name__ == "__main__":

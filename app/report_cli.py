@@ -19,6 +19,8 @@ from scalejam_core.cli._common import (
 )
 from scalejam_core.paramfile import MAX_PINS, Pin
 
+from . import require_explorer
+
 __all__ = ["COMMANDS"]
 
 
@@ -39,6 +41,7 @@ def _add_report(sub: Any) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> int:
+    require_explorer("scalejam report")
     from .report import Review, build_review  # noqa: PLC0415  (viser and plotly only here)
 
     scenario, file_pins = scenario_from_args(args)

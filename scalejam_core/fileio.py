@@ -11,11 +11,13 @@ import csv
 import io
 import json
 import os
-import tempfile
+import secrets
+import stat
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .results import Comparison, ScaleState
+if TYPE_CHECKING:
+    from .results import Comparison
 
 __all__ = ["MAX_JSON_DEPTH", "atomic_write", "check_output_path", "comparison_csv",
            "csv_text_cell", "loads_strict"]
@@ -36,13 +38,42 @@ def check_output_path(path: str | os.PathLike) -> Path:
     return p
 
 
+def _create_temp(path: Path) -> tuple[int, Path]:
+    """A new file beside ``path``, created as ``open(path, "w")`` would create ``path``.
+
+    ``os.open`` with mode 0o666 lets the kernel apply the umask (0644 under umask 022), where
+    ``tempfile.mkstemp`` would make it owner-only; a file being replaced keeps its mode.
+    """
+    for _ in range(100):
+        tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        try:
+            os.chmod(fd, stat.S_IMODE(path.stat().st_mode))
+        except FileNotFoundError:
+            pass
+        except OSError:
+            os.close(fd)
+            tmp.unlink(missing_ok=True)
+            raise
+        return fd, tmp
+    raise FileExistsError(f"no free temporary name beside {str(path)!r}")
+
+
 def atomic_write(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` via a temporary file in the same directory, fsync, rename.
 
-    A reader (or a crash, even kill -9) sees the old file or the new one, never a part.
+    A reader (or a crash, even kill -9) sees the old file or the new one, never a part. The
+    file gets the permissions a plain write would give it: those of the file it replaces, or
+    0o666 less the umask for a new one.
     """
     path = check_output_path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        fd, tmp = _create_temp(path)
+    except OSError as e:
+        raise ValueError(f"{str(path)!r}: {e.strerror or e}") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -50,10 +81,10 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> Path:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except OSError as e:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise ValueError(f"{str(path)!r}: {e.strerror or e}") from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     return path
 
@@ -125,9 +156,6 @@ def csv_text_cell(text: str) -> str:
     return "'" + text if text.startswith(_FORMULA_START) else text
 
 
-_STATE_NAMES = {int(s): s.name.lower().replace("_", "-") for s in ScaleState}
-
-
 def comparison_csv(cmp: Comparison) -> bytes:
     """Both runs' time series as CSV: a header row with units, numbers, and named states.
 
@@ -135,6 +163,9 @@ def comparison_csv(cmp: Comparison) -> bytes:
     ``ride-up`` (slipping up a flank: the plateau), ``slide-down`` (sliding back toward the
     seat) and ``free`` (unjammed: no wire tension).
     """
+    from .results import ScaleState  # noqa: PLC0415  (the kernel's codes: numba)
+
+    state_names = {int(s): s.name.lower().replace("_", "-") for s in ScaleState}
     runs = (("jammed", cmp.jammed), ("unjammed", cmp.unjammed))
     bending = cmp.jammed.bending_angle is not None
     header = ["t_s", "displacement_m"] + (["bending_angle_rad"] if bending else [])
@@ -146,7 +177,7 @@ def comparison_csv(cmp: Comparison) -> bytes:
         header += [f"{tag}_force_N", f"{tag}_force_spring_N", f"{tag}_force_scales_N",
                    f"{tag}_force_module_N", f"{tag}_state", f"{tag}_slip_indicator_N"]
         cols += [r.force.tolist(), r.force_spring.tolist(), r.force_scales.tolist(),
-                 r.force_module.tolist(), [_STATE_NAMES[int(v)] for v in r.state],
+                 r.force_module.tolist(), [state_names[int(v)] for v in r.state],
                  r.slip_indicator.tolist()]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

@@ -23,15 +23,16 @@ import json
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from urllib.parse import parse_qsl, urlencode
 
-from .loadcases import compare, compare_auto
 from .options import READINGS, ModelOptions, Reading
 from .parameters import Design, Quantity, parameter_index
 from .presets import PRESET_NAMES, get_preset
 from .protocols import MAX_SAMPLES, PROTOCOL_QUANTITIES, SinusoidProtocol, check_sample_budget
-from .results import Comparison
+
+if TYPE_CHECKING:
+    from .results import Comparison
 
 __all__ = ["PROTOCOL_SETTINGS", "STEPS_AUTO", "Scenario", "quantity", "setting_names"]
 
@@ -403,6 +404,8 @@ class Scenario:
     # --- running -----------------------------------------------------------------------------
     def run(self, *, max_samples: int = MAX_SAMPLES) -> Comparison:
         """Jammed against unjammed, with the steps this scenario asks for."""
+        from .loadcases import compare, compare_auto  # noqa: PLC0415  (the kernel: numba)
+
         if self.auto_steps:
             return compare_auto(self.design, self.protocol, max_samples=max_samples)
         check_sample_budget(self.protocol.n_samples, max_samples, cycles=self.protocol.cycles,

@@ -113,6 +113,29 @@ def test_atomic_write_replaces_and_leaves_no_temp(tmp_path):
         atomic_write(f"{tmp_path}/new-dir/", b"")
 
 
+@pytest.mark.parametrize("umask", [0o022, 0o027, 0o077])
+def test_atomic_write_gives_the_mode_a_plain_write_gives(tmp_path, umask):
+    """Issue 20.2: colleagues can read what the CLI writes (0644 under umask 022), as they
+    could a file written with open(); a replaced file keeps its own mode."""
+    import os
+    import stat
+
+    old = os.umask(umask)
+    try:
+        (tmp_path / "plain.html").write_bytes(b"x")
+        atomic_write(tmp_path / "review.html", b"x")
+        kept = tmp_path / "kept.csv"
+        kept.write_bytes(b"old")
+        os.chmod(kept, 0o600)
+        atomic_write(kept, b"new")
+    finally:
+        os.umask(old)
+    mode = stat.S_IMODE((tmp_path / "review.html").stat().st_mode)
+    assert mode == stat.S_IMODE((tmp_path / "plain.html").stat().st_mode) == 0o666 & ~umask
+    assert stat.S_IMODE(kept.stat().st_mode) == 0o600
+    assert kept.read_bytes() == b"new"
+
+
 def test_version_0_files_are_migrated():
     d = _doc("bending-bent")
     d.pop("schema_version")

@@ -4,19 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from ..fileio import comparison_csv
-from ..geometry import MeshSettings, build_geometry, export_part, pose_at, pose_from_result
-from ..geometry.export import FORMATS, PARTS
-from ..options import READINGS
 from ..paramfile import dumps as dump_parameter_file
 from ..presets import PRESET_NAMES, list_presets
-from ..results import Comparison, comparison_json, flat_metrics, metric_rows
 from ..scenario import Scenario
-from ..validate import summary_counts, validate_claims
 from ._common import (
     CliError,
     Command,
@@ -30,11 +23,18 @@ from ._common import (
     write_output,
 )
 
+if TYPE_CHECKING:
+    from ..results import Comparison
+
 __all__ = ["COMMANDS", "simulate_json"]
+
+# Each command imports the model (numba), the meshes (trimesh) or the claims when it is chosen
+# or runs (the command line loads one command's arguments), so `scalejam presets` starts in a
+# fraction of a second.
 
 
 def _add_presets(sub: Any) -> None:
-    sub.add_parser("presets", help="list the presets and their sources",
+    sub.add_parser("presets",
                    description="List the presets, each with the source it comes from.")
 
 
@@ -46,7 +46,7 @@ def _run_presets(args: argparse.Namespace) -> int:
 
 def _add_simulate(sub: Any) -> None:
     sim = sub.add_parser(
-        "simulate", help="run one preset, jammed and unjammed",
+        "simulate",
         description="Run a preset (or a parameter file) at its jammed and unjammed wire "
                     "tension and report the metrics (peak, break, stiffnesses, loop energy) "
                     "and their ratios.",
@@ -68,10 +68,14 @@ def run_scenario(scenario: Scenario) -> Comparison:
 
 def simulate_json(scenario: Scenario, cmp: Comparison) -> dict[str, Any]:
     """The document ``scalejam simulate --json`` prints."""
+    from ..results import comparison_json  # noqa: PLC0415
+
     return {"preset": scenario.preset, "reading": scenario.reading, **comparison_json(cmp)}
 
 
 def _table(scenario: Scenario, cmp: Comparison) -> str:
+    from ..results import metric_rows  # noqa: PLC0415
+
     rows = []
     for r in metric_rows(cmp):
         label = f"{r.label} [{r.unit}]" if r.unit else r.label
@@ -107,7 +111,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
 def _add_compare(sub: Any) -> None:
     p = sub.add_parser(
-        "compare", help="compare saved designs side by side (the explorer's pins)",
+        "compare",
         description="Run each parameter file (JSON, as the explorer's Export or "
                     "`simulate --save-params` writes) and print their metrics side by side, "
                     "with each design's ratio to the first (A).")
@@ -116,6 +120,8 @@ def _add_compare(sub: Any) -> None:
 
 
 def _run_compare(args: argparse.Namespace) -> int:
+    from ..results import flat_metrics, metric_rows  # noqa: PLC0415
+
     if len(args.files) < 2:
         raise CliError("compare needs at least two parameter files")
     names = [chr(ord("A") + i) if i < 26 else f"#{i + 1}" for i in range(len(args.files))]
@@ -156,15 +162,21 @@ def _over(a: Any, b: Any) -> float | None:
 
 
 def _add_export(sub: Any) -> None:
+    from ..geometry import MeshSettings  # noqa: PLC0415  (trimesh)
+    from ..geometry.export import FORMATS, PARTS  # noqa: PLC0415
+
     exp = sub.add_parser(
-        "export-mesh", help="write a part's mesh (one scale is ready to print)",
-        description="Export a mesh of a preset's geometry. STL and OBJ are in millimetres "
-                    "(what slicers assume), GLB in metres. The scale is in its own frame; the "
-                    "other parts are posed at rest or at the jammed run's peak force.")
+        "export-mesh",
+        description="Export a mesh of a design's geometry: a preset's, changed with --set, or "
+                    "a parameter file's (--params). STL and OBJ are in millimetres (what "
+                    "slicers assume), GLB in metres. The scale is in its own frame; the other "
+                    "parts are posed at rest or at the jammed run's peak force.",
+        epilog=settable_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
     exp.add_argument("--part", choices=PARTS, default="scale", help="default: scale")
-    exp.add_argument("--preset", choices=PRESET_NAMES, default="tension", metavar="PRESET",
-                     help=f"one of: {', '.join(PRESET_NAMES)} (default: tension)")
-    exp.add_argument("--reading", choices=READINGS, default="as-published")
+    exp.add_argument("--preset", choices=PRESET_NAMES, default=None, metavar="PRESET",
+                     help=f"one of: {', '.join(PRESET_NAMES)} (default: tension, or the "
+                          "--params file's)")
+    add_scenario_arguments(exp, preset=False)
     exp.add_argument("--state", choices=("rest", "peak"), default="rest",
                      help="pose of the spring, module and assembly (default: rest)")
     exp.add_argument("--teeth", type=int, default=MeshSettings.teeth,
@@ -175,7 +187,20 @@ def _add_export(sub: Any) -> None:
 
 
 def _run_export(args: argparse.Namespace) -> int:
-    scenario = Scenario.from_preset(args.preset, args.reading)
+    import numpy as np  # noqa: PLC0415
+
+    from ..geometry import (  # noqa: PLC0415  (trimesh)
+        MeshSettings,
+        build_geometry,
+        export_part,
+        pose_at,
+        pose_from_result,
+    )
+    from ..geometry.export import FORMATS  # noqa: PLC0415
+
+    if args.preset is None and args.params is None:
+        args.preset = "tension"
+    scenario, _ = scenario_from_args(args)
     out = output_path("--out", args.out)
     fmt = args.format or out.suffix.lstrip(".").lower()
     if fmt not in FORMATS:
@@ -190,13 +215,13 @@ def _run_export(args: argparse.Namespace) -> int:
         path = export_part(geom, args.part, out, fmt, pose)
     except ValueError as e:
         raise CliError(str(e)) from None
-    print(f"wrote {args.part} ({args.preset}, {args.state}) to {path}")
+    print(f"wrote {args.part} ({scenario.preset}, {args.state}) to {path}")
     return 0
 
 
 def _add_validate(sub: Any) -> None:
     val = sub.add_parser(
-        "validate", help="the paper's claims beside the model's figures",
+        "validate",
         description="Print each quantitative claim of the paper beside the model's figure for "
                     "the same case, with a verdict: reproduced, partly, not, or n/a (an input "
                     "of the model, not a prediction).")
@@ -205,6 +230,8 @@ def _add_validate(sub: Any) -> None:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
+    from ..validate import summary_counts, validate_claims  # noqa: PLC0415
+
     if args.steps < 8:
         raise CliError(f"--steps {args.steps}: must be at least 8")
     claims = validate_claims(steps_per_cycle=args.steps)

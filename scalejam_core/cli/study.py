@@ -58,7 +58,7 @@ def _executor(args: argparse.Namespace) -> Any:
 
 def _add_sweep(sub: Any) -> None:
     p = sub.add_parser(
-        "sweep", help="run a grid and/or sample of designs into a netCDF file",
+        "sweep",
         description="Run every design of a sweep file (grid x sample, jammed and unjammed) in "
                     "chunks, in this process or on a Dask cluster, streaming the metrics into "
                     "a netCDF file (one dimension per grid parameter, plus 'sample'). An "
@@ -93,7 +93,7 @@ def _add_sensitivity(sub: Any) -> None:
     from ..studies.sensitivity import METHODS  # noqa: PLC0415
 
     p = sub.add_parser(
-        "sensitivity", help="Sobol or Morris indices of one metric (SALib)",
+        "sensitivity",
         description="Global sensitivity of a metric to the settings in the sweep file's "
                     "sample.ranges: SALib draws the points (sample.n is its N, sample.seed "
                     "seeds it), the sweep engine runs them, and the first-order and total "
@@ -134,7 +134,7 @@ def _add_plot(sub: Any) -> None:
     from ..studies.plots import REDUCTIONS  # noqa: PLC0415
 
     p = sub.add_parser(
-        "plot", help="heat map or line plot of a sweep's metric (offline HTML)",
+        "plot",
         description="Plot a metric of a sweep (or sensitivity) result: a heat map over --x "
                     "and --y, or a line over --x alone; other dimensions are reduced (--reduce)"
                     " or pinned (--at NAME=VALUE). The HTML embeds plotly.js: it opens "

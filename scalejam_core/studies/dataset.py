@@ -4,7 +4,8 @@ Coordinates are the varied values in the unit ``--set`` uses (``units`` says whi
 turns them into SI); data variables are the metrics ``scalejam simulate --json`` prints, named
 ``jammed_<key>``, ``unjammed_<key>`` and ``ratio_<key>`` (SI, units in the name and in ``units``),
 plus ``valid``, ``invalid_reason`` (a CF flag variable: codes into
-:data:`scalejam_core.batch.INVALID_REASONS`), ``steps_per_cycle`` and, with automatic steps,
+:data:`scalejam_core.batch.INVALID_REASONS`, then :data:`NOT_RUN` for the designs of a chunk an
+unfinished ``.partial`` has not written yet), ``steps_per_cycle`` and, with automatic steps,
 ``converged``. The attributes carry the spec, the scalejam version and the UTC time.
 
 :func:`layout` describes the file once; the streaming writer (``netcdf3``) and the in-memory
@@ -14,6 +15,7 @@ builder (:func:`to_dataset`) both follow it, so a file and a live map have the s
 from __future__ import annotations
 
 import datetime as dt
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -28,8 +30,13 @@ from .netcdf3 import NcVariable
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["Layout", "coordinate_attrs", "layout", "metric_attrs", "metric_names",
-           "to_dataset", "utc_now"]
+__all__ = ["NOT_RUN", "NOT_RUN_REASON", "Layout", "coordinate_attrs", "flag_word", "layout",
+           "metric_attrs", "metric_names", "to_dataset", "utc_now"]
+
+# The code an unfinished sweep's file holds where a chunk has not run yet (the float metrics hold
+# their _FillValue, NaN, and ``valid`` is false there); a finished file has none.
+NOT_RUN = len(INVALID_REASONS)
+NOT_RUN_REASON = "not run yet"
 
 _WORDS = {"wire_tension_N": "effective wire tension", "peak_force_N": "peak force",
           "break_force_N": "break force", "break_displacement_m": "break displacement",
@@ -67,6 +74,18 @@ def coordinate_attrs(name: str) -> dict[str, Any]:
     q = quantity(name)
     return {"units": q.display_unit or "1", "long_name": q.description, "symbol": q.symbol,
             "si_scale": q.scale}
+
+
+_RELATIONS = ((">=", " ge "), ("<=", " le "), (">", " gt "), ("<", " lt "), ("=", " eq "),
+              ("/", " over "))
+
+
+def flag_word(reason: str) -> str:
+    """``reason`` as one CF flag meaning: only letters, digits and ``_ - . + @`` (CF-1.8,
+    section 3.5), relations spelled out: "mu_c > mu_s" -> "mu_c_gt_mu_s"."""
+    for sign, word in _RELATIONS:
+        reason = reason.replace(sign, word)
+    return "_".join(re.sub(r"[^A-Za-z0-9_.+@-]", " ", reason).split())
 
 
 def utc_now() -> str:
@@ -108,10 +127,13 @@ def layout(grid: tuple[tuple[str, np.ndarray], ...], sample_names: tuple[str, ..
             data.append(NcVariable(name, dims, f8, {**a, "_FillValue": np.nan, **extra}))
     data.append(NcVariable("valid", dims, i1, {
         "long_name": "the design passes every check a Design makes", "dtype": "bool", **extra}))
+    reasons = (*INVALID_REASONS, NOT_RUN_REASON)
     data.append(NcVariable("invalid_reason", dims, i1, {
         "long_name": "why a design is invalid (its metrics are NaN)",
-        "flag_values": np.arange(len(INVALID_REASONS), dtype=np.int8),
-        "flag_meanings": " ".join(r.replace(" ", "_") for r in INVALID_REASONS), **extra}))
+        "flag_values": np.arange(len(reasons), dtype=np.int8),
+        "flag_meanings": " ".join(flag_word(r) for r in reasons),
+        "comment": "flag meanings as words: " + "; ".join(reasons), **extra},
+        fill=NOT_RUN))
     data.append(NcVariable("steps_per_cycle", dims, np.dtype("int32"), {
         "long_name": "time steps per cycle the design was run at (0: invalid)", "units": "1",
         **extra}))

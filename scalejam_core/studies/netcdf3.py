@@ -33,16 +33,23 @@ _TYPES = {np.dtype("int8"): (1, ">i1"), np.dtype("int16"): (3, ">i2"),
 _CHAR = 2
 # A non-record variable's vsize field is 32-bit; this format keeps each variable below it.
 _MAX_VSIZE = 2**32 - 4
+_FILL_PIECE = 1 << 17  # values per write while filling a new file (1 MiB of float64)
 
 
 @dataclass(frozen=True)
 class NcVariable:
-    """A variable: its dimensions (names), numpy dtype (int8/16/32, float32/64) and attributes."""
+    """A variable: its dimensions (names), numpy dtype (int8/16/32, float32/64), attributes,
+    and ``fill``: what its values hold until written (its ``_FillValue`` if it has one)."""
 
     name: str
     dims: tuple[str, ...]
     dtype: np.dtype
     attrs: Mapping[str, Any] = field(default_factory=dict)
+    fill: float | int = 0
+
+    def __post_init__(self) -> None:
+        if "_FillValue" in self.attrs:
+            object.__setattr__(self, "fill", self.attrs["_FillValue"])
 
 
 def _pad4(n: int) -> int:
@@ -82,8 +89,9 @@ def _attrs(attrs: Mapping[str, Any]) -> bytes:
 
 
 class Netcdf3File:
-    """A fixed-size netCDF-3 file: create it (header and zeroed data) or reopen it, then write
-    pieces of its variables in place. ``sizes`` gives every dimension's length."""
+    """A fixed-size netCDF-3 file: create it (header, every value its variable's ``fill``) or
+    reopen it (same header), then write pieces of its variables in place. ``sizes`` gives every
+    dimension's length. What is not written yet reads as missing (``_FillValue``), not 0."""
 
     def __init__(self, path: str | os.PathLike, sizes: Mapping[str, int],
                  variables: Sequence[NcVariable], attrs: Mapping[str, Any], *,
@@ -96,11 +104,24 @@ class Netcdf3File:
         if create:
             with open(self.path, "wb") as fh:
                 fh.write(header)
-                fh.truncate(self.total_size)  # zeros: the data not yet written
+                fh.truncate(self.total_size)  # zeros, then each variable's fill if not 0
         elif self.path.stat().st_size != self.total_size:
             raise ValueError(f"{str(self.path)!r} is {self.path.stat().st_size:,} bytes, not the "
                              f"{self.total_size:,} of this sweep's layout")
         self._fh: BinaryIO | None = open(self.path, "r+b")  # closed in close()
+        if not create and self._fh.read(len(header)) != header:
+            self.close()
+            raise ValueError(f"{str(self.path)!r} does not have this sweep's header")
+        if create:
+            for v in variables:
+                if v.fill != 0:
+                    self._fill(v)
+
+    def _fill(self, v: NcVariable) -> None:
+        count = math.prod(self.sizes[d] for d in v.dims)
+        piece = np.full(min(count, _FILL_PIECE), v.fill, dtype=v.dtype)
+        for start in range(0, count, piece.size):
+            self.write(v.name, start, piece[:count - start])
 
     def _layout(self, variables: Sequence[NcVariable], attrs: Mapping[str, Any]
                 ) -> tuple[bytes, dict[str, int], int]:

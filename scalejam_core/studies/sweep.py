@@ -406,10 +406,6 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
                              "and its .journal to start again")
         lay = _layout(plan, spec, head["created_utc"])
         nc = Netcdf3File(partial, lay.sizes, lay.variables, lay.attrs, create=False)
-        with open(partial, "rb") as fh:
-            if fh.read(len(nc.header)) != nc.header:
-                nc.close()
-                raise ValueError(f"{str(partial)!r} does not have this sweep's header")
         # rewritten whole, so that a line a crash cut short is not continued by the next one
         _write_journal(journal, head, sorted(done))
     else:
