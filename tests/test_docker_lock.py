@@ -38,8 +38,10 @@ def test_every_locked_package_is_exact_and_hashed():
 
 def test_the_lock_covers_the_project_and_its_build_backend():
     text = (ROOT / "pyproject.toml").read_text()  # (tomllib is 3.11+; the project takes 3.10)
-    block = re.search(r"^dependencies = \[(.*?)^\]", text, re.S | re.M)[1]
-    deps = re.findall(r'^\s*"([^"]+)"', block, re.M)
+    deps = []  # the core's and the explorer's (the image serves the explorer)
+    for head in ("dependencies", "explorer"):
+        block = re.search(rf"^{head} = \[(.*?)^\]", text, re.S | re.M)[1]
+        deps += re.findall(r'^\s*"([^"]+)"', block, re.M)
     assert "viser==1.1.1" in deps
     pins = _pins()
     for dep in deps:
