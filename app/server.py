@@ -7,9 +7,11 @@ browser, a link or a client may do is decided in :mod:`app.hardening`.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import gc
+import io
 import secrets
 import threading
 from typing import Any
@@ -105,7 +107,11 @@ class Explorer:
                                    status=lambda: f"ok sessions={len(self.sessions)}",
                                    stall_seconds=stall_seconds, ping_interval=ping_interval,
                                    ping_timeout=ping_timeout)
-        with access_policy(self.policy):
+        # viser 1.1.1 prints a boxed banner with its bare URL whatever `verbose` says; with a
+        # token that URL answers 403, so unless asked for, the banner goes nowhere (the CLI
+        # prints the URL that works).
+        quiet = contextlib.nullcontext() if verbose else contextlib.redirect_stdout(io.StringIO())
+        with access_policy(self.policy), quiet:
             self.server = viser.ViserServer(host=host, port=port, label="scalejam",
                                             verbose=verbose)
         install_pool_accounting(self.server)

@@ -136,3 +136,44 @@ def test_save_params_then_run_them_again(capsys, tmp_path):
     path.write_text("{}")
     code, _, err = run(capsys, "simulate", "--params", str(path))
     assert code == 2 and "missing key" in err
+
+
+def test_serve_with_a_token_prints_only_the_url_that_answers():
+    """Issue 20.12: viser's own boxed banner showed the bare URL, which answers 403."""
+    import os
+    import time
+
+    env = {**os.environ, "SCALEJAM_TOKEN": "a-test-token"}
+    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0", "--fast-render"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    lines = []
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if line.startswith("scalejam explorer: ") or (not line and proc.poll() is not None):
+                break
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=30)
+    assert lines[-1].startswith("scalejam explorer: http://127.0.0.1:"), lines
+    assert "/t/a-test-token/" in lines[-1]
+    assert not any("http" in ln or "viser" in ln for ln in lines[:-1]), lines
+
+
+def test_export_mesh_takes_set_and_params(tmp_path, capsys):
+    """Issue 20.10: the scale's shape depends on the design, so a changed design exports."""
+    base, changed, from_file = (tmp_path / n for n in ("a.stl", "b.stl", "c.stl"))
+    assert run(capsys, "export-mesh", "--preset", "bending-bent", "--out", str(base))[0] == 0
+    code, out, err = run(capsys, "export-mesh", "--preset", "bending-bent", "--set", "r_o=3",
+                         "--out", str(changed))
+    assert code == 0, err
+    assert "bending-bent" in out and changed.read_bytes() != base.read_bytes()
+    params = tmp_path / "p.json"
+    assert run(capsys, "simulate", "bending-bent", "--set", "r_o=3", "--steps", "64",
+               "--save-params", str(params))[0] == 0
+    assert run(capsys, "export-mesh", "--params", str(params), "--out", str(from_file))[0] == 0
+    assert from_file.read_bytes() == changed.read_bytes()
+    code, _, err = run(capsys, "export-mesh", "--set", "r_o=-1", "--out", str(base))
+    assert code == 2 and "r_o" in err
