@@ -17,6 +17,7 @@ from typing import Any
 from scalejam_core.cli import CliError, Command, LazyCommand
 from scalejam_core.cli import main as core_main
 from scalejam_core.presets import PRESET_NAMES
+from scalejam_core.warmup import announce_and_compile
 
 from . import require_explorer
 
@@ -171,6 +172,7 @@ def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     if _require_token(args) and not token:
         token = Explorer.new_token()
+    announce_and_compile(sys.stderr)  # on a cold cache the first page would wait in silence
     try:
         explorer = Explorer(host=args.host, port=args.port, preset=args.preset,
                             shared=args.shared, fast_render=args.fast_render, token=token,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import sys
 from typing import Any
 
 from scalejam_core.cli import CliError, Command
@@ -18,6 +19,7 @@ from scalejam_core.cli._common import (
     write_output,
 )
 from scalejam_core.paramfile import MAX_PINS, Pin
+from scalejam_core.warmup import announce_and_compile
 
 from . import require_explorer
 
@@ -50,6 +52,9 @@ def _run_report(args: argparse.Namespace) -> int:
         if len(pins) >= MAX_PINS:
             raise CliError(f"--pin {path}: at most {MAX_PINS} pins (A-D)")
         pins.append(Pin("ABCD"[len(pins)], read_parameter_file("--pin", path).scenario))
+    announce_and_compile(sys.stderr)
+    print(f"report: running the design{f' and {len(pins)} pin(s)' if pins else ''} ...",
+          file=sys.stderr, flush=True)
     try:
         cmp = scenario.run()
         ran = tuple((p, p.scenario.run()) for p in pins)
@@ -58,6 +63,8 @@ def _run_report(args: argparse.Namespace) -> int:
     pin_args = [a for path in args.pin for a in ("--pin", path)]
     command = ("scalejam report " + shlex.join([*scenario.cli_args(), *pin_args])
                + f" --out {shlex.quote(args.out)}")
+    print("report: building the review (the 3D frames and the plots) ...", file=sys.stderr,
+          flush=True)
     text = build_review(Review(scenario, cmp, ran, command=command))
     path = write_output("--out", args.out, text.encode())
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")

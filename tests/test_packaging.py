@@ -189,3 +189,20 @@ def test_startup_benchmark_runs(tmp_path):
 
     doc = json.loads(out.read_text())
     assert {"baseline", "scalejam --help", "scalejam presets"} <= set(doc)
+
+
+@pytest.mark.slow
+def test_a_cold_kernel_cache_is_compiled_with_a_message_once(tmp_path):
+    """Issue 20.9: the first run after an install compiled for a minute in silence."""
+    import os
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    cmd = [sys.executable, "-m", "scalejam_core", "simulate", "tension", "--steps", "64",
+           "--json"]
+    first = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
+    assert first.returncode == 0, first.stderr
+    assert "compiling the model's kernel" in first.stderr
+    assert re.search(r"kernel compiled and cached in \d+ s", first.stderr)
+    again = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
+    assert again.returncode == 0 and again.stderr == ""
+    assert again.stdout == first.stdout  # the same numbers, from the cached kernel

@@ -8,7 +8,8 @@ name in :data:`CORE_COMMANDS` (``name -> (module, one-line help)``); the app add
 **Only the command that runs is imported.** ``scalejam --help`` lists every command from the
 table alone, and ``scalejam presets`` imports the model commands' module, not the model: the
 compiled kernel (numba), the meshes (trimesh) and the explorer (viser) load when a command
-needs them.
+needs them. Before a command that runs the model, a cold kernel cache is compiled with a
+message (:mod:`scalejam_core.warmup`), not in silence.
 """
 
 from __future__ import annotations
@@ -39,6 +40,11 @@ CORE_COMMANDS: dict[str, LazyCommand] = {
     "sensitivity": (_STUDY, "Sobol or Morris indices of one metric (SALib)"),
     "plot": (_STUDY, "heat map or line plot of a sweep's metric (offline HTML)"),
 }
+
+
+# core commands that never run the model; the others compile its kernel first on a cold cache,
+# saying so (the app's commands do it themselves, after checking their arguments)
+_NO_KERNEL = frozenset({"presets", "plot"})
 
 
 def load_command(table: Mapping[str, LazyCommand], name: str) -> Command:
@@ -92,7 +98,12 @@ def main(argv: Sequence[str] | None = None,
     chosen = _chosen(argv)
     args = build_parser(table, chosen if chosen in table else None).parse_args(argv)
     try:
-        return load_command(table, args.command)[1](args)
+        run = load_command(table, args.command)[1]
+        if args.command in CORE_COMMANDS and args.command not in _NO_KERNEL:
+            from ..warmup import announce_and_compile  # noqa: PLC0415  (numba)
+
+            announce_and_compile(sys.stderr)
+        return run(args)
     except CliError as e:
         print(f"scalejam: error: {e}", file=sys.stderr)
         return 2

@@ -79,7 +79,8 @@ def _add_fit(sub: Any) -> None:
     p.add_argument("--plot", default=None, metavar="FIT.html",
                    help="write an offline HTML plot: measured points, the fitted model, "
                         "residuals")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--no-progress", "--quiet", dest="quiet", action="store_true",
+                   help="no progress on stderr (--quiet: the same)")
 
 
 class Progress:

@@ -33,7 +33,8 @@ def _add_engine(p: argparse.ArgumentParser) -> None:
     p.add_argument("--chunk", type=_chunk, default=DEFAULT_CHUNK, metavar="N",
                    help=f"designs per chunk (default {DEFAULT_CHUNK:,}; valid "
                         f"{CHUNK_RANGE[0]:,}-{CHUNK_RANGE[1]:,})")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-progress", "--quiet", dest="no_progress", action="store_true",
+                   help="no progress bar on stderr (--quiet: the same, as fit spells it)")
 
 
 def _spec(path: str) -> Any:

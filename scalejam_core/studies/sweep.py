@@ -262,42 +262,29 @@ class DaskExecutor:
 
 
 class Progress:
-    """A one-line bar on a stream: share done, designs/s and the time left."""
+    """The sweep's bar on a stream (tqdm): share done, designs/s (s/designs when a design takes
+    longer than a second, never "0 designs/s") and the time left. A terminal redraws in
+    place; a log gets a line at most every 5 s."""
 
-    def __init__(self, total: int, done: int, stream: TextIO | None, width: int = 24) -> None:
-        self.total, self.done, self.stream, self.width = total, done, stream, width
-        self._start_done = done
-        self._t0 = time.perf_counter()
-        self._last = -math.inf
-        self._tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+    def __init__(self, total: int, done: int, stream: TextIO | None) -> None:
+        from tqdm import tqdm  # noqa: PLC0415
 
-    def rate(self) -> float:
-        dt = time.perf_counter() - self._t0
-        return (self.done - self._start_done) / dt if dt > 0 else 0.0
+        tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+        self._bar = None if stream is None else tqdm(
+            total=total, initial=done, file=stream, desc="sweep", unit="designs",
+            mininterval=0.2 if tty else 5.0, smoothing=0.1,
+            bar_format="{desc} {percentage:3.0f}% |{bar:24}| {n_fmt}/{total_fmt} designs, "
+                       "{rate_fmt}, {remaining} left")
 
     def update(self, n: int) -> None:
-        self.done += n
-        now = time.perf_counter()
-        final = self.done >= self.total
-        # a terminal redraws in place; a log gets a line at most every 5 s (and the last)
-        if self.stream is None or (not final and now - self._last < (0.2 if self._tty else 5.0)):
-            return
-        self._last = now
-        frac = self.done / self.total if self.total else 1.0
-        rate = self.rate()
-        left = (self.total - self.done) / rate if rate > 0 else math.inf
-        bar = "#" * int(frac * self.width)
-        eta = "--:--" if math.isinf(left) else _clock(left)
-        line = (f"sweep {frac:4.0%} |{bar:<{self.width}}| {self.done:,}/{self.total:,} designs "
-                f"{rate:,.0f} designs/s, {eta} left")
-        end = "\n" if final or not self._tty else ""
-        self.stream.write(("\r" if self._tty else "") + line + end)
-        self.stream.flush()
+        if self._bar is not None:
+            self._bar.update(n)
+            if self._bar.n >= self._bar.total:
+                self._bar.close()
 
-
-def _clock(seconds: float) -> str:
-    s = round(seconds)
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
 # --- the result file ---------------------------------------------------------------------------
@@ -448,6 +435,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
                            f"{partial}; run the same command with --resume to finish\n")
         raise
     finally:
+        bar.close()
         nc.close()
         if own:
             ex.close()

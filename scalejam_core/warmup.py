@@ -1,0 +1,74 @@
+"""The model's compiled kernel on a cold cache: say so, and compile it once.
+
+numba compiles the kernel the first time it runs after an install or upgrade and caches it
+(``__pycache__`` beside the sources, or ``NUMBA_CACHE_DIR``); later runs load it in about a
+second. The first compile takes about a minute (measured: README, "Quick start"), and without a
+word it looks like a hang, so the command line calls :func:`announce_and_compile` before a
+command that runs the model: on a cold cache it prints what is happening, compiles every
+kernel (one run of each load case, and one array run), and prints how long it took.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from typing import Any, TextIO
+
+__all__ = ["announce_and_compile", "compile_kernels", "kernels_cached"]
+
+
+def _dispatchers() -> list[Any]:
+    """The compiled functions the model calls from Python (the kernel's and the array path's)."""
+    from numba.core.registry import CPUDispatcher  # noqa: PLC0415
+
+    from . import _kernel, batch  # noqa: PLC0415
+
+    return [v for m in (_kernel, batch) for v in vars(m).values()
+            if isinstance(v, CPUDispatcher) and getattr(v, "_cache", None) is not None
+            and hasattr(v._cache, "_cache_file")]
+
+
+def kernels_cached() -> bool:
+    """Whether every entry point of the kernel has a cache on disk (a warm start)."""
+    return all(os.path.exists(d._cache._cache_file._index_path) for d in _entry_points())
+
+
+def _entry_points() -> list[Any]:
+    # the functions Python calls directly; the helpers they call are compiled into them
+    names = {"run_serial", "run_parallel", "run_rows", "kinematics_table", "stroke_limits"}
+    return [d for d in _dispatchers() if d.__name__ in names]
+
+
+def compile_kernels() -> None:
+    """Run each load case once at a few steps, and a two-design array run: every kernel the
+    commands and the explorer use is then compiled and cached."""
+    import numpy as np  # noqa: PLC0415
+
+    from .batch import run_columns  # noqa: PLC0415
+    from .scenario import Scenario  # noqa: PLC0415
+
+    for preset in ("tension", "bending-bent"):
+        s = Scenario.from_preset(preset).with_steps(64)
+        s.run()
+        f_t = np.array([s.design.load.f_t, 0.5 * s.design.load.f_t])
+        for threads in (None, 1):  # numba's threads, and the calling thread alone
+            run_columns(s, {"f_t": f_t}, threads=threads)
+
+
+def announce_and_compile(stream: TextIO | None = sys.stderr) -> float | None:
+    """On a cold cache: say that the kernel compiles, compile it, say how long it took (the
+    seconds, or None when the cache was warm and nothing was done)."""
+    if kernels_cached():
+        return None
+    if stream is not None:
+        stream.write("scalejam: compiling the model's kernel (once after an install or upgrade; "
+                     "about a minute, then cached) ...\n")
+        stream.flush()
+    t0 = time.perf_counter()
+    compile_kernels()
+    seconds = time.perf_counter() - t0
+    if stream is not None:
+        stream.write(f"scalejam: kernel compiled and cached in {seconds:.0f} s\n")
+        stream.flush()
+    return seconds
