@@ -430,7 +430,7 @@ def test_zarr_result_or_how_to_install_it(tmp_path, monkeypatch):
     code, text, err = _cli(["sweep", "s.json", "--out", "r.zarr", "--no-progress"])
     assert code != 0 or "50 designs" in text
     if importlib.util.find_spec("zarr") is None:
-        assert code == 2 and "pip install 'scalejam[zarr,cluster]'" in err
+        assert code == 2 and "pip install 'scalejam[zarr]'" in err
         return
     assert code == 0, err
     assert not Path("r.zarr.partial").exists() and not Path("r.zarr.journal").exists()

@@ -15,7 +15,7 @@ Memory is one chunk per worker in flight, whatever the sweep's size. When every 
 the file is renamed to ``RESULT.nc`` and the journal removed. **Resume**: with ``resume`` the
 journal's chunks are skipped (a chunk written but not yet journaled is simply run again);
 Ctrl-C or a crash leaves the pair, which the same command with ``--resume`` finishes. A
-``.zarr`` result streams the same way and is converted from the finished netCDF at the end.
+``.zarr`` result streams the same way into a zarr store (:mod:`.zarrstore`, the zarr extra).
 """
 
 from __future__ import annotations
@@ -366,9 +366,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
               chunk_range: tuple[int, int] = CHUNK_RANGE) -> SweepSummary:
     """Run ``spec`` and write its result to ``out``, streaming chunk by chunk.
 
-    ``out``: a netCDF file (``.nc``), or a zarr store (``.zarr``, the zarr extra): the same
-    netCDF streams into ``out.partial`` and is converted when it is complete, a dask chunk at a
-    time.
+    ``out``: a netCDF file (``.nc``), or a zarr store (``.zarr``, the zarr extra), streamed
+    the same way into ``out.partial`` and renamed when it is complete.
 
     ``executor``: :class:`InProcess` (the default) or :class:`DaskExecutor`: the same chunks,
     the same numbers. ``resume``: finish the unfinished sweep left at ``out`` (see the module's
@@ -392,13 +391,13 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
                              "spec, chunk size or scalejam version; rerun that, or remove it "
                              "and its .journal to start again")
         lay = _layout(plan, spec, head["created_utc"])
-        nc = Netcdf3File(partial, lay.sizes, lay.variables, lay.attrs, create=False)
+        nc = _store(out)(partial, lay.sizes, lay.variables, lay.attrs, create=False)
         # rewritten whole, so that a line a crash cut short is not continued by the next one
         _write_journal(journal, head, sorted(done))
     else:
         created = utc_now()
         lay = _layout(plan, spec, created)
-        nc = Netcdf3File(partial, lay.sizes, lay.variables, lay.attrs, create=True)
+        nc = _store(out)(partial, lay.sizes, lay.variables, lay.attrs, create=True)
         for name, values in plan.grid:
             nc.write(name, 0, values)
         if plan.sample is not None:
@@ -441,11 +440,11 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, executor: Executor | N
             ex.close()
     seconds = time.perf_counter() - t0
     reasons = _count_reasons(partial)
-    if out.suffix.lower() == ".zarr":
-        _to_zarr(partial, out)
-        partial.unlink()
-    else:
-        os.replace(partial, out)
+    if out.suffix.lower() == ".zarr" and out.exists():
+        import shutil  # noqa: PLC0415
+
+        shutil.rmtree(out)  # an earlier result of that name (a zarr store, _check_out says)
+    os.replace(partial, out)
     journal.unlink()
     return SweepSummary(path=out, n_designs=plan.n_designs,
                         n_valid=reasons.pop(INVALID_REASONS[0], 0), invalid=reasons,
@@ -463,11 +462,10 @@ def _check_out(out: str | os.PathLike) -> Path:
     if suffix != ".zarr":
         raise ValueError(f"{text!r}: give a file name ending in .nc (netCDF) or .zarr")
     try:
-        import dask.array  # noqa: PLC0415, F401  (converts the netCDF a chunk at a time)
         import zarr  # noqa: PLC0415, F401  (an optional extra)
     except ImportError:
-        raise ValueError(f"{text!r}: zarr output needs zarr and dask: pip install "
-                         "'scalejam[zarr,cluster]'; or write .nc") from None
+        raise ValueError(f"{text!r}: zarr output needs zarr: pip install 'scalejam[zarr]'; "
+                         "or write .nc") from None
     if not p.parent.is_dir():
         raise ValueError(f"{text!r}: directory {str(p.parent)!r} does not exist")
     if p.exists() and not _is_zarr_store(p):
@@ -479,30 +477,28 @@ def _is_zarr_store(p: Path) -> bool:
     return p.is_dir() and any((p / m).exists() for m in ("zarr.json", ".zgroup", ".zattrs"))
 
 
-def _to_zarr(partial: Path, out: Path) -> None:
-    """The finished netCDF as a zarr store, a dask chunk at a time (memory stays bounded)."""
-    import shutil  # noqa: PLC0415
+def _store(out: Path) -> Any:
+    """The writer of a result: netCDF-3 in place, or a zarr store (imported only for one)."""
+    if out.suffix.lower() == ".zarr":
+        from .zarrstore import ZarrResult  # noqa: PLC0415
 
-    import xarray as xr  # noqa: PLC0415
-
-    tmp = out.with_name(out.name + ".tmp")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    # zarr format 2 with consolidated metadata: what every zarr reader opens without a warning
-    with xr.open_dataset(partial, engine="scipy", chunks="auto") as ds:
-        ds.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
-    if out.exists():
-        shutil.rmtree(out)
-    os.replace(tmp, out)
+        return ZarrResult
+    return Netcdf3File
 
 
 def _count_reasons(out: Path) -> dict[str, int]:
     """How many designs are valid, and how many fail each check (read back from the file)."""
-    from scipy.io import netcdf_file  # noqa: PLC0415
+    if out.is_dir():  # a zarr store
+        import zarr  # noqa: PLC0415
 
-    with netcdf_file(out, "r", mmap=True) as f:
-        codes = np.bincount(np.asarray(f.variables["invalid_reason"].data).ravel(),
-                            minlength=len(INVALID_REASONS))
+        reason = zarr.open_array(out / "invalid_reason", mode="r")[...]
+        codes = np.bincount(np.asarray(reason).ravel(), minlength=len(INVALID_REASONS))
+    else:
+        from scipy.io import netcdf_file  # noqa: PLC0415
+
+        with netcdf_file(out, "r", mmap=True) as f:
+            codes = np.bincount(np.asarray(f.variables["invalid_reason"].data).ravel(),
+                                minlength=len(INVALID_REASONS))
     return {INVALID_REASONS[i]: int(n) for i, n in enumerate(codes) if n}
 
 
