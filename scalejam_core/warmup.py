@@ -2,8 +2,8 @@
 
 numba compiles the kernel the first time it runs after an install or upgrade and caches it
 (``__pycache__`` beside the sources, or ``NUMBA_CACHE_DIR``); later runs load it in about a
-second. The first compile takes about a minute (measured: README, "Quick start"), and without a
-word it looks like a hang, so the command line calls :func:`announce_and_compile` before a
+second. The first compile takes tens of seconds (measured: README, "Quick start"), and without
+a word it looks like a hang, so the command line calls :func:`announce_and_compile` before a
 command that runs the model: on a cold cache it prints what is happening, compiles every
 kernel (one run of each load case, and one array run), and prints how long it took.
 """
@@ -25,8 +25,8 @@ def _dispatchers() -> list[Any]:
     from . import _kernel, batch  # noqa: PLC0415
 
     return [v for m in (_kernel, batch) for v in vars(m).values()
-            if isinstance(v, CPUDispatcher) and getattr(v, "_cache", None) is not None
-            and hasattr(v._cache, "_cache_file")]
+            if isinstance(v, CPUDispatcher)
+            and getattr(getattr(v, "_cache", None), "_cache_file", None) is not None]
 
 
 def kernels_cached() -> bool:
@@ -62,8 +62,8 @@ def announce_and_compile(stream: TextIO | None = sys.stderr) -> float | None:
     if kernels_cached():
         return None
     if stream is not None:
-        stream.write("scalejam: compiling the model's kernel (once after an install or upgrade; "
-                     "about a minute, then cached) ...\n")
+        stream.write("scalejam: compiling the model's kernel (once after an install or upgrade, "
+                     "then cached; this takes a while) ...\n")
         stream.flush()
     t0 = time.perf_counter()
     compile_kernels()

@@ -94,9 +94,12 @@ class ZarrResult:
         if not create:
             same = json.dumps(dict(self._root.attrs), sort_keys=True) == json.dumps(
                 meta, sort_keys=True)
-            if not same or any(n not in self._root or self._root[n].shape != self._shape(v)
+            if not same or any(n not in self._root or self._array(n).shape != self._shape(v)
                                for n, v in self.variables.items()):
                 raise ValueError(f"{str(self.path)!r} does not have this sweep's layout")
+
+    def _array(self, name: str) -> Any:
+        return self._root[name]
 
     def _shape(self, v: NcVariable) -> tuple[int, ...]:
         return tuple(self.sizes[d] for d in v.dims)
@@ -120,7 +123,7 @@ class ZarrResult:
         for name, start, a in self._pending:
             v = self.variables[name]
             if name in v.dims or v.dims != self._data_dims():  # a coordinate
-                self._root[name][start:start + a.size] = a.astype(v.dtype)
+                self._array(name)[start:start + a.size] = a.astype(v.dtype)
                 continue
             pieces.setdefault((start, a.size, v.dims), {})[name] = a
         self._pending.clear()
