@@ -62,8 +62,8 @@ def _add_sweep(sub: Any) -> None:
         "sweep",
         description="Run every design of a sweep file (grid x sample, jammed and unjammed) in "
                     "chunks, in this process or on a Dask cluster, streaming the metrics into "
-                    "a netCDF file (one dimension per grid parameter, plus 'sample'). An "
-                    "interrupted sweep is finished with --resume.")
+                    "a netCDF file or a zarr store (one dimension per grid parameter, plus "
+                    "'sample'). An interrupted sweep is finished with --resume.")
     p.add_argument("spec", metavar="SPEC", help=_SPEC_HELP)
     p.add_argument("--out", required=True, metavar="RESULT.nc|RESULT.zarr",
                    help="netCDF file to write (or a zarr store: pip install 'scalejam[zarr]')")
