@@ -154,9 +154,14 @@ def built(tmp_path_factory):
     return tuple(files)
 
 
-def test_the_wheel_carries_the_type_markers_and_the_page_script(built):
+def test_the_wheel_carries_every_package_the_type_markers_and_the_page_script(built):
     names = set(zipfile.ZipFile(built[1]).namelist())
-    assert {"scalejam_core/py.typed", "app/py.typed", "app/web/explorer.js"} <= names
+    app = PYPROJECT["project"]["scripts"]["scalejam"].split(".")[0]  # its installed name
+    assert {"scalejam_core/py.typed", f"{app}/py.typed", f"{app}/web/explorer.js"} <= names
+    for folder, installed in (("scalejam_core", "scalejam_core"), ("app", app)):
+        for init in (ROOT / folder).rglob("__init__.py"):
+            rel = init.relative_to(ROOT / folder).as_posix()
+            assert f"{installed}/{rel}" in names, rel  # no subpackage left out
     assert not any(n.startswith(("tests/", "examples/")) for n in names)
 
 
