@@ -107,3 +107,17 @@ def test_zarr_needs_only_the_zarr_extra_and_equals_the_netcdf(tmp_path):
         assert z["invalid_reason"].attrs["flag_meanings"] == n["invalid_reason"].attrs[
             "flag_meanings"]
 
+
+
+def test_the_sweep_bar_shows_seconds_per_design_when_designs_are_slow():
+    """Issue 20.12: 3 designs in 90 s read "0 designs/s"."""
+    from tqdm import tqdm
+
+    from scalejam_core.studies.sweep import Progress
+
+    slow = tqdm.format_meter(3, 100, 90.0, unit="designs", prefix="sweep",
+                             bar_format=Progress.FORMAT)
+    assert "30.00s/designs" in slow and "0 designs/s" not in slow and "left" in slow
+    fast = tqdm.format_meter(5000, 10000, 2.0, unit="designs", prefix="sweep",
+                             bar_format=Progress.FORMAT)
+    assert "2500.00designs/s" in fast and " 50%" in fast

@@ -266,15 +266,16 @@ class Progress:
     longer than a second, never "0 designs/s") and the time left. A terminal redraws in
     place; a log gets a line at most every 5 s."""
 
+    FORMAT = "{desc} {percentage:3.0f}% |{bar:24}| {n_fmt}/{total_fmt} designs, {rate_fmt}, " \
+             "{remaining} left"
+
     def __init__(self, total: int, done: int, stream: TextIO | None) -> None:
         from tqdm import tqdm  # noqa: PLC0415
 
         tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
         self._bar = None if stream is None else tqdm(
             total=total, initial=done, file=stream, desc="sweep", unit="designs",
-            mininterval=0.2 if tty else 5.0, smoothing=0.1,
-            bar_format="{desc} {percentage:3.0f}% |{bar:24}| {n_fmt}/{total_fmt} designs, "
-                       "{rate_fmt}, {remaining} left")
+            mininterval=0.2 if tty else 5.0, smoothing=0.1, bar_format=self.FORMAT)
 
     def update(self, n: int) -> None:
         if self._bar is not None:
