@@ -33,7 +33,8 @@ def _add_engine(p: argparse.ArgumentParser) -> None:
     p.add_argument("--chunk", type=_chunk, default=DEFAULT_CHUNK, metavar="N",
                    help=f"designs per chunk (default {DEFAULT_CHUNK:,}; valid "
                         f"{CHUNK_RANGE[0]:,}-{CHUNK_RANGE[1]:,})")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-progress", "--quiet", dest="no_progress", action="store_true",
+                   help="no progress bar on stderr (--quiet: the same, as fit spells it)")
 
 
 def _spec(path: str) -> Any:
@@ -58,11 +59,11 @@ def _executor(args: argparse.Namespace) -> Any:
 
 def _add_sweep(sub: Any) -> None:
     p = sub.add_parser(
-        "sweep", help="run a grid and/or sample of designs into a netCDF file",
+        "sweep",
         description="Run every design of a sweep file (grid x sample, jammed and unjammed) in "
                     "chunks, in this process or on a Dask cluster, streaming the metrics into "
-                    "a netCDF file (one dimension per grid parameter, plus 'sample'). An "
-                    "interrupted sweep is finished with --resume.")
+                    "a netCDF file or a zarr store (one dimension per grid parameter, plus "
+                    "'sample'). An interrupted sweep is finished with --resume.")
     p.add_argument("spec", metavar="SPEC", help=_SPEC_HELP)
     p.add_argument("--out", required=True, metavar="RESULT.nc|RESULT.zarr",
                    help="netCDF file to write (or a zarr store: pip install 'scalejam[zarr]')")
@@ -93,7 +94,7 @@ def _add_sensitivity(sub: Any) -> None:
     from ..studies.sensitivity import METHODS  # noqa: PLC0415
 
     p = sub.add_parser(
-        "sensitivity", help="Sobol or Morris indices of one metric (SALib)",
+        "sensitivity",
         description="Global sensitivity of a metric to the settings in the sweep file's "
                     "sample.ranges: SALib draws the points (sample.n is its N, sample.seed "
                     "seeds it), the sweep engine runs them, and the first-order and total "
@@ -134,7 +135,7 @@ def _add_plot(sub: Any) -> None:
     from ..studies.plots import REDUCTIONS  # noqa: PLC0415
 
     p = sub.add_parser(
-        "plot", help="heat map or line plot of a sweep's metric (offline HTML)",
+        "plot",
         description="Plot a metric of a sweep (or sensitivity) result: a heat map over --x "
                     "and --y, or a line over --x alone; other dimensions are reduced (--reduce)"
                     " or pinned (--at NAME=VALUE). The HTML embeds plotly.js: it opens "
