@@ -27,3 +27,10 @@ _.batched_wxyzs
 _.batched_colors
 _.wxyz
 _.up_direction
+# Module-level __getattr__/__dir__ (PEP 562) load scalejam_core's names on first use; the
+# module-class hook assigns __class__ so that scalejam_core.fit stays the function.
+_.__getattr__
+_.__dir__
+_.__class__
+# arm.PatternComparison: the tension the patterns were compared at, a public result field.
+_.tension_N

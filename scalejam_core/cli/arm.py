@@ -25,8 +25,7 @@ from ..arm import (
 )
 from ..options import READINGS, ModelOptions, options_for_reading
 from ..protocols import SinusoidProtocol
-from ..results import METRIC_ROWS
-from ..results import Ratios, ScaleState
+from ..results import METRIC_ROWS, Ratios, ScaleState
 from ..scenario import PROTOCOL_SETTINGS, parse_number, parse_steps, quantity
 from ._common import CliError, Command, format_value, text_table, write_output
 
