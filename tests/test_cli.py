@@ -177,3 +177,18 @@ def test_export_mesh_takes_set_and_params(tmp_path, capsys):
     assert from_file.read_bytes() == changed.read_bytes()
     code, _, err = run(capsys, "export-mesh", "--set", "r_o=-1", "--out", str(base))
     assert code == 2 and "r_o" in err
+
+
+def test_a_radians_looking_angle_is_one_warning_line_of_the_cli():
+    """Issue 21.7: --set alpha=0.8727 warns as the CLI's own line, not as a Python warning."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "scalejam_core", "simulate", "tension", "--set",
+                        "alpha=0.8727", "--steps", "200"], capture_output=True, text=True,
+                       check=False)
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if "radians" in ln]
+    assert lines == [lines[0]] and lines[0].startswith(
+        "scalejam: warning: alpha = 0.8727 deg looks like an angle in radians"), r.stderr
+    assert "AngleUnitWarning" not in r.stderr

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -98,6 +99,8 @@ def main(argv: Sequence[str] | None = None,
     table = {**CORE_COMMANDS, **(extra or {})}
     chosen = _chosen(argv)
     args = build_parser(table, chosen if chosen in table else None).parse_args(argv)
+    previous = warnings.showwarning
+    warnings.showwarning = _warn_in_one_line
     try:
         run = load_command(table, args.command)[1]
         if args.command in CORE_COMMANDS and args.command not in _NO_KERNEL:
@@ -111,6 +114,15 @@ def main(argv: Sequence[str] | None = None,
     except KeyboardInterrupt:
         print("scalejam: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = previous
+
+
+def _warn_in_one_line(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, file: Any = None, line: str | None = None) -> None:
+    """A warning as the CLI's own line (``scalejam: warning: ...``), not Python's
+    ``file:line: Category: ...`` with a source line (an angle that looks like radians)."""
+    print(f"scalejam: warning: {message}", file=sys.stderr if file is None else file)
 
 
 if __name__ == "__main__":
