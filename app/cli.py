@@ -18,6 +18,7 @@ from scalejam_core.cli import CliError
 from scalejam_core.cli import main as core_main
 from scalejam_core.presets import PRESET_NAMES
 
+from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS
 from .report_cli import COMMANDS as REPORT_COMMANDS
 
 __all__ = ["main"]
@@ -26,8 +27,6 @@ FAST_RENDER_ENV = "SCALEJAM_FAST_RENDER"
 TOKEN_ENV = "SCALEJAM_TOKEN"
 REQUIRE_TOKEN_ENV = "SCALEJAM_REQUIRE_TOKEN"  # the Docker image sets it: a CMD cannot drop it
 GIL_SWITCH_INTERVAL = 0.001  # [s]; see _serve
-DEFAULT_MAX_SESSIONS = 16  # app.hardening.DEFAULT_MAX_SESSIONS (viser is not imported here)
-DEFAULT_MAX_SAMPLES = 200_000  # app.server.DEFAULT_MAX_SAMPLES
 MAX_TOKEN_FILE_BYTES = 4096
 
 
@@ -88,7 +87,7 @@ def _is_loopback(host: str) -> bool:
 
 
 def _check_token(source: str, token: str) -> str:
-    from .hardening import check_token  # noqa: PLC0415  (imports viser)
+    from .security.http import check_token  # noqa: PLC0415  (imports viser)
 
     try:
         return check_token(token)
@@ -148,7 +147,7 @@ def _require_token(args: argparse.Namespace) -> bool:
     return args.require_token or env == "1"
 
 
-def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
+def _serve(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise CliError(f"--port {args.port}: must be in [0, 65535]")
     if args.max_sessions < 1:
@@ -156,7 +155,7 @@ def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
     if args.max_samples < 2:
         raise CliError(f"--max-samples {args.max_samples}: must be at least 2")
     token = _token(args)
-    from .hardening import split_host  # noqa: PLC0415  (viser only here)
+    from .security.http import split_host  # noqa: PLC0415  (viser only here)
     from .server import Explorer, limit_malloc_arenas  # noqa: PLC0415
 
     for name in args.allow_host:
@@ -193,8 +192,6 @@ def _serve(args: argparse.Namespace, *, block: bool = True) -> Any:
               file=sys.stderr)
     mode = "shared (presenter) mode" if args.shared else "one session per browser tab"
     print(f"scalejam explorer: {explorer.url}  ({mode}; Ctrl-C to stop)", flush=True)
-    if not block:
-        return explorer
     try:
         while True:
             time.sleep(3600)

@@ -350,11 +350,3 @@ class Controls:
     def set_note(self, key: str, text: str) -> None:
         if self.handles[key].content != text:
             self.handles[key].content = text
-
-    def set_disabled(self, disabled: bool) -> None:
-        """Lock every control (presenter mode, when another tab presents)."""
-        with self.quiet():
-            for key, handle in self.handles.items():
-                if key.endswith("_note") or not hasattr(handle, "disabled"):
-                    continue
-                handle.disabled = disabled

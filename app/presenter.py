@@ -16,7 +16,7 @@ from typing import Any
 import viser
 import viser._messages as vm
 
-from .hardening import GuiGuard
+from .security.gui import GuiGuard
 
 __all__ = ["Presenter"]
 
@@ -109,6 +109,21 @@ class Presenter:
             holder = self.holder
         return (holder is not None and client_id != holder
                 and handle._impl.uuid in self._shared)
+
+    def may_change(self, client: Any) -> bool:
+        """May ``client`` (a viser ClientHandle) change the shared state now? A refused viewer
+        is told so (an upload, say, which the lock on controls does not see)."""
+        cid = getattr(client, "client_id", None)
+        with self._lock:
+            holder = self.holder
+            v = self.viewers.get(cid) if isinstance(cid, int) else None
+        if holder is None or cid == holder:
+            return True
+        if v is not None:
+            v.client.add_notification("Controls locked", f"Tab {holder} presents; files and "
+                                      "controls are theirs until they stop presenting.",
+                                      color="yellow", auto_close_seconds=5.0)
+        return False
 
     def _refused(self, client_id: Any, handle: Any) -> None:
         """Tell the refused viewer, and put the control back to the value in force."""

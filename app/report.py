@@ -33,6 +33,7 @@ import viser
 import scalejam_core
 from scalejam_core import Comparison
 from scalejam_core.fit import FitResult
+from scalejam_core.formatting import format_value as _fmt
 from scalejam_core.geometry import Geometry, pose_from_result
 from scalejam_core.geometry.frames import axis_frame, matrix_to_wxyz
 from scalejam_core.options import OPTION_HELP, READING_HELP
@@ -188,14 +189,6 @@ def _table(head: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _fmt(v: float | bool | None, unit: str = "") -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    return f"{v:.4g} {unit}".rstrip()
-
-
 def _metrics(cmp: Comparison) -> str:
     rows = []
     for m in metric_rows(cmp):
@@ -250,7 +243,7 @@ def _figures(r: Review) -> list[tuple[str, dict[str, Any]]]:
         figs.append(("antagonistic",
                      plots.figure_dict("antagonistic", plots.antagonistic_traces(ant))))
     if r.fit is not None:
-        from .analysis import residual_figure  # noqa: PLC0415  (the explorer's own figure)
+        from .studies_panel import residual_figure  # noqa: PLC0415  (the explorer's own figure)
 
         figs.append(("residuals", residual_figure(r.fit)))
     for _, f in figs:  # no "current instant" markers in a static file
@@ -309,7 +302,7 @@ def build_review(r: Review, *, frames: int = FRAMES) -> str:
         rows = []
         for p, pc in r.pins:
             rows.append([p.name, p.scenario.preset, p.scenario.reading, _fmt(
-                pc.jammed.metrics.peak_force_N * 1e3, "mN"), _fmt(pc.ratios.peak_force),
+                pc.jammed.metrics.peak_force_N * 1e3, unit="mN"), _fmt(pc.ratios.peak_force),
                 _fmt(pc.ratios.elastic_stiffness), "?" + p.scenario.to_query()])
         pins = ("<h2 id='pins'>Pinned designs</h2><p>Overlaid on the hysteresis plot in "
                 "their own dash.</p>" + _table(["pin", "preset", "reading",

@@ -10,8 +10,9 @@ import argparse
 import shlex
 from typing import Any
 
-from scalejam_core.cli import CliError, Command
-from scalejam_core.cli._common import (
+from scalejam_core.cli import (
+    CliError,
+    Command,
     add_scenario_arguments,
     read_parameter_file,
     scenario_from_args,

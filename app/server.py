@@ -2,7 +2,7 @@
 
 It binds to 127.0.0.1 unless told otherwise, reports the URL it really serves (viser moves to
 the next free port without saying so) and never opens viser's public share tunnel. What a
-browser, a link or a client may do is decided in :mod:`app.hardening`.
+browser, a link or a client may do is decided in :mod:`app.security`, installed here.
 """
 
 from __future__ import annotations
@@ -16,29 +16,17 @@ from typing import Any
 
 import viser
 
-from .hardening import (
-    DEFAULT_MAX_SESSIONS,
-    PING_INTERVAL,
-    PING_TIMEOUT,
-    STALL_SECONDS,
-    TOKEN_PATH,
-    AccessPolicy,
-    GuiGuard,
-    access_policy,
-    guard_gui,
-    install_pool_accounting,
-)
+from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS, DEFAULT_TAB_BUDGET
 from .page import SharedPage, TabPage
 from .presenter import Presenter
 from .scene import GeometryCache
+from .security import install
+from .security.gui import guard_gui
+from .security.http import PING_INTERVAL, PING_TIMEOUT, STALL_SECONDS, TOKEN_PATH, AccessPolicy
 from .session import Session
 
 __all__ = ["DEFAULT_MAX_SAMPLES", "Explorer"]
 
-# The most samples (cycles x steps per cycle + 1) one explorer run may hold: 200,000 is 40 full
-# cycles at the finest slider step (5,000) and about 10 MB of results; the core's own budget
-# (for the CLI) is larger. ``scalejam serve --max-samples`` changes it.
-DEFAULT_MAX_SAMPLES = 200_000
 RELEASE_DELAY = 1.0  # [s] after the last disconnect before freed memory is given back
 
 
@@ -84,7 +72,7 @@ class Explorer:
                  token: str | None = None, allowed_origins: tuple[str, ...] = (),
                  allow_share: bool = False, allowed_hosts: tuple[str, ...] = (),
                  max_sessions: int | None = DEFAULT_MAX_SESSIONS,
-                 max_samples: int = DEFAULT_MAX_SAMPLES,
+                 max_samples: int = DEFAULT_MAX_SAMPLES, tab_budget: int = DEFAULT_TAB_BUDGET,
                  stall_seconds: float = STALL_SECONDS,
                  ping_interval: float | None = PING_INTERVAL,
                  ping_timeout: float | None = PING_TIMEOUT) -> None:
@@ -94,6 +82,7 @@ class Explorer:
             raise ValueError(f"max_samples = {max_samples}: must be at least 2")
         self.token = token
         self.max_samples = max_samples
+        self.tab_budget = tab_budget
         self._lock = threading.Lock()
         self.sessions: dict[int, Session] = {}
         self._gone: set[int] = set()  # disconnected before their session was registered
@@ -105,12 +94,8 @@ class Explorer:
                                    status=lambda: f"ok sessions={len(self.sessions)}",
                                    stall_seconds=stall_seconds, ping_interval=ping_interval,
                                    ping_timeout=ping_timeout)
-        with access_policy(self.policy):
-            self.server = viser.ViserServer(host=host, port=port, label="scalejam",
-                                            verbose=verbose)
-        install_pool_accounting(self.server)
-        self.guard = GuiGuard()
-        guard_gui(self.server.gui, self.guard)
+        self.server, self.guard = install(self.policy, lambda: viser.ViserServer(
+            host=host, port=port, label="scalejam", verbose=verbose))
         # viser's share tunnel relays the app through a public server: only when asked for.
         self.share_requests = 0
         if not allow_share:
@@ -131,9 +116,10 @@ class Explorer:
                 self.server.gui, self.server.scene, self.server.atomic,
                 SharedPage(self.server), flush=self.server.flush, preset=preset,
                 fast_render=fast_render,
-                max_samples=max_samples, geometry=self.geometry, shared=True)
+                max_samples=max_samples, budget=tab_budget, geometry=self.geometry,
+                shared=True, allowed=self._may_change)
             self.guard.free.update(self.shared_session.controls.slider_uuids())
-            shared_controls = {h._impl.uuid for h in self.shared_session.handles.values()
+            shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
                                if hasattr(h, "_impl")}
             self.presenter = Presenter(self.server, self.guard, shared_controls)
             self.server.on_client_connect(self.presenter.attach)
@@ -160,6 +146,10 @@ class Explorer:
     def new_token() -> str:
         return secrets.token_urlsafe(24)
 
+    def _may_change(self, client: Any) -> bool:
+        """Presenter mode: may this viewer change the shared state now (uploads included)?"""
+        return self.presenter is None or self.presenter.may_change(client)
+
     def _refuse_share(self, *args: Any, **kwargs: Any) -> None:
         self.share_requests += 1
 
@@ -168,7 +158,8 @@ class Explorer:
         session = Session(
             client.gui, client.scene, client.atomic, TabPage(client), flush=client.flush,
             preset=self._preset,
-            fast_render=self._fast, max_samples=self.max_samples, geometry=self.geometry)
+            fast_render=self._fast, max_samples=self.max_samples, budget=self.tab_budget,
+            geometry=self.geometry)
         self.guard.free.update(session.controls.slider_uuids())
         with self._lock:
             gone = client.client_id in self._gone

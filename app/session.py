@@ -3,257 +3,73 @@
 A session draws on a :class:`~app.page.Page` (a tab, or every tab in presenter mode) through a
 viser GUI and scene API. Every change builds a new validated :class:`Scenario` and submits it
 to the session's runner; the latest request wins, a failure shows a notification, and the last
-good result stays on screen. The controls are built by :mod:`app.controls`, the animation runs
-in :mod:`app.animation`, plots and scene are pure builders (:mod:`app.plots`, :mod:`app.scene`).
+good result stays on screen. The widgets are built by :mod:`app.panels`, :mod:`app.controls`
+and :mod:`app.studies_panel`; control events become changes in :mod:`app.edits`; the
+computation is :mod:`app.compute` (priced against the tab's budget), the tables
+:mod:`app.tables`, the instant on screen :mod:`app.display`, the files :mod:`app.exports`.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import threading
-import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
 from typing import Any
 
-import numpy as np
-
-from scalejam_core import Comparison, Design, derive
-from scalejam_core.fileio import comparison_csv
+from scalejam_core import Comparison
 from scalejam_core.fit import FitResult
-from scalejam_core.geometry import Geometry, pose_from_result
-from scalejam_core.geometry.export import export_bytes
-from scalejam_core.options import PHYSICS_CORRECTED, options_for_reading
-from scalejam_core.paramfile import MAX_PARAMETER_FILE_BYTES, MAX_PINS, Pin
+from scalejam_core.paramfile import MAX_PINS, Pin
 from scalejam_core.paramfile import dumps as dump_parameter_file
-from scalejam_core.paramfile import loads as load_parameter_file
-from scalejam_core.protocols import MAX_SAMPLES, check_sample_budget
-from scalejam_core.results import metric_rows
-from scalejam_core.scenario import Scenario, parse_number, quantity
-from scalejam_core.studies import DesignMap, Robustness
+from scalejam_core.scenario import Scenario
 
-from . import plots
-from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
-from .animation import Animator
-from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
-from .links import History, link_for, scenario_query
-from .page import Hello, Page
-from .runner import LatestWins
-from .scene import GeometryCache, SceneView, bounds, color_key_markdown
-
-__all__ = ["Computed", "Request", "Session", "compare_markdown", "compute", "metrics_markdown",
-           "spring_softening"]
-
-MARKER_PERIOD = 0.25  # [s] between plot-marker refreshes while playing
-SCENE_PERIOD_FAST = 0.3  # [s] between pose updates on the software path (about its frame time)
-HELLO_FIRST_WAIT = 2.0  # [s] the first result waits this long for the tab's link
-PIN_NAMES = ("A", "B", "C", "D")
-STORAGE_PINS = "scalejam.pins."  # + the tab's id: pins survive a reload of that tab
-NO_PINS = ("*No pins yet. \"Pin as A\" keeps the current design; change something and its "
-           "curves, metrics and ratio to A show here.*")
-
-
-def spring_softening(design: Design) -> float:
-    """How many times softer the bare spring is physics-corrected than as published."""
-    published = derive(dataclasses.replace(design, options=options_for_reading("as-published")))
-    corrected = derive(dataclasses.replace(design, options=PHYSICS_CORRECTED))
-    return published.k_spring / corrected.k_spring
-
-
-@dataclass(frozen=True, eq=False)
-class Request:
-    """What one computation needs: the scenario, the pins, the mesh detail and the studies."""
-
-    scenario: Scenario
-    pins: tuple[Pin, ...] = ()
-    fast_mesh: bool = False
-    map_spec: MapSpec | None = None
-    robust: RobustSpec | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class Computed:
-    """Everything one state shows."""
-
-    state: Scenario
-    comparison: Comparison
-    antagonism: plots.Antagonism | None
-    geometry: Geometry
-    pins: tuple[tuple[Pin, Comparison], ...] = ()
-    map: DesignMap | None = None
-    map_spec: MapSpec | None = None
-    robust: Robustness | None = None
-    study_error: str | None = None  # a study the core refused; the run itself stands
-
-    @property
-    def named_pins(self) -> tuple[tuple[str, Comparison], ...]:
-        return tuple((p.name, cmp) for p, cmp in self.pins)
-
-
-def compute(request: Request, *, max_samples: int = MAX_SAMPLES,
-            geometry: GeometryCache | None = None,
-            pin_cache: dict[str, Comparison] | None = None) -> Computed:
-    """Run the model for a request (pure, apart from the caches; ValueError if refused)."""
-    state = request.scenario
-    d = state.design
-    cmp = state.run(max_samples=max_samples)
-    ant = None
-    if d.load.kind == "bending" and d.load.pressure > 0.0:
-        off = state.with_values({"pressure": 0.0}).run(max_samples=max_samples)
-        ant = plots.Antagonism(neither=off.unjammed, jammed_only=off.jammed,
-                               pressurized_only=cmp.unjammed, both=cmp.jammed)
-    for r in (cmp.jammed, cmp.unjammed):  # the core never returns NaN; never send one anyway
-        if not (np.isfinite(r.force).all() and np.isfinite(r.displacement).all()):
-            raise ValueError("the model returned a non-finite force; result not shown")
-    pins = []
-    for pin in request.pins:
-        key = pin.scenario.digest()
-        hit = pin_cache.get(key) if pin_cache is not None else None
-        if hit is None:
-            hit = pin.scenario.run(max_samples=max_samples)
-            if pin_cache is not None:
-                pin_cache[key] = hit
-        pins.append((pin, hit))
-    cache = geometry if geometry is not None else GeometryCache()
-    try:
-        dmap, robust = compute_studies(state, request.map_spec, request.robust)
-        error = None
-    except ValueError as e:
-        dmap, robust, error = None, None, str(e)
-    return Computed(state, cmp, ant, cache.get(d, fast=request.fast_mesh), tuple(pins),
-                    dmap, request.map_spec, robust, error)
-
-
-def _num(v: float | bool | None, unit: str, spec: str = ".3g") -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if v == 0:
-        return f"0 {unit}".rstrip()
-    return f"{format(v, spec)} {unit}".rstrip()
-
-
-def _force(v: float | None) -> str:
-    if v is None:
-        return "—"
-    return _num(v * 1e3, "mN") if abs(v) < 1.0 else _num(v, "N")
-
-
-def _ratio(v: float | None) -> str:
-    return "—" if v is None else f"{v:.3g}×"
-
-
-_SHOWN = ("peak_force_N", "break_force_N", "break_displacement_m", "elastic_stiffness_N_per_m",
-          "plastic_stiffness_N_per_m", "secant_stiffness_N_per_m", "loop_energy_J")
-
-
-def metrics_markdown(c: Computed) -> str:
-    """The metrics table: jammed, unjammed and their ratio, with why a value is missing."""
-    cmp = c.comparison
-    j = cmp.jammed.metrics
-    rows = ["| | jammed | unjammed | ratio |", "|---|---|---|---|"]
-    for r in metric_rows(cmp):
-        if r.key not in _SHOWN:
-            continue
-        if r.key.endswith("_N"):
-            jv = _force(None if r.jammed is None else r.jammed / r.scale)
-            uv = _force(None if r.unjammed is None else r.unjammed / r.scale)
-        else:
-            jv, uv = _num(r.jammed, r.unit), _num(r.unjammed, r.unit)
-        rows.append(f"| {r.label} | {jv} | {uv} | {_ratio(r.ratio) if r.ratio_key else ''} |")
-    notes = []
-    if j.self_locking:
-        notes.append("**Self-locking faces** (tan alpha <= mu_s): the scales never slip, so "
-                     "there is no break and no plastic branch.")
-    elif j.break_force_N is None:
-        notes.append("No break in the jammed run: the scales stay stuck over the whole stroke "
-                     "(the plateau is above the peak force).")
-    if cmp.unjammed.metrics.wire_tension_N <= 0.0:
-        notes.append("— : the unjammed run has no wire tension, so its scales carry nothing and "
-                     "never break; its plastic ratio is over its whole loading branch.")
-    res = cmp.resolution
-    steps = f"{res.steps_per_cycle:,} steps per cycle"
-    if res.auto:
-        steps += (" (chosen automatically: metrics settled)" if res.converged
-                  else " (automatic steps did **not** settle; see the warning)")
-    notes.append(steps + ".")
-    notes += [f"**Warning:** {w}" for w in cmp.warnings]
-    return "\n".join(rows) + "\n\n" + "\n\n".join(notes)
-
-
-_COMPARE_ROWS = (
-    ("jammed", "peak_force_N", "jammed peak force"),
-    ("jammed", "break_force_N", "jammed break force"),
-    ("jammed", "elastic_stiffness_N_per_m", "jammed elastic stiffness"),
-    ("jammed", "plastic_stiffness_N_per_m", "jammed plastic stiffness"),
-    ("jammed", "loop_energy_J", "jammed loop energy"),
-    ("unjammed", "peak_force_N", "unjammed peak force"),
-    ("unjammed", "elastic_stiffness_N_per_m", "unjammed stiffness"),
-    ("ratio", "peak_force", "peak force ratio"),
-    ("ratio", "elastic_stiffness", "elastic stiffness ratio"),
+from .compute import Computed, Request, Stopped, check_budget, compute
+from .controls import Controls
+from .display import Display
+from .edits import Edits
+from .exports import export_file, read_parameter_upload
+from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_TAB_BUDGET
+from .links import History, link_for
+from .page import Page
+from .panels import (
+    PIN_NAMES,
+    Results,
+    Widgets,
+    build_panel,
+    build_results,
+    edit_folder,
+    results_tabs,
+    show_pins,
 )
+from .runner import LatestWins
+from .scene import GeometryCache, SceneView
+from .startup import STORAGE_PINS, start
+from .studies_panel import StudiesPanel
+from .tables import compare_markdown, metrics_markdown, reading_note
 
+__all__ = ["Session"]
 
-def compare_markdown(c: Computed) -> str:
-    """Current against each pin: one column per pin, and current / A."""
-    if not c.pins:
-        return NO_PINS
-    runs = [("current", c.comparison), *c.named_pins]
-    head = "| | " + " | ".join(n for n, _ in runs) + f" | current/{c.pins[0][0].name} |"
-    rows = [head, "|---" * (len(runs) + 2) + "|"]
-    for side, key, label in _COMPARE_ROWS:
-        vals = []
-        for _, cmp in runs:
-            if side == "ratio":
-                vals.append(getattr(cmp.ratios, key))
-            else:
-                vals.append(getattr(getattr(cmp, side).metrics, key))
-        if side == "ratio":
-            cells = [_ratio(v) for v in vals]
-        elif key.endswith("_N"):
-            cells = [_force(v) for v in vals]
-        elif key == "loop_energy_J":
-            cells = [_num(None if v is None else v * 1e3, "mJ") for v in vals]
-        else:
-            cells = [_num(v, "N/m") for v in vals]
-        a, cur = vals[1], vals[0]
-        rel = "—" if a in (None, 0) or cur is None else f"{cur / a:.3g}×"
-        rows.append(f"| {label} | " + " | ".join(cells) + f" | {rel} |")
-    return "\n".join(rows)
-
-
-def _labels(state: Scenario) -> tuple[str, str]:
-    ld = state.design.load
-    return (f"jammed ({ld.f_t:g} N)", f"unjammed ({ld.f_t_unjammed:g} N)")
 
 
 class Session:
-    """Scenario, history, pins, runner, plots and scene of one explorer view."""
+    """Scenario, history, pins, runner and publishing of one explorer view."""
 
     def __init__(self, gui: Any, scene: Any, atomic: Callable[[], Any], page: Page, *,
                  flush: Callable[[], None] | None = None,
                  preset: str = "tension", fast_render: bool = False,
-                 max_samples: int = 200_000, geometry: GeometryCache | None = None,
-                 shared: bool = False) -> None:
+                 max_samples: int = DEFAULT_MAX_SAMPLES, budget: int = DEFAULT_TAB_BUDGET,
+                 geometry: GeometryCache | None = None, shared: bool = False,
+                 allowed: Callable[[Any], bool] | None = None) -> None:
         self._gui = gui
         self.page = page
         self._atomic = atomic
         self._flush = flush or (lambda: None)
-        self._scene_lock = threading.Lock()
-        self._scene_next = 0.0
-        self._scene_deferred = False
         self.max_samples = max_samples
+        self.budget = budget
+        self._allowed = allowed
         self._geometry = geometry if geometry is not None else GeometryCache()
         self._pin_cache: dict[str, Comparison] = {}
-        self._view_lock = threading.RLock()
         self._state_lock = threading.RLock()  # viser runs callbacks concurrently
-        self._export_lock = threading.Lock()  # one export in flight per session
+        self.export_lock = threading.Lock()  # one export in flight per session
         self._closed = threading.Event()
-        self._forced_fast = fast_render
-        self.fast = fast_render  # the software-renderer path: no env map, shadows, coarse mesh
-        self.dark = False
         self.shared = shared
         self.state = Scenario.from_preset(preset)
         self.history = History(self.state)
@@ -261,276 +77,107 @@ class Session:
         self.tab = ""
         self.origin = ""
         self.latest: Computed | None = None
-        self.index = 0
-        self._geom_shown: Geometry | None = None
-        self._last_marker = 0.0
         self.view = SceneView(scene, atomic, fast=fast_render)
-        self.handles: dict[str, Any] = {}
-        self._build()
-        self.figures: dict[str, dict[str, Any]] = {k: plots.figure_dict(k, [])
-                                                   for k in plots.TITLES}
+        self._build(fast_render)
         self.runner: LatestWins[Request, Computed] = LatestWins(
             self._compute, self._publish, self._failed)
-        self.animator = Animator(self._advance, self._samples)
         self._started = threading.Event()
-        threading.Thread(target=self._start, name="scalejam-hello", daemon=True).start()
+        threading.Thread(target=start, args=(self,), name="scalejam-hello", daemon=True).start()
 
     # --- layout ------------------------------------------------------------------------------
-    def _build(self) -> None:
-        g, h = self._gui, self.handles
-        try:
-            g.main_panel.dock_left()
-            g.main_panel.set_width(340)
-        except AttributeError:  # a GUI API without panels (tests' stand-ins)
-            pass
-        h["busy"] = g.add_progress_bar(100.0, animated=True, visible=True)
-        with g.add_folder("Edit", expand_by_default=True):
-            h["undo"] = g.add_button("Undo", disabled=True,
-                                     hint="Back one change (Ctrl+Z outside a text box).")
-            h["redo"] = g.add_button("Redo", disabled=True,
-                                     hint="Forward one change (Ctrl+Shift+Z).")
-        h["undo"].on_click(lambda e: self.undo(e.client))
-        h["redo"].on_click(lambda e: self.redo(e.client))
-        self.controls = Controls(g, self, self.state)
-        h.update(self.controls.handles)
-        self.analysis = Analysis(self)
-        self.analysis.build_controls(g)
-        h.update(self.analysis.h)
-        with g.add_folder("Compare (pins)", expand_by_default=False):
-            h["pin"] = g.add_button("Pin as A", hint="Keep the current design as a pin: its "
-                                    "curves overlay the plots and its metrics get a column.")
-            h["pin_pick"] = g.add_dropdown("pin", ("(none)",), initial_value="(none)",
-                                           hint="The pin to rename, unpin or show in 3D.")
-            h["pin_name"] = g.add_text("pin name", initial_value="", hint="Rename the pin "
-                                       f"(at most {40} characters; Enter to apply).")
-            h["unpin"] = g.add_button("Unpin", disabled=True)
-            h["pin_3d"] = g.add_checkbox("show the pin in 3D (behind)", initial_value=False)
-        h["pin"].on_click(lambda e: self.pin(e.client))
-        h["unpin"].on_click(lambda e: self.unpin(h["pin_pick"].value, e.client))
-        h["pin_name"].on_update(lambda e: self.rename_pin(h["pin_pick"].value,
-                                                          e.target.value, e.client))
-        h["pin_pick"].on_update(lambda e: self._sync_pins())
-        h["pin_3d"].on_update(lambda e: self._show_instant())
-        with g.add_folder("Share", expand_by_default=False):
-            h["link"] = g.add_text("link to this state", initial_value="", disabled=True,
-                                   hint="The page's address carries the scenario: open it in "
-                                        "another tab or send it. It never holds the token.")
-            h["copy"] = g.add_button("Copy link")
-        h["copy"].on_click(lambda e: self._copy_link(e.client))
-        with g.add_folder("View", expand_by_default=False):
-            h["play"] = g.add_button("Play")
-            h["speed"] = g.add_slider("playback speed [x]", min=0.25, max=4.0, step=0.25,
-                                      initial_value=1.0)
-            h["time"] = g.add_slider("time step", min=0, max=self.state.protocol.n_samples - 1,
-                                     step=1, initial_value=0, hint="The instant the 3D shows.")
-            h["dark"] = g.add_checkbox("dark theme", initial_value=False,
-                                       hint="Dark panel, plots and scene.")
-            h["quality"] = g.add_checkbox(
-                "high-quality rendering", initial_value=not self.fast,
-                hint="Environment map and shadows. Off by default in a software renderer "
-                     "(no GPU), where they make every frame about ten times slower.")
-            h["key"] = g.add_markdown(color_key_markdown())
-        h["play"].on_click(lambda _: self._toggle_play())
-        h["speed"].on_update(lambda e: setattr(self.animator, "speed", float(e.target.value)))
-        h["time"].on_update(lambda e: self._scrub(e.target.value))
-        h["dark"].on_update(lambda e: self.set_theme(dark=bool(e.target.value)))
-        h["quality"].on_update(lambda e: self.set_render(fast=not e.target.value))
-        with g.add_folder("Export", expand_by_default=False):
-            for key, label in (("csv", "Download curves (CSV)"),
-                               ("json", "Download parameters and pins (JSON)"),
-                               ("html", "Download plots (HTML, offline)"),
-                               ("review", "Download review (one HTML file)"),
-                               ("stl", "Download one scale (STL, mm)")):
-                h[f"export:{key}"] = g.add_button(label)
-                h[f"export:{key}"].on_click(lambda e, k=key: self.export(k, e.client))
-            h["upload"] = g.add_upload_button(
-                "Load parameters (JSON)", hint="A file saved by 'Download parameters' or "
-                "`scalejam simulate --save-params`; its pins come with it.")
-            h["upload"].on_upload(self._on_upload)
-        self._build_results()
+    def _build(self, fast: bool) -> None:
+        g = self._gui
+        busy, undo, redo = edit_folder(g)
+        self.controls = Controls(g, Edits(self), self.state)
+        self.studies = StudiesPanel(self)
+        self.studies.build_controls(g)
+        self.w = build_panel(g, busy, undo, redo, samples=self.state.protocol.n_samples,
+                             fast=fast)
+        tabs = results_tabs(g)
+        self.results: Results = build_results(g, tabs)
+        self.studies.build_tabs(g, tabs)
+        self.display = Display(self.view, self.page, self._atomic, self._flush, self.w,
+                               self.results, self.controls, self.studies, lambda: self.latest,
+                               fast=fast)
+        self._wire(self.w, self.display)
 
-    def _build_results(self) -> None:
-        g, h = self._gui, self.handles
-        panel = g.add_panel() if hasattr(g, "add_panel") else None
-        if panel is not None:  # placed before it has content: moving it later remounts plots
-            panel.dock_right()
-            panel.set_width(430)
-        tabs = panel if panel is not None else g.add_tab_group()
-        with tabs.add_tab("Hysteresis"):
-            h["plot:hysteresis"] = g.add_plotly(plots.make_figure("hysteresis", []),
-                                                aspect=0.85)
-            h["metrics"] = g.add_markdown("*computing...*")
-        with tabs.add_tab("Force vs time"):
-            h["plot:time"] = g.add_plotly(plots.make_figure("time", []), aspect=0.75)
-        with tabs.add_tab("Compare"):
-            h["compare"] = g.add_markdown(NO_PINS)
-        with tabs.add_tab("Antagonistic"):
-            h["ant_note"] = g.add_markdown("")
-            h["plot:antagonistic"] = g.add_plotly(plots.make_figure("antagonistic", []),
-                                                  aspect=0.85, visible=False)
-        self.analysis.build_tabs(g, tabs)
-        h.update(self.analysis.h)
-        self.results_panel = panel
+    def _wire(self, w: Widgets, d: Display) -> None:
+        w.undo.on_click(lambda e: self.undo(e.client))
+        w.redo.on_click(lambda e: self.redo(e.client))
+        w.pin.on_click(lambda e: self.pin(e.client))
+        w.unpin.on_click(lambda e: self.unpin(w.pin_pick.value, e.client))
+        w.pin_name.on_update(lambda e: self.rename_pin(w.pin_pick.value, e.target.value,
+                                                       e.client))
+        w.pin_pick.on_update(lambda e: self._sync_pins())
+        w.pin_3d.on_update(lambda e: d.show())
+        w.copy.on_click(lambda e: self._copy_link(e.client))
+        w.play.on_click(lambda _: d.toggle_play())
+        w.speed.on_update(lambda e: d.set_speed(float(e.target.value)))
+        w.time.on_update(lambda e: d.scrub(e.target.value))
+        w.dark.on_update(lambda e: self.set_theme(dark=bool(e.target.value)))
+        w.quality.on_update(lambda e: self.set_render(fast=not e.target.value))
+        for key, button in w.exports.items():
+            button.on_click(lambda e, k=key: self.export(k, e.client))
+        w.upload.on_upload(lambda e: self.load_file(e.target.value, e.client))
 
-    # --- startup: the tab's link, renderer and pins ------------------------------------------
-    def _start(self) -> None:
-        got: list[Hello] = []
-        done = threading.Event()
+    def widgets(self) -> Iterator[Any]:
+        """Every widget of the tab (the presenter lock covers these in presenter mode)."""
+        yield from self.controls.handles.values()
+        yield from self.w.all()
+        yield from self.results.all()
+        yield from self.studies.handles()
 
-        def ask() -> None:
-            try:
-                got.append(self.page.hello())
-            finally:
-                done.set()
+    def wait_ready(self, timeout: float) -> bool:
+        """Block until the tab has started and its first result is on screen."""
+        return self._started.wait(timeout) and self.runner.wait_idle(timeout)
 
-        threading.Thread(target=ask, name="scalejam-hello-wait", daemon=True).start()
-        if done.wait(HELLO_FIRST_WAIT):
-            self._greet(got[0] if got else Hello())
-            return
-        self._submit()  # the tab is slow to answer: show the preset meanwhile
-        if done.wait(60.0) and got and not self._closed.is_set():
-            self._greet(got[0])
+    @property
+    def closed(self) -> bool:
+        return self._closed.is_set()
 
-    def _greet(self, hello: Hello) -> None:
-        if self._closed.is_set():  # the tab left while it was being asked
-            return
-        self.tab = hello.tab
-        self.origin = hello.origin
-        if hello.software and not self.fast:
-            self.set_render(fast=True, announce=False)
-            self.page.notify("Software rendering", f"No GPU found ({hello.renderer or 'unknown'}"
-                             "): the explorer uses its fast path (no environment map or "
-                             "shadows, coarser meshes). 'High-quality rendering' under View "
-                             "turns it back on.", "info")
-        if hello.dark:
-            self.set_theme(dark=True)
-        pins: list[Pin] = []
-        stored = self.page.load(STORAGE_PINS + hello.tab) if hello.tab else None
-        if stored:
-            try:
-                pins = list(load_parameter_file(stored).pins)
-            except ValueError:
-                pins = []
-        state = self.state
-        query = scenario_query(hello.query)
-        if query:
-            state, errors = Scenario.from_query(query, default_preset=self.state.preset)
-            if errors:
-                self.page.notify("Some of the link was refused", "; ".join(errors[:5])
-                                 + ("; ..." if len(errors) > 5 else "")
-                                 + ". The preset's values stand for those.", "warning")
+    def restart(self, state: Scenario, pins: list[Pin]) -> None:
+        """Start over from ``state`` and ``pins`` (the tab's link and stored pins): a new
+        history, controls and pins shown, one computation."""
         with self._state_lock:
             self.pins = pins
             self.history = History(state)
             self.state = state
             self.controls.show(state)
         self._sync_pins()
-        self._submit()
-
-    # --- the Handler interface for app.controls ----------------------------------------------
-    def on_setting(self, name: str, value: float, client: Any) -> None:
-        self._edit(name, lambda s: s.with_values({name: float(value)}), client, value)
-
-    def on_setting_text(self, name: str, text: str, client: Any) -> None:
-        try:
-            v = parse_number(name, text)
-        except ValueError as e:
-            self._refuse(name, str(e), client)
-            return
-        self._edit(name, lambda s: s.with_values({name: v}), client, v)
-
-    def on_option(self, name: str, value: str, client: Any) -> None:
-        self._change(lambda s: s.with_options(**{name: value}), client)
-
-    def on_preset(self, name: str, client: Any) -> None:
-        self._change(lambda s: s.with_preset(name), client, reset=True)
-
-    def on_load_case(self, case: str, client: Any) -> None:
-        if case != self.state.design.load.kind:
-            self._change(lambda s: s.with_preset(DEFAULT_PRESET_OF_CASE[case]), client,
-                         reset=True)
-
-    def on_reading(self, reading: str, client: Any) -> None:
-        self._change(lambda s: s.with_reading(reading), client)  # type: ignore[arg-type]
-
-    def on_straight(self, straight: bool, client: Any) -> None:
-        if straight:
-            self._change(lambda s: s.with_values({"r_0": math.inf}), client)
-        else:
-            r_0 = float(self.handles["r_0"].value)
-            self._change(lambda s: s.with_values({"r_0": r_0}), client)
-
-    def on_auto_steps(self, auto: bool, client: Any) -> None:
-        steps = int(self.handles["steps"].value)
-        self._change(lambda s: s.with_steps(None if auto else steps), client)
-
-    def on_steps(self, steps: float, client: Any) -> None:
-        self._change(lambda s: s.with_steps(round(steps)), client)
-
-    def on_reset(self, client: Any) -> None:
-        self._change(lambda s: s.with_preset(s.preset), client, reset=True)
+        self.submit()
 
     # --- changing the state ------------------------------------------------------------------
-    def _refuse(self, name: str, why: str, client: Any) -> None:
-        self.page.notify(f"{label_of(name)}: refused", f"{why}. The last good value "
-                         f"({shown(name, self.state.value(name)):g} "
-                         f"{quantity(name).display_unit}) stays.".replace(" )", ")"),
-                         "error", client)
-        self.controls.restore(name, self.state)
+    def allowed(self, client: Any) -> bool:
+        """May ``client`` change the state? (Presenter mode: only the presenter, when one
+        presents; the refused client is told.) Calls from the server itself (None) may."""
+        return client is None or self._allowed is None or self._allowed(client)
 
-    def _edit(self, name: str, make: Callable[[Scenario], Scenario], client: Any,
-              typed: float) -> None:
-        """A numeric setting: refused with its reason, widened and flagged if unusual."""
+    def change(self, make: Callable[[Scenario], Scenario], client: Any = None, *,
+               reset: bool = False, refused: Callable[[str], None] | None = None) -> bool:
+        """A new state made from the current one (True), or refused with the reason (False:
+        ``refused(reason)``, or a notification, and nothing changes)."""
         with self._state_lock:
             try:
                 new = make(self.state)
+                check_budget(new, self.max_samples)  # the core's check, this server's budget
             except ValueError as e:
-                self._refuse(name, str(e), client)
-                return
-            try:  # the core's budget check, with this server's (smaller) budget
-                self._check_budget(new)
-            except ValueError as e:
-                self._refuse(name, str(e), client)
-                return
-            self._accept(new, client)
-        self.controls.set_label(name, label_of(name))  # a fitted ± no longer holds
-        q = quantity(name)
-        widened = self.controls.widen(name, typed)
-        if q.ui and math.isfinite(typed) and not q.ui[0] <= typed <= q.ui[1]:
-            self.page.notify(f"{label_of(name)} = {typed:g}: unusual value",
-                             f"The usual range is {q.ui[0]:g} to {q.ui[1]:g} "
-                             f"{q.display_unit}; the model runs it"
-                             + (" (the slider now reaches it)" if widened else "")
-                             + ", but check the value.", "warning", client)
-
-    def _check_budget(self, s: Scenario) -> None:
-        """The core's refusal (naming cycles, steps and the budget) at this server's budget."""
-        p = s.protocol
-        check_sample_budget(p.n_samples, self.max_samples, cycles=p.cycles,
-                            steps_per_cycle=p.steps_per_cycle)
-
-    def _change(self, make: Callable[[Scenario], Scenario], client: Any, *,
-                reset: bool = False) -> None:
-        with self._state_lock:
-            try:
-                new = make(self.state)
-                self._check_budget(new)
-            except ValueError as e:
-                self.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
-                self.controls.show(self.state)
-                return
-            self._accept(new, client)
-            self.controls.show(new)
+                if refused is not None:
+                    refused(str(e))
+                else:
+                    self.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
+                    self.controls.show(self.state)
+                return False
+            self.state = new
+            self.history.push(new)
+            self.controls.enable(new)
+            if refused is None:
+                self.controls.show(new)
+            self.submit()
         if reset:
             self.page.notify(f"Preset {new.preset}", "Every parameter and option is the "
                              f"preset's ({new.reading} reading). Undo brings your values "
                              "back.", "info", client)
-
-    def _accept(self, new: Scenario, client: Any) -> None:
-        self.state = new
-        self.history.push(new)
-        self.controls.enable(new)
-        self._submit()
+        return True
 
     def apply_state(self, state: Scenario, pins: tuple[Pin, ...] | None = None) -> None:
         """Replace the whole state (a file, undo, redo): controls follow, then one computation."""
@@ -540,7 +187,7 @@ class Session:
                 self.pins = list(pins)
             self.controls.show(state)
         self._sync_pins()
-        self._submit()
+        self.submit()
 
     def undo(self, client: Any = None) -> None:
         with self._state_lock:
@@ -554,6 +201,16 @@ class Session:
             if s is not None:
                 self.apply_state(s)
 
+    def apply_fit(self, res: FitResult) -> None:
+        """The fitted scenario becomes the state; each fitted slider shows its ± in its label."""
+        with self._state_lock:
+            self.history.push(res.scenario)
+            self.apply_state(res.scenario)
+            for name in res.names:
+                label = self.studies.stderr_label(name)
+                if label is not None and name in self.controls.numeric:
+                    self.controls.set_label(name, label)
+
     # --- pins --------------------------------------------------------------------------------
     def pin(self, client: Any = None) -> None:
         with self._state_lock:
@@ -564,16 +221,12 @@ class Session:
             used = {p.name for p in self.pins}
             name = next(n for n in PIN_NAMES if n not in used) if len(used) < 4 else "D"
             self.pins.append(Pin(name, self.state))
-        self._sync_pins(select=name)
-        self._save_pins()
-        self._submit()
+        self._pins_changed(select=name)
 
     def unpin(self, name: str, client: Any = None) -> None:
         with self._state_lock:
             self.pins = [p for p in self.pins if p.name != name]
-        self._sync_pins()
-        self._save_pins()
-        self._submit()
+        self._pins_changed()
 
     def rename_pin(self, old: str, new: str, client: Any = None) -> None:
         new = new.strip()
@@ -589,24 +242,16 @@ class Session:
             except ValueError as e:
                 self.page.notify("Pin not renamed", str(e), "error", client)
                 return
-        self._sync_pins(select=new)
+        self._pins_changed(select=new)
+
+    def _pins_changed(self, select: str | None = None) -> None:
+        self._sync_pins(select=select)
         self._save_pins()
-        self._submit()
+        self.submit()
 
     def _sync_pins(self, select: str | None = None) -> None:
-        h = self.handles
-        names = tuple(p.name for p in self.pins)
         with self.controls.quiet():
-            h["pin_pick"].options = names or ("(none)",)
-            pick = select if select in names else (h["pin_pick"].value if h["pin_pick"].value
-                                                   in names else (names[0] if names
-                                                                  else "(none)"))
-            h["pin_pick"].value = pick
-            h["pin_name"].value = pick if names else ""
-            h["unpin"].disabled = not names
-            h["pin"].disabled = len(names) >= MAX_PINS
-            free = [n for n in PIN_NAMES if n not in names]
-            h["pin"].label = f"Pin as {free[0]}" if free else "Pin (four already)"
+            show_pins(self.w, tuple(p.name for p in self.pins), select)
 
     def _save_pins(self) -> None:
         if self.tab:
@@ -615,217 +260,99 @@ class Session:
 
     # --- running -----------------------------------------------------------------------------
     def _compute(self, request: Request) -> Computed:
-        return compute(request, max_samples=self.max_samples, geometry=self._geometry,
-                       pin_cache=self._pin_cache)
+        return compute(request, max_samples=self.max_samples, budget=self.budget,
+                       geometry=self._geometry, pin_cache=self._pin_cache,
+                       stopped=self._closed.is_set)
 
-    def _submit(self) -> None:
+    def submit(self) -> None:
+        """Compute the current state (with its pins and studies); the latest request wins."""
         if self._closed.is_set():
             return
-        self.handles["busy"].visible = True
-        map_spec, robust = self.analysis.specs()
+        self.w.busy.visible = True
+        map_spec, robust = self.studies.specs()
         self.runner.submit(Request(self.state, tuple(self.pins), self.fast, map_spec, robust))
         self._started.set()
 
     def _failed(self, error: BaseException) -> None:
+        if isinstance(error, Stopped):
+            return
         if not self.runner.pending:
-            self.handles["busy"].visible = False
+            self.w.busy.visible = False
         self.page.notify("Not computed", f"{error}. The last good result stays on screen.",
                          "error")
 
     def _publish(self, c: Computed) -> None:
         if self._closed.is_set():  # the tab is gone: nothing to show it on
             return
-        with self._view_lock:
+        with self.display.lock:
             first = self.latest is None
             self.latest = c
-            n = c.comparison.jammed.t.size
-            self.index = min(self.index, n - 1)
             query = c.state.to_query()
             # 1. The panel and the plots, as one GUI-only batch: viser's client applies such a
             # batch at once, without waiting for a 3D frame (which takes a second in software).
             with self._atomic():
-                self._publish_panel(c, n, query)
+                self._publish_panel(c, query)
             self._flush()
             # 2. The scene, in a batch of its own.
             with self._atomic():
-                if c.geometry is not self._geom_shown:
-                    self.view.build(c.geometry, _labels(c.state))
-                    self._geom_shown = c.geometry
-                    first = True
-                else:
-                    self.view.set_labels(_labels(c.state))
-                self._show_scene(c)
-                if first:
-                    self._frame(c.geometry)
+                self.display.publish_scene(c, first)
                 self.page.call("setQuery", query)
                 self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
 
-    def _publish_panel(self, c: Computed, n: int, query: str) -> None:
-        h = self.handles
-        with self.controls.quiet():
-            if h["time"].max != n - 1:  # each assignment is a message: send changes only
-                h["time"].max = n - 1
-            h["time"].value = self.index
-        h["metrics"].content = metrics_markdown(c)
-        h["compare"].content = compare_markdown(c)
-        self._plots(c)
+    def _publish_panel(self, c: Computed, query: str) -> None:
+        r, w = self.results, self.w
+        self.display.publish_time(c)
+        r.metrics.content = metrics_markdown(c)
+        r.compare.content = compare_markdown(c)
+        self.display.plot_all(c)
         ant = c.antagonism is not None
-        h["plot:antagonistic"].visible = ant
-        h["ant_note"].content = ("" if ant else "*The antagonistic comparison needs chamber "
-                                 "pressure in a bending case: try the antagonistic preset (an "
-                                 "illustrative extension).*")
-        self._note_reading(c.state)
-        self.analysis.publish(c, self.dark)
+        r.antagonistic.visible = ant
+        r.ant_note.content = ("" if ant else "*The antagonistic comparison needs chamber "
+                              "pressure in a bending case: try the antagonistic preset (an "
+                              "illustrative extension).*")
+        self.controls.set_note("reading_note", reading_note(c.state.design))
+        self.studies.publish(c, self.dark)
         if c.study_error:
             self.page.notify("Study not computed", c.study_error, "warning")
-        h["undo"].disabled = not self.history.can_undo
-        h["redo"].disabled = not self.history.can_redo
+        w.undo.disabled = not self.history.can_undo
+        w.redo.disabled = not self.history.can_redo
         link = link_for(self.origin, query) if self.origin else f"?{query}"
-        if h["link"].value != link:
-            h["link"].value = link
+        if w.link.value != link:
+            w.link.value = link
         if not self.runner.pending:
-            h["busy"].visible = False
-
-    def _note_reading(self, s: Scenario) -> None:
-        ratio = spring_softening(s.design)
-        self.controls.set_note(
-            "reading_note",
-            f"*Physics-corrected section constants make the bare spring {ratio:.3g}× softer "
-            f"than as published ({s.design.load.kind}), so jammed/unjammed ratios are far "
-            "larger there.*")
-
-    def _frame(self, geom: Geometry) -> None:
-        self.page.frame(bounds(geom, self.view.offset))
-
-    def _plots(self, c: Computed) -> None:
-        self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index,
-                                                         pins=c.named_pins, dark=self.dark)
-                   + self.analysis.extra_traces(c))
-        self._plot("time", plots.force_time_traces(c.comparison, self.index, dark=self.dark))
-        if c.antagonism is not None:
-            self._plot("antagonistic", plots.antagonistic_traces(c.antagonism))
-
-    def _plot(self, kind: str, traces: list[dict[str, Any]]) -> None:
-        # viser's GuiPlotlyHandle.figure setter validates a go.Figure and serialises it (tens
-        # of ms); the JSON it sends is the handle's ``_plotly_json_str`` prop, which we set
-        # directly. tests/test_viser_internals.py fails if a viser upgrade renames it.
-        self.figures[kind] = plots.figure_dict(kind, traces, dark=self.dark)
-        self.handles[f"plot:{kind}"]._plotly_json_str = plots.figure_json(kind, traces,
-                                                                          dark=self.dark)
-
-    # --- the instant on screen ---------------------------------------------------------------
-    def _show_instant(self, force_markers: bool = True) -> None:
-        """The current instant: the 3D poses (paced on the fast path) and the plot markers."""
-        c = self.latest
-        if c is None:
-            return
-        self._request_scene()
-        now = time.monotonic()
-        if force_markers and (not self.animator.playing
-                              or now - self._last_marker >= MARKER_PERIOD):
-            self._last_marker = now
-            with self._view_lock, self._atomic():
-                self._plots(c)
-            self._flush()
-
-    def _request_scene(self) -> None:
-        """Send the poses now, or, on the software path, at most every SCENE_PERIOD_FAST.
-
-        A software rasteriser draws a frame in a fraction of a second; poses sent faster
-        than that only queue frames it cannot draw. The last request always arrives.
-        """
-        with self._scene_lock:
-            now = time.monotonic()
-            wait = self._scene_next - now
-            if not self.fast or wait <= 0.0:
-                self._scene_next = now + (SCENE_PERIOD_FAST if self.fast else 0.0)
-                send = True
-            else:
-                send = False
-                if not self._scene_deferred:
-                    self._scene_deferred = True
-                    t = threading.Timer(wait, self._deferred_scene)
-                    t.daemon = True
-                    t.start()
-        if send:
-            c = self.latest
-            if c is not None:
-                with self._view_lock, self._atomic():
-                    self._show_scene(c)
-
-    def _deferred_scene(self) -> None:
-        with self._scene_lock:
-            self._scene_deferred = False
-        if not self._closed.is_set():
-            self._request_scene()
-
-    def _show_scene(self, c: Computed) -> None:
-        with self._view_lock:
-            j = pose_from_result(c.geometry, c.comparison.jammed, self.index)
-            u = pose_from_result(c.geometry, c.comparison.unjammed, self.index)
-            self.view.show(j, u, tensions=(c.comparison.jammed.wire_tension_N,
-                                           c.comparison.unjammed.wire_tension_N))
-
-    def _samples(self) -> int:
-        c = self.latest
-        return 0 if c is None else int(c.comparison.jammed.t.size)
-
-    def _advance(self, step: int) -> None:
-        n = self._samples()
-        if n == 0:
-            return
-        self.index = (self.index + step) % n
-        with self.controls.quiet():
-            self.handles["time"].value = self.index
-        self._show_instant()
-
-    def _scrub(self, value: Any) -> None:
-        if self.controls.writing or self.latest is None:
-            return
-        n = self.latest.comparison.jammed.t.size
-        self.index = int(min(max(int(value), 0), n - 1))
-        self._show_instant()
-
-    def _toggle_play(self) -> None:
-        self.animator.play(not self.animator.playing)
-        self.handles["play"].label = "Pause" if self.animator.playing else "Play"
+            w.busy.visible = False
 
     # --- view preferences --------------------------------------------------------------------
     def set_theme(self, *, dark: bool) -> None:
-        self.dark = dark
-        self.page.set_dark(dark)
-        self.view.configure(fast=self.fast, dark=dark)
-        with self.controls.quiet():
-            self.handles["dark"].value = dark
-        c = self.latest
-        if c is not None:
-            with self._view_lock:
-                self._plots(c)
+        self.display.set_theme(dark=dark)
 
-    def set_render(self, *, fast: bool, announce: bool = True) -> None:
-        if self.fast == fast:
-            return
-        self.fast = fast
-        self.view.configure(fast=fast, dark=self.dark)
-        with self.controls.quiet():
-            self.handles["quality"].value = not fast
-        self._submit()  # meshes of the new detail
+    def set_render(self, *, fast: bool) -> None:
+        if self.display.set_render(fast=fast):
+            self.submit()  # meshes of the new detail
+
+    @property
+    def dark(self) -> bool:
+        return self.display.dark
+
+    @property
+    def fast(self) -> bool:
+        return self.display.fast
 
     def _copy_link(self, client: Any) -> None:
-        self.page.call("copy", self.handles["link"].value)
+        self.page.call("copy", self.w.link.value)
         self.page.notify("Link copied", "Paste it anywhere: it reopens this state (the token, "
                          "if the server needs one, is not in it).", "success", client)
 
     # --- files -------------------------------------------------------------------------------
     def export(self, key: str, client: Any = None) -> None:
-        if not self._export_lock.acquire(blocking=False):
+        if not self.export_lock.acquire(blocking=False):
             self.page.notify("Export already running", "One export at a time: wait for the "
                              "file before asking for another.", "warning", client)
             return
         try:
             self._export(key, client)
         finally:
-            self._export_lock.release()
+            self.export_lock.release()
 
     def _export(self, key: str, client: Any) -> None:
         c = self.latest
@@ -833,48 +360,19 @@ class Session:
             self.page.notify("Nothing to export yet", "wait for the first result", "warning",
                              client)
             return
-        name = c.state.preset
-        if key == "csv":
-            self.page.download(f"scalejam-{name}.csv", comparison_csv(c.comparison), client)
-        elif key == "json":
-            data = dump_parameter_file(c.state, tuple(self.pins))
-            self.page.download(f"scalejam-{name}.json", data, client)
-        elif key == "html":
-            figs = {k: f for k, f in self.figures.items()
-                    if f["data"] and (k != "antagonistic" or c.antagonism is not None)}
-            self.page.download(f"scalejam-{name}-plots.html", plots.plots_html(figs).encode(),
-                               client)
-        elif key == "review":
-            from .report import Review, build_review  # noqa: PLC0415  (only when asked)
+        name, data = export_file(key, c, tuple(self.pins), self.display.figures,
+                                 origin=self.origin, fit=self.studies.fit_result)
+        self.page.download(name, data, client)
 
-            text = build_review(Review(c.state, c.comparison, c.pins, origin=self.origin,
-                                       fit=self.analysis.fit_result))
-            self.page.download(f"scalejam-{name}-review.html", text.encode(), client)
-        elif key == "stl":
-            self.page.download(f"scalejam-{name}-scale.stl",
-                               export_bytes(c.geometry, "scale", "stl"), client)
-        else:
-            raise ValueError(f"export {key!r} is not one of: csv, json, html, review, stl")
-
-    def _on_upload(self, event: Any) -> None:
-        f = event.target.value
-        content = bytes(getattr(f, "content", b""))
-        if len(content) > MAX_PARAMETER_FILE_BYTES:
-            self.page.notify("File refused", f"{f.name} is {len(content):,} bytes; the limit "
-                             f"is {MAX_PARAMETER_FILE_BYTES:,} bytes (1 MiB)", "error",
-                             event.client)
+    def load_file(self, f: Any, client: Any = None) -> None:
+        """An uploaded parameter file (``name``, ``content``): its scenario and pins replace the
+        state, unless refused (its size, its contents, this server's budget, the lock)."""
+        if not self.allowed(client):
             return
         try:
-            loaded = load_parameter_file(content)
+            loaded = read_parameter_upload(f, self.max_samples)
         except ValueError as e:
-            self.page.notify("File refused", f"{f.name}: {e}", "error", event.client)
-            return
-        try:
-            for s in (loaded.scenario, *(p.scenario for p in loaded.pins)):
-                self._check_budget(s)
-        except ValueError as e:
-            self.page.notify("File refused", f"{f.name}: {e} (this server's budget)", "error",
-                             event.client)
+            self.page.notify("File refused", str(e), "error", client)
             return
         with self._state_lock:
             self.history.push(loaded.scenario)
@@ -883,21 +381,10 @@ class Session:
         self.page.notify("File loaded", f"{f.name}: {loaded.scenario.preset} "
                          f"({loaded.scenario.reading})"
                          + (f", pins {', '.join(p.name for p in loaded.pins)}"
-                            if loaded.pins else ""), "success", event.client)
-
-    def apply_fit(self, res: FitResult) -> None:
-        """The fitted scenario becomes the state; each fitted slider shows its ± in its label."""
-        with self._state_lock:
-            self.history.push(res.scenario)
-            self.apply_state(res.scenario)
-            for name in res.names:
-                label = self.analysis.stderr_label(name)
-                if label is not None and name in self.controls.numeric:
-                    self.controls.set_label(name, label)
+                            if loaded.pins else ""), "success", client)
 
     def close(self) -> None:
         self._closed.set()
-        self.analysis.close()
-        self.animator.close()
+        self.studies.close()
+        self.display.close()
         self.runner.close()
-

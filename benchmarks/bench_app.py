@@ -48,9 +48,10 @@ from browser import (  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
 
 from app import plots  # noqa: E402
+from app.compute import Request  # noqa: E402
 from app.page import RecordingPage  # noqa: E402
 from app.server import Explorer  # noqa: E402
-from app.session import Request, Session  # noqa: E402
+from app.session import Session  # noqa: E402
 
 
 def p95(xs: list[float]) -> float:
@@ -92,7 +93,7 @@ def bench_round_trip(n: int, clients: int) -> list[float]:
 def bench_server_work(n: int) -> dict[str, float]:
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     s = Session(server.gui, server.scene, server.atomic, RecordingPage(), fast_render=True)
-    s._started.wait(60)
+    s.wait_ready(60)
     s.runner.wait_idle(60)
     try:
         ours, base = [], []
@@ -108,7 +109,7 @@ def bench_server_work(n: int) -> dict[str, float]:
             s._publish(c)
             for kind, traces in (("hysteresis", plots.hysteresis_traces(c.comparison, 0)),
                                  ("time", plots.force_time_traces(c.comparison, 0))):
-                s.handles[f"plot:{kind}"].figure = plots.make_figure(kind, traces)
+                s.results.plot(kind).figure = plots.make_figure(kind, traces)
             base.append(time.perf_counter() - t0)
         return {"median_s": statistics.median(ours), "baseline_median_s": statistics.median(base)}
     finally:
@@ -128,7 +129,7 @@ def bench_typed_and_dragged(repeats: int, quality: bool) -> dict[str, list[float
             page.goto(ex.url)
             page.wait_for_function(PLOTS_READY, timeout=120_000)
             session = next(iter(ex.sessions.values()))
-            session._started.wait(60)
+            session.wait_ready(60)
             if quality:  # the baseline: this tab forced back to the GPU path
                 session.set_render(fast=False)
             session.runner.wait_idle(60)
@@ -154,7 +155,7 @@ def bench_typed_and_dragged(repeats: int, quality: bool) -> dict[str, list[float
                 for k in range(10):
                     page.mouse.move(x + 4 * (k + 1) * (1 if i % 2 == 0 else -1), y)
                 page.mouse.up()
-                last = float(session.handles["f_t"].value)
+                last = float(session.controls.handles["f_t"].value)
                 page.wait_for_function(SHOWS, arg=f"{last:g}", timeout=120_000)
                 dragged.append(time.perf_counter() - t0)
                 b = thumb.bounding_box()

@@ -31,3 +31,23 @@ def all_finite(*arrays) -> bool:
 @pytest.fixture(params=["tension", "bending-straight", "bending-bent", "antagonistic"])
 def preset_name(request) -> str:
     return request.param
+
+
+@pytest.fixture
+def viser_server():
+    """A bare viser server on 127.0.0.1 (a free port), for sessions driven directly."""
+    import viser  # the core's tests do not need it
+
+    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield s
+    s.stop()
+
+
+@pytest.fixture
+def explorer():
+    """A running explorer on 127.0.0.1 (a free port), fast rendering, stopped afterwards."""
+    from app.server import Explorer
+
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
+    yield ex
+    ex.stop()

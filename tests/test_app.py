@@ -8,66 +8,39 @@ import json
 import math
 import threading
 import time
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import trimesh
-import viser
+from harness import hysteresis, open_tab, settle, upload, widget
 
 from app import plots
 from app.controls import label_of
 from app.page import RecordingPage
 from app.runner import LatestWins
-from app.session import Session
 from scalejam_core.geometry import pose_from_result
 from scalejam_core.paramfile import dumps
 from scalejam_core.scenario import Scenario
 
 
 @pytest.fixture
-def server():
-    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield s
-    s.stop()
-
-
-@pytest.fixture
-def page():
-    return RecordingPage()
-
-
-def _session(server, page, preset="tension"):
-    s = Session(server.gui, server.scene, server.atomic, page, preset=preset, fast_render=True)
-    assert s._started.wait(30) and s.runner.wait_idle(60)
-    return s
-
-
-@pytest.fixture
-def session(server, page):
-    s = _session(server, page)
+def session(viser_server):
+    page = RecordingPage()
+    s = open_tab(viser_server, page)
     s.rec = page
     yield s
     s.close()
 
 
-def _hyst(session) -> dict:
-    return json.loads(session.handles["plot:hysteresis"]._plotly_json_str)
-
-
-def _settle(session) -> None:
-    assert session.runner.wait_idle(30)
-
-
 def test_controls_update_plots_metrics_and_scene_to_the_core_output(session):
-    session.handles["f_t"].value = 4.0
-    session.handles["d_s"].value = 42.0
-    _settle(session)
+    widget(session, "f_t").value = 4.0
+    widget(session, "d_s").value = 42.0
+    settle(session)
     st = session.state
     assert st.design.load.f_t == 4.0 and st.design.spring.d_s == pytest.approx(0.042)
     cmp = st.run()
     assert cmp.resolution.auto  # the explorer chooses its steps automatically
-    fig = _hyst(session)
+    fig = hysteresis(session)
     jam = fig["data"][0]
     assert jam["name"] == "jammed (4 N)"
     idx = plots.pick_indices(cmp.jammed.t.size)
@@ -75,10 +48,10 @@ def test_controls_update_plots_metrics_and_scene_to_the_core_output(session):
     y, x = cmp.jammed.force[idx] * 1e3, cmp.jammed.displacement[idx] * 1e3
     np.testing.assert_allclose(jam["y"], y, rtol=0, atol=1e-4 * np.abs(y).max())
     np.testing.assert_allclose(jam["x"], x, rtol=0, atol=1e-4 * np.abs(x).max())
-    assert f"{cmp.jammed.metrics.peak_force_N * 1e3:.3g} mN" in session.handles["metrics"].content \
-        or f"{cmp.jammed.metrics.peak_force_N:.3g} N" in session.handles["metrics"].content
+    assert f"{cmp.jammed.metrics.peak_force_N * 1e3:.3g} mN" in widget(session, "metrics").content \
+        or f"{cmp.jammed.metrics.peak_force_N:.3g} N" in widget(session, "metrics").content
     # the scene shows the poses of the core's geometry at the current instant
-    session.handles["time"].value = 700
+    widget(session, "time").value = 700
     c = session.latest
     expected = pose_from_result(c.geometry, c.comparison.jammed, 700)
     np.testing.assert_allclose(session.view.scale_handle.batched_positions,
@@ -90,73 +63,73 @@ def test_controls_update_plots_metrics_and_scene_to_the_core_output(session):
                                            ("f_t", math.nan), ("alpha", math.inf)])
 def test_invalid_value_is_refused_and_the_last_good_result_stays(session, name, bad):
     before_state = session.state
-    before_fig = session.handles["plot:hysteresis"]._plotly_json_str
+    before_fig = widget(session, "plot:hysteresis")._plotly_json_str
     published = session.runner.published
-    session.handles[name].value = bad
-    _settle(session)
+    widget(session, name).value = bad
+    settle(session)
     assert session.state == before_state
     assert session.runner.published == published
-    assert session.handles["plot:hysteresis"]._plotly_json_str == before_fig
+    assert widget(session, "plot:hysteresis")._plotly_json_str == before_fig
     kind, title, body = session.rec.notes[-1]
     assert kind == "error" and title == f"{label_of(name)}: refused"
     assert name in body and "stays" in body
     good = before_state.value(name)
-    assert session.handles[name].value == pytest.approx(good)  # the control shows the good value
+    assert widget(session, name).value == pytest.approx(good)  # the control shows the good value
 
 
 def test_a_state_the_model_refuses_keeps_the_last_good_result(session):
-    session.handles["preset"].value = "bending-bent"
-    _settle(session)
+    widget(session, "preset").value = "bending-bent"
+    settle(session)
     last = session.latest
-    session.handles["amplitude"].value = 19.0  # past pi for the bent module
-    _settle(session)
+    widget(session, "amplitude").value = 19.0  # past pi for the bent module
+    settle(session)
     assert session.latest is last
     assert session.rec.notes[-1][1] == "Not computed"
     assert "amplitude must be in" in session.rec.notes[-1][2]
-    assert "NaN" not in session.handles["plot:hysteresis"]._plotly_json_str
+    assert "NaN" not in widget(session, "plot:hysteresis")._plotly_json_str
 
 
 def test_presets_options_reset_and_antagonistic_plot(session):
-    session.handles["preset"].value = "antagonistic"
-    _settle(session)
-    assert session.handles["plot:antagonistic"].visible
+    widget(session, "preset").value = "antagonistic"
+    settle(session)
+    assert widget(session, "plot:antagonistic").visible
     assert session.rec.notes[-1][:2] == ("info", "Preset antagonistic")  # a reset says so
     names = [t["name"] for t in json.loads(
-        session.handles["plot:antagonistic"]._plotly_json_str)["data"]]
+        widget(session, "plot:antagonistic")._plotly_json_str)["data"]]
     assert names == ["neither", "jammed only", "pressurized only", "jammed + pressurized",
                      "linear sum of the gains"]
-    session.handles["opt:return_limit"].value = "cone"
-    _settle(session)
+    widget(session, "opt:return_limit").value = "cone"
+    settle(session)
     assert session.state.design.options.return_limit.value == "cone"
-    session.handles["reset"].value = True  # a button press
-    _settle(session)
+    widget(session, "reset").value = True  # a button press
+    settle(session)
     assert session.state == Scenario.from_preset("antagonistic")
     assert session.rec.notes[-1][:2] == ("info", "Preset antagonistic")
-    assert session.handles["opt:return_limit"].value == "backlash"
-    session.handles["load_case"].value = "tension"
-    _settle(session)
-    assert session.state.preset == "tension" and not session.handles["plot:antagonistic"].visible
-    assert session.handles["pressure"].disabled
+    assert widget(session, "opt:return_limit").value == "backlash"
+    widget(session, "load_case").value = "tension"
+    settle(session)
+    assert session.state.preset == "tension" and not widget(session, "plot:antagonistic").visible
+    assert widget(session, "pressure").disabled
 
 
 def test_straight_checkbox_and_geometry_rebuild_only_on_geometry_change(session):
-    session.handles["preset"].value = "bending-straight"
-    _settle(session)
+    widget(session, "preset").value = "bending-straight"
+    settle(session)
     g = session.latest.geometry
-    session.handles["f_t"].value = 2.0
-    _settle(session)
+    widget(session, "f_t").value = 2.0
+    settle(session)
     assert session.latest.geometry is g  # not a geometry parameter: meshes only move
-    session.handles["straight"].value = True
-    _settle(session)
-    assert math.isinf(session.state.design.module.r_0) and session.handles["r_0"].disabled
-    session.handles["n_c"].value = 4.0
-    _settle(session)
+    widget(session, "straight").value = True
+    settle(session)
+    assert math.isinf(session.state.design.module.r_0) and widget(session, "r_0").disabled
+    widget(session, "n_c").value = 4.0
+    settle(session)
     assert session.latest.geometry is not g and session.latest.geometry.n_scales == 48
 
 
 def test_exports(session):
     for key in ("csv", "json", "html", "stl"):
-        session.handles[f"export:{key}"].value = True
+        widget(session, f"export:{key}").value = True
     files = session.rec.files
     assert set(files) == {"scalejam-tension.csv", "scalejam-tension.json",
                           "scalejam-tension-plots.html", "scalejam-tension-scale.stl"}
@@ -175,23 +148,22 @@ def test_upload_applies_a_file_and_refuses_bad_ones(session):
     st = Scenario.from_preset("bending-bent").with_values({"f_t": 2.5})
     good = dumps(st)
 
-    def upload(name, content):
-        session._on_upload(SimpleNamespace(target=SimpleNamespace(
-            value=SimpleNamespace(name=name, content=content)), client=None))
+    def load(name, content):
+        upload(session, name, content)
 
-    upload("p.json", good)
-    _settle(session)
-    assert session.state == st and session.handles["f_t"].value == 2.5
-    assert session.handles["preset"].value == "bending-bent"
+    load("p.json", good)
+    settle(session)
+    assert session.state == st and widget(session, "f_t").value == 2.5
+    assert widget(session, "preset").value == "bending-bent"
     assert session.rec.notes[-1][:2] == ("success", "File loaded")
-    upload("big.json", b" " * (2 << 20))
+    load("big.json", b" " * (2 << 20))
     assert "1 MiB" in session.rec.notes[-1][2]
-    upload("bad.json", good.replace(b'"f_t": 2.5', b'"f_t": -1'))
+    load("bad.json", good.replace(b'"f_t": 2.5', b'"f_t": -1'))
     assert session.rec.notes[-1][:2] == ("error", "File refused")
     assert "load.f_t" in session.rec.notes[-1][2]
     # a run over the server's sample budget is refused before it is computed (issue 8.2)
     huge = dumps(Scenario.from_preset("tension").with_values({"cycles": 100}).with_steps(20000))
-    upload("huge.json", huge)
+    load("huge.json", huge)
     note = session.rec.notes[-1][2]
     assert "cycles" in note and "steps_per_cycle" in note and "budget of 200,000" in note
     assert session.state == st
@@ -199,19 +171,19 @@ def test_upload_applies_a_file_and_refuses_bad_ones(session):
 
 def test_animation_advances_and_wraps(session):
     moved = threading.Event()
-    real = session._advance
-    session._advance = lambda step: (real(step), moved.set())  # type: ignore[method-assign]
-    session.animator._advance = session._advance
-    session.animator.speed = 4.0
-    session._toggle_play()
-    assert session.handles["play"].label == "Pause"
+    d = session.display
+    real = d.advance
+    d.advance = lambda step: (real(step), moved.set())  # type: ignore[method-assign]
+    widget(session, "speed").value = 4.0
+    widget(session, "play").value = True  # a click
+    assert widget(session, "play").label == "Pause"
     assert moved.wait(30)  # an event, not a sleep: the frame arrives when it arrives
-    session._toggle_play()
-    assert session.index > 0 and session.handles["play"].label == "Play"
-    assert session.handles["time"].value == session.index
+    widget(session, "play").value = True
+    assert d.index > 0 and widget(session, "play").label == "Play"
+    assert widget(session, "time").value == d.index
     n = session.latest.comparison.jammed.t.size
-    session._advance(n)  # a whole cycle comes back to the same instant
-    assert 0 <= session.index < n
+    d.advance(n)  # a whole cycle comes back to the same instant
+    assert 0 <= d.index < n
 
 
 def test_latest_wins_drops_stale_requests_and_never_shows_them_late():

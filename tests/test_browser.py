@@ -51,7 +51,7 @@ def explorer():
 
 def _session(ex: Explorer):
     s = ex.sessions[max(ex.sessions)]
-    assert s._started.wait(60) and s.runner.wait_idle(60)
+    assert s.wait_ready(60)
     return s
 
 
@@ -122,7 +122,7 @@ def test_typing_commits_exactly_what_was_typed(explorer):
         # scientific notation: 1e3 is 1000, shown, committed, and the slider reaches it
         b = typed(page, "wire tension f_t [N]", "1e3")
         wait_plot(page, "jammed (1000 N)")
-        assert b.input_value() == "1000" and s.handles["f_t"].max >= 1000
+        assert b.input_value() == "1000" and s.controls.handles["f_t"].max >= 1000
         page.get_by_text("unusual value").first.wait_for(timeout=WAIT)
         # letters leave the box showing the value in force, not an empty box
         page.get_by_text("Protocol", exact=True).click()
@@ -144,7 +144,7 @@ def test_a_software_renderer_switches_the_tab_to_the_fast_path(explorer):
     with opened(explorer) as (page, s, problems):
         assert s.fast  # the tab reported SwiftShader; no --fast-render was given
         page.get_by_text("Software rendering").first.wait_for(timeout=WAIT)
-        assert s.handles["quality"].value is False
+        assert s.w.quality.value is False
         tri = page.evaluate(MAX_TRIANGLES, [1000, 30_000])
         assert 1000 < tri < 60_000  # the coarse meshes are drawn
         typed(page, "wire tension f_t [N]", "12")

@@ -7,27 +7,22 @@ import json
 import math
 
 import pytest
-import viser
+from harness import hysteresis, open_tab, settle, widget
 
 from app.controls import FOLDERS, hint_of, label_of
 from app.page import Hello, RecordingPage
-from app.scene import FAST_MESH
-from app.session import Session
+from app.scene import FAST_MESH, GeometryCache
 from scalejam_core.scenario import Scenario
-
-
-@pytest.fixture
-def server():
-    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield s
-    s.stop()
 
 
 def _open(server, hello=None, preset="tension"):
     page = RecordingPage(hello_reply=hello or Hello())
-    s = Session(server.gui, server.scene, server.atomic, page, preset=preset, fast_render=False)
-    assert s._started.wait(30) and s.runner.wait_idle(60)
-    return s, page
+    return open_tab(server, page, preset=preset, fast=False), page
+
+
+@pytest.fixture
+def server(viser_server):
+    return viser_server
 
 
 @pytest.fixture
@@ -37,36 +32,28 @@ def tab(server):
     s.close()
 
 
-def _settle(s):
-    assert s.runner.wait_idle(30)
-
-
-def _hyst(s):
-    return json.loads(s.handles["plot:hysteresis"]._plotly_json_str)
-
-
 def test_changing_the_reading_keeps_every_value_the_user_touched(tab):
     s, _ = tab
-    s.handles["f_t"].value = 15.0
-    s.handles["opt:return_limit"].value = "cone"
-    _settle(s)
-    s.handles["reading"].value = "physics-corrected"
-    _settle(s)
+    widget(s, "f_t").value = 15.0
+    widget(s, "opt:return_limit").value = "cone"
+    settle(s)
+    widget(s, "reading").value = "physics-corrected"
+    settle(s)
     assert s.state.reading == "physics-corrected"
     assert s.state.design.load.f_t == 15.0  # issue 10.3: it was back to 10
     assert s.state.design.options.return_limit.value == "cone"
     # what the user left alone follows the new reading
     assert s.state.design.options.wire_torsion.value == "saint-venant"
-    assert s.handles["f_t"].value == 15.0
-    assert "softer" in s.handles["reading_note"].content
+    assert widget(s, "f_t").value == 15.0
+    assert "softer" in widget(s, "reading_note").content
 
 
 def test_changing_the_preset_resets_and_says_so(tab):
     s, page = tab
-    s.handles["f_t"].value = 15.0
-    _settle(s)
-    s.handles["preset"].value = "bending-bent"
-    _settle(s)
+    widget(s, "f_t").value = 15.0
+    settle(s)
+    widget(s, "preset").value = "bending-bent"
+    settle(s)
     assert s.state == Scenario.from_preset("bending-bent")
     kind, title, body = page.notes[-1]
     assert (kind, title) == ("info", "Preset bending-bent") and "Undo" in body
@@ -74,11 +61,11 @@ def test_changing_the_preset_resets_and_says_so(tab):
 
 def test_a_typed_value_beyond_the_slider_widens_it_and_says_it_is_unusual(tab):
     s, page = tab
-    assert s.handles["f_t"].max == 30.0
-    s.handles["f_t"].value = 500.0  # issue 10.9: accepted without comment before
-    _settle(s)
+    assert widget(s, "f_t").max == 30.0
+    widget(s, "f_t").value = 500.0  # issue 10.9: accepted without comment before
+    settle(s)
     assert s.state.design.load.f_t == 500.0
-    assert s.handles["f_t"].max == 500.0  # the slider reaches it, nothing clamped
+    assert widget(s, "f_t").max == 500.0  # the slider reaches it, nothing clamped
     kind, title, body = page.notes[-1]
     assert kind == "warning" and "unusual" in title and "0 to 30 N" in body
 
@@ -86,24 +73,24 @@ def test_a_typed_value_beyond_the_slider_widens_it_and_says_it_is_unusual(tab):
 def test_a_refused_cross_parameter_value_names_why_and_restores(tab):
     s, page = tab
     before = s.state
-    s.handles["mu_s"].value = 0.005  # below mu_c = 0.01
-    _settle(s)
+    widget(s, "mu_s").value = 0.005  # below mu_c = 0.01
+    settle(s)
     assert s.state == before
     kind, _, body = page.notes[-1]
     assert kind == "error" and "mu_c" in body and "must not exceed" in body
-    assert s.handles["mu_s"].value == pytest.approx(0.03)
+    assert widget(s, "mu_s").value == pytest.approx(0.03)
 
 
 def test_text_boxes_take_scientific_notation_and_refuse_words(tab):
     s, page = tab
-    s.handles["v_0"].value = "2e-4"
-    _settle(s)
+    widget(s, "v_0").value = "2e-4"
+    settle(s)
     assert s.state.design.friction.v_0 == pytest.approx(2e-4)
-    s.handles["v_0"].value = "abc"
-    _settle(s)
+    widget(s, "v_0").value = "abc"
+    settle(s)
     assert s.state.design.friction.v_0 == pytest.approx(2e-4)
     assert "is not a number" in page.notes[-1][2]
-    assert s.handles["v_0"].value == "0.0002"  # the value in force is shown again
+    assert widget(s, "v_0").value == "0.0002"  # the value in force is shown again
 
 
 def test_labels_are_words_symbol_and_unit_and_hints_give_the_source(tab):
@@ -111,82 +98,82 @@ def test_labels_are_words_symbol_and_unit_and_hints_give_the_source(tab):
     assert label_of("f_t") == "wire tension f_t [N]"
     for names in FOLDERS.values():
         for name in names:
-            h = s.handles[name]
+            h = widget(s, name)
             assert h.label == label_of(name)
             assert "Source:" in h.hint and "Valid" in h.hint
     assert "Table 1" in hint_of("mu_s")
     assert "illustrative extension" in hint_of("c_int")
-    assert s.handles["steps"].label == "steps per cycle"  # not "N" under "f_t [N]"
+    assert widget(s, "steps").label == "steps per cycle"  # not "N" under "f_t [N]"
     for name in ("preset", "reading", "opt:return_limit", "opt:kinematics"):
-        assert s.handles[name].hint
-    assert "arc-tip-path" in s.handles["opt:kinematics"].hint
+        assert widget(s, name).hint
+    assert "arc-tip-path" in widget(s, "opt:kinematics").hint
 
 
 def test_display_values_are_rounded_to_their_step(tab):
     s, _ = tab
-    assert s.handles["phi_sc"].value == 30.0  # issue 10.9: "30.0000000"
-    s.handles["preset"].value = "bending-straight"
-    _settle(s)
-    s.handles["straight"].value = True
-    _settle(s)
+    assert widget(s, "phi_sc").value == 30.0  # issue 10.9: "30.0000000"
+    widget(s, "preset").value = "bending-straight"
+    settle(s)
+    widget(s, "straight").value = True
+    settle(s)
     assert math.isinf(s.state.design.module.r_0)
-    assert s.handles["r_0"].visible is False  # no "2000" for r_0 = inf
+    assert widget(s, "r_0").visible is False  # no "2000" for r_0 = inf
 
 
 def test_pressure_explains_itself_where_it_has_no_effect(tab):
     s, _ = tab
-    assert s.handles["pressure"].disabled
-    assert "bending case only" in s.handles["pressure_note"].content
-    s.handles["preset"].value = "bending-bent"
-    _settle(s)
-    assert not s.handles["pressure"].disabled
-    assert "no effect" in s.handles["pressure_note"].content
-    s.handles["preset"].value = "antagonistic"
-    _settle(s)
-    assert "illustrative extension" in s.handles["pressure_note"].content
-    assert not s.handles["c_int"].disabled
+    assert widget(s, "pressure").disabled
+    assert "bending case only" in widget(s, "pressure_note").content
+    widget(s, "preset").value = "bending-bent"
+    settle(s)
+    assert not widget(s, "pressure").disabled
+    assert "no effect" in widget(s, "pressure_note").content
+    widget(s, "preset").value = "antagonistic"
+    settle(s)
+    assert "illustrative extension" in widget(s, "pressure_note").content
+    assert not widget(s, "c_int").disabled
 
 
 def test_undo_then_redo_returns_the_same_plot_data(tab):
     s, _ = tab
-    first = _hyst(s)["data"]
-    s.handles["f_t"].value = 5.0
-    _settle(s)
-    five = _hyst(s)["data"]
+    first = hysteresis(s)["data"]
+    widget(s, "f_t").value = 5.0
+    settle(s)
+    five = hysteresis(s)["data"]
     assert five != first
-    assert not s.handles["undo"].disabled and s.handles["redo"].disabled
-    s.handles["undo"].value = True
-    _settle(s)
-    assert _hyst(s)["data"] == first and s.handles["f_t"].value == 10.0
-    s.handles["redo"].value = True
-    _settle(s)
-    assert _hyst(s)["data"] == five and s.state.design.load.f_t == 5.0
+    assert not widget(s, "undo").disabled and widget(s, "redo").disabled
+    widget(s, "undo").value = True
+    settle(s)
+    assert hysteresis(s)["data"] == first and widget(s, "f_t").value == 10.0
+    widget(s, "redo").value = True
+    settle(s)
+    assert hysteresis(s)["data"] == five and s.state.design.load.f_t == 5.0
 
 
 def test_pin_a_then_change_shows_two_sets_of_curves_and_a_ratio_column(tab):
     s, page = tab
-    s.handles["pin"].value = True
-    _settle(s)
-    assert [p.name for p in s.pins] == ["A"] and s.handles["pin"].label == "Pin as B"
-    s.handles["f_t"].value = 5.0
-    _settle(s)
-    names = [t["name"] for t in _hyst(s)["data"]]
+    widget(s, "pin").value = True
+    settle(s)
+    assert [p.name for p in s.pins] == ["A"] and widget(s, "pin").label == "Pin as B"
+    widget(s, "f_t").value = 5.0
+    settle(s)
+    names = [t["name"] for t in hysteresis(s)["data"]]
     assert "jammed (5 N)" in names and "A: jammed (10 N)" in names
-    table = s.handles["compare"].content
+    table = widget(s, "compare").content
     assert "| current | A | current/A |" in table
     a = s.pins[0].scenario.run().jammed.metrics.peak_force_N
     cur = s.latest.comparison.jammed.metrics.peak_force_N
     assert f"{cur / a:.3g}×" in table
-    s.handles["pin_name"].value = "baseline"
-    _settle(s)
+    widget(s, "pin_name").value = "baseline"
+    settle(s)
     assert [p.name for p in s.pins] == ["baseline"]
-    assert "baseline: jammed (10 N)" in [t["name"] for t in _hyst(s)["data"]]
-    s.handles["export:json"].value = True
+    assert "baseline: jammed (10 N)" in [t["name"] for t in hysteresis(s)["data"]]
+    widget(s, "export:json").value = True
     saved = json.loads(page.files["scalejam-tension.json"])
     assert saved["pins"][0]["name"] == "baseline"
-    s.handles["unpin"].value = True
-    _settle(s)
-    assert s.pins == [] and "No pins yet" in s.handles["compare"].content
+    widget(s, "unpin").value = True
+    settle(s)
+    assert s.pins == [] and "No pins yet" in widget(s, "compare").content
 
 
 def test_a_link_restores_its_scenario_and_refuses_bad_items_clearly(server):
@@ -204,8 +191,8 @@ def test_a_link_restores_its_scenario_and_refuses_bad_items_clearly(server):
         # the address bar and the title follow the state; the link never holds a token
         _, args = [c for c in page.calls if c[0] == "setQuery"][-1]
         assert Scenario.from_query(args[0])[0] == s.state
-        assert s.handles["link"].value.startswith("http://127.0.0.1:8080/?preset=bending-bent")
-        assert "token" not in s.handles["link"].value
+        assert widget(s, "link").value.startswith("http://127.0.0.1:8080/?preset=bending-bent")
+        assert "token" not in widget(s, "link").value
         assert ("setTitle", ("scalejam: bending-bent (physics-corrected)",)) in page.calls
     finally:
         s.close()
@@ -214,15 +201,14 @@ def test_a_link_restores_its_scenario_and_refuses_bad_items_clearly(server):
 def test_pins_survive_a_reload_of_the_same_tab(server):
     s, page = _open(server, Hello(tab="tab-7"))
     try:
-        s.handles["pin"].value = True
-        _settle(s)
+        widget(s, "pin").value = True
+        settle(s)
         stored = dict(page.storage)
     finally:
         s.close()
     again = RecordingPage(hello_reply=Hello(tab="tab-7"), storage=stored)
-    s2 = Session(server.gui, server.scene, server.atomic, again, preset="tension")
+    s2 = open_tab(server, again, fast=False)
     try:
-        assert s2._started.wait(30) and s2.runner.wait_idle(60)
         assert [p.name for p in s2.pins] == ["A"]
     finally:
         s2.close()
@@ -231,13 +217,13 @@ def test_pins_survive_a_reload_of_the_same_tab(server):
 def test_a_software_renderer_switches_that_tab_to_the_fast_path(server):
     s, page = _open(server, Hello(renderer="Google SwiftShader", software=True))
     try:
-        assert s.fast and s.handles["quality"].value is False
+        assert s.fast and widget(s, "quality").value is False
         assert page.notes[0][1] == "Software rendering" and "SwiftShader" in page.notes[0][2]
         coarse = s.latest.geometry
-        assert coarse.scale.faces.shape[0] < 0.5 * s._geometry.get(
+        assert coarse.scale.faces.shape[0] < 0.5 * GeometryCache().get(
             s.state.design, fast=False).scale.faces.shape[0]
-        s.handles["quality"].value = True
-        _settle(s)
+        widget(s, "quality").value = True
+        settle(s)
         assert not s.fast and s.latest.geometry is not coarse
     finally:
         s.close()
@@ -247,8 +233,8 @@ def test_a_software_renderer_switches_that_tab_to_the_fast_path(server):
 def test_the_camera_is_reframed_when_the_geometry_changes(tab):
     s, page = tab
     n = len(page.cameras)
-    s.handles["d_s"].value = 55.0  # issue 10.4: the unjammed spring slid out of view
-    _settle(s)
+    widget(s, "d_s").value = 55.0  # issue 10.4: the unjammed spring slid out of view
+    settle(s)
     assert len(page.cameras) == n + 1
     (_, y, _), _ = page.cameras[-1]
     (_, y0, _), _ = page.cameras[0]
@@ -257,14 +243,14 @@ def test_the_camera_is_reframed_when_the_geometry_changes(tab):
 
 def test_one_colour_per_run_and_a_visible_break_marker(tab):
     s, _ = tab
-    data = _hyst(s)["data"]
+    data = hysteresis(s)["data"]
     jam = next(t for t in data if t["name"].startswith("jammed"))
     brk = next(t for t in data if t["name"].startswith("break"))
     assert jam["line"]["color"] == "#1f5fbf"
     assert brk["marker"]["color"] not in ("white", "#ffffff")
-    s.handles["dark"].value = True
-    _settle(s)
-    fig = _hyst(s)
+    widget(s, "dark").value = True
+    settle(s)
+    fig = hysteresis(s)
     assert fig["layout"]["template"] == "plotly_dark"
     assert next(t for t in fig["data"] if t["name"].startswith("break"))["marker"]["color"] \
         != "#111111"
@@ -272,19 +258,19 @@ def test_one_colour_per_run_and_a_visible_break_marker(tab):
 
 def test_busy_indicator_goes_once_the_result_is_shown(tab):
     s, _ = tab
-    assert s.handles["busy"].visible is False
-    s.handles["f_t"].value = 4.0
-    _settle(s)
-    assert s.handles["busy"].visible is False
+    assert widget(s, "busy").visible is False
+    widget(s, "f_t").value = 4.0
+    settle(s)
+    assert widget(s, "busy").visible is False
 
 
 def test_exports_are_one_at_a_time(tab):
     s, page = tab
-    assert s._export_lock.acquire()
+    assert s.export_lock.acquire()
     try:
         s.export("csv")
     finally:
-        s._export_lock.release()
+        s.export_lock.release()
     assert page.notes[-1][1] == "Export already running" and not page.files
     s.export("csv")
     assert "scalejam-tension.csv" in page.files
@@ -293,9 +279,9 @@ def test_exports_are_one_at_a_time(tab):
 def test_metrics_say_why_a_value_is_missing(server):
     s, _ = _open(server)
     try:
-        s.handles["alpha"].value = 1.5  # tan(1.5 deg) < mu_s = 0.03: self-locking
-        _settle(s)
-        text = s.handles["metrics"].content
+        widget(s, "alpha").value = 1.5  # tan(1.5 deg) < mu_s = 0.03: self-locking
+        settle(s)
+        text = widget(s, "metrics").content
         assert "Self-locking" in text and "steps per cycle" in text
         assert "the unjammed run has no wire tension" in text
     finally:

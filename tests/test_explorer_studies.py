@@ -4,38 +4,31 @@ from __future__ import annotations
 
 import json
 import threading
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import viser
+from harness import open_tab, settle, upload, widget
 
 from app.page import RecordingPage
-from app.session import Session
 from scalejam_core import simulate
 from scalejam_core.scenario import Scenario
 from scalejam_core.studies import design_map
 
 
 @pytest.fixture
-def tab():
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+def tab(viser_server):
     page = RecordingPage()
-    s = Session(server.gui, server.scene, server.atomic, page, preset="tension",
-                fast_render=True)
-    assert s._started.wait(30) and s.runner.wait_idle(60)
+    s = open_tab(viser_server, page)
     yield s, page
     s.close()
-    server.stop()
 
 
 def _settle(s):
-    assert s.runner.wait_idle(60)
+    settle(s, 60)
 
 
 def _upload(s, name, content):
-    s.analysis._on_measure(SimpleNamespace(target=SimpleNamespace(
-        value=SimpleNamespace(name=name, content=content)), client=None))
+    upload(s, name, content, measurement=True)
 
 
 def _measured_csv(scenario: Scenario, mu_s: float, mu_c: float, seed: int = 3) -> bytes:
@@ -52,43 +45,43 @@ def _measured_csv(scenario: Scenario, mu_s: float, mu_c: float, seed: int = 3) -
 
 def test_the_design_map_is_the_cores_around_the_current_design(tab):
     s, _ = tab
-    s.handles["map_x"].value = "alpha"
-    s.handles["map_y"].value = "f_t"
-    s.handles["map_metric"].value = "ratio_peak_force"
-    s.handles["map_on"].value = True
+    widget(s, "map_x").value = "alpha"
+    widget(s, "map_y").value = "f_t"
+    widget(s, "map_metric").value = "ratio_peak_force"
+    widget(s, "map_on").value = True
     _settle(s)
     c = s.latest
     assert c.map is not None and c.map.values["ratio_peak_force"].shape == (25, 25)
     ref = design_map(s.state, "alpha", "f_t")
     np.testing.assert_array_equal(c.map.values["ratio_peak_force"],
                                   ref.values["ratio_peak_force"])
-    fig = json.loads(s.handles["plot:map"]._plotly_json_str)
+    fig = json.loads(widget(s, "plot:map")._plotly_json_str)
     assert fig["layout"]["title"]["text"].startswith("Design map")
     assert fig["data"][1]["x"] == [pytest.approx(50.0)]  # the current design is marked
     # a click on a cell (the page script fills the box) sets the sliders there
     i, j = 3, 17
     x, y = c.map.x_values[j], c.map.y_values[i]
-    s.handles["map_go"].value = f"{x}, {y}"
+    widget(s, "map_go").value = f"{x}, {y}"
     _settle(s)
     assert s.state.value("alpha") == pytest.approx(x) and s.state.value("f_t") == \
         pytest.approx(y)
     assert s.latest.map.current == (pytest.approx(x), pytest.approx(y))  # recomputed around it
-    s.handles["map_go"].value = "a, b"
+    widget(s, "map_go").value = "a, b"
     assert "not two numbers" in s.page.notes[-1][2]
 
 
 def test_the_robustness_band_is_drawn_and_tabulated(tab):
     s, _ = tab
-    s.handles["robust_band"].value = 30
-    s.handles["robust_on"].value = True
+    widget(s, "robust_band").value = 30
+    widget(s, "robust_on").value = True
     _settle(s)
     r = s.latest.robust
     assert r is not None and r.bounds["mu_s"] == (pytest.approx(0.021), pytest.approx(0.039))
-    names = [t["name"] for t in json.loads(s.handles["plot:hysteresis"]._plotly_json_str)
+    names = [t["name"] for t in json.loads(widget(s, "plot:hysteresis")._plotly_json_str)
              ["data"]]
     assert "jammed: 5-95% over the friction band" in names
-    assert "256 Sobol samples" in s.handles["robust"].content
-    assert "peak force" in s.handles["robust"].content
+    assert "256 Sobol samples" in widget(s, "robust").content
+    assert "peak force" in widget(s, "robust").content
 
 
 def test_a_measurement_overlays_and_a_fit_sets_the_sliders_with_their_errors(tab):
@@ -97,28 +90,28 @@ def test_a_measurement_overlays_and_a_fit_sets_the_sliders_with_their_errors(tab
     _upload(s, "bench.csv", raw)
     _settle(s)
     assert page.notes[-1][:2] == ("success", "Measurement loaded")
-    names = [t["name"] for t in json.loads(s.handles["plot:hysteresis"]._plotly_json_str)
+    names = [t["name"] for t in json.loads(widget(s, "plot:hysteresis")._plotly_json_str)
              ["data"]]
     assert any(n.startswith("measured:") for n in names)
-    assert not s.handles["fit"].disabled
+    assert not widget(s, "fit").disabled
     done = threading.Event()
     real = s.apply_fit
     s.apply_fit = lambda res: (real(res), done.set())  # type: ignore[method-assign]
-    s.handles["fit"].value = True
+    widget(s, "fit").value = True
     assert done.wait(120)
     _settle(s)
-    res = s.analysis.fit_result
+    res = s.studies.fit_result
     assert res is not None and res.converged
     assert s.state.design.friction.mu_s == pytest.approx(0.045, rel=0.05)
     assert s.state.design.friction.mu_c == pytest.approx(0.015, rel=0.10)
-    assert s.handles["mu_s"].label.startswith("static friction mu_s ±")
-    assert "± std. error" in s.handles["fit_table"].content
-    assert s.handles["plot:residuals"].visible
-    s.handles["undo"].value = True  # the fit is one step of the history
+    assert widget(s, "mu_s").label.startswith("static friction mu_s ±")
+    assert "± std. error" in widget(s, "fit_table").content
+    assert widget(s, "plot:residuals").visible
+    widget(s, "undo").value = True  # the fit is one step of the history
     _settle(s)
     assert s.state.design.friction.mu_s == 0.03
     # the review carries the fit
-    s.handles["redo"].value = True
+    widget(s, "redo").value = True
     _settle(s)
     s.export("review")
     text = page.files["scalejam-tension-review.html"].decode()
@@ -131,7 +124,7 @@ def test_bad_measurements_are_refused_with_the_readers_message(tab):
     assert page.notes[-1][1] == "Measurement refused" and "rows" in page.notes[-1][2]
     _upload(s, "big.csv", b"#" * (2 << 20))
     assert "the explorer takes up to" in page.notes[-1][2]
-    assert s.analysis.measurement is None and s.handles["fit"].disabled
+    assert s.studies.measurement is None and widget(s, "fit").disabled
 
 
 def test_a_fit_can_be_cancelled(tab):
@@ -139,13 +132,13 @@ def test_a_fit_can_be_cancelled(tab):
     _upload(s, "bench.csv", _measured_csv(s.state, 0.05, 0.02))
     _settle(s)
     for name in ("alpha", "E_sc", "G_sc"):
-        s.handles[f"free:{name}"].value = True
+        widget(s, f"free:{name}").value = True
     done = threading.Event()
     real = s.apply_fit
     s.apply_fit = lambda res: (real(res), done.set())  # type: ignore[method-assign]
-    s.analysis._cancel.set()  # set before the first evaluation: stops at once, keeps the start
-    s.analysis.start_fit()
-    s.analysis._cancel.set()
+    s.studies.cancel_fit()  # set before the first evaluation: stops at once, keeps the start
+    s.studies.start_fit()
+    s.studies.cancel_fit()
     assert done.wait(120)
-    assert s.analysis.fit_result.stopped
+    assert s.studies.fit_result.stopped
     assert page.notes[-1][1] == "Fit stopped"

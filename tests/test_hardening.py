@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import viser._messages as vm
 import websockets
+from harness import widget
 from serverproc import served, status, wait_until
 from viser_client import ViserTestClient
 
@@ -30,13 +31,6 @@ def _round_trip(c: ViserTestClient, h: str, value: float, timeout: float = 20.0)
     return c.wait_for(lambda: f'"jammed ({value:g} N)"' in c.plot_json(h), timeout)
 
 
-@pytest.fixture
-def explorer():
-    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
-    yield ex
-    ex.stop()
-
-
 def _props(handle) -> tuple:
     # Props a client could try to set. The session itself changes some in answer to values it
     # accepts (a slider widens to a typed value, a button's label names the next pin, the load
@@ -44,6 +38,12 @@ def _props(handle) -> tuple:
     keys = ("step", "hint")
     return (*(repr(getattr(handle, k, None)) for k in keys), len(handle._impl.update_cb),
             type(handle).__name__)
+
+
+def _all_props(session) -> dict:
+    time_slider = widget(session, "time")
+    return {h._impl.uuid: _props(h) for h in session.widgets()
+            if hasattr(h, "_impl") and h is not time_slider}
 
 
 def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(explorer):
@@ -55,7 +55,7 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
         session = explorer.sessions[min(explorer.sessions)]  # the attacker's own session
         # the time slider's max follows the result's sample count (automatic steps), which the
         # server sets; every other prop must stay exactly as built
-        before = {k: _props(v) for k, v in session.handles.items() if k != "time"}
+        before = _all_props(session)
         submitted = []
         real_submit = session.runner.submit
         session.runner.submit = lambda st: (submitted.append(st), real_submit(st))[1]
@@ -74,7 +74,7 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
             attacker.send(vm.GuiUpdateMessage(uuid, {name: value, **extra}))
         assert _round_trip(honest, h, 6.0, 60)  # honest clients keep being served
         assert session.runner.wait_idle(60)
-        after = {k: _props(v) for k, v in session.handles.items() if k != "time"}
+        after = _all_props(session)
         assert after == before  # nothing but values changed
         for req in submitted:  # every state the model saw is finite and inside the controls
             st = req.scenario
@@ -82,7 +82,7 @@ def test_fuzzed_gui_updates_change_only_values_and_never_reach_the_model_bad(exp
                 for name in names:
                     v = st.value(name)
                     assert math.isfinite(v) or (name == "r_0" and v == math.inf)
-                    hd = session.handles[name]
+                    hd = widget(session, name)
                     if math.isfinite(v) and hasattr(hd, "min"):  # a slider, widened if typed
                         assert hd.min - 1e-9 <= v <= hd.max + 1e-9, (name, v)
         counts = explorer.guard.counts  # (repeated updates of one control are coalesced first)
@@ -98,7 +98,7 @@ def test_a_disabled_control_cannot_be_changed(explorer):
     try:
         h = c.wait_ready()
         session = next(iter(explorer.sessions.values()))
-        assert session.handles["pressure"].disabled  # tension: no module to pressurize
+        assert widget(session, "pressure").disabled  # tension: no module to pressurize
         c.set_value(c.find("chamber pressure p [kPa]"), 50.0)
         assert _round_trip(c, h, 4.0)  # handled in order: the refused update came first
         assert session.state.design.load.pressure == 0.0

@@ -78,10 +78,10 @@ def test_the_explorer_exports_the_same_review(tmp_path):
     page = RecordingPage()
     s = Session(server.gui, server.scene, server.atomic, page, preset="bending-bent")
     try:
-        assert s._started.wait(30) and s.runner.wait_idle(60)
+        assert s.wait_ready(60)
         s.pin()
         assert s.runner.wait_idle(60)
-        s.handles["export:review"].value = True
+        s.w.exports["review"].value = True
         text = page.files["scalejam-bending-bent-review.html"].decode()
         assert _data(text)["pins"][0]["name"] == "A"
         assert _data(text)["digest"] == s.state.digest()

@@ -27,7 +27,8 @@ from serverproc import read_url, status, wait_until
 from viser_client import ViserTestClient
 from websockets.protocol import State
 
-from app import hardening
+from app import limits
+from app.security import gate
 from app.server import Explorer
 from scalejam_core.paramfile import dumps
 from scalejam_core.scenario import Scenario
@@ -77,13 +78,6 @@ def _ws_status(port: int, path: str = "/", headers: dict[str, str] | None = None
         return conn.getresponse().status
     finally:
         conn.close()
-
-
-@pytest.fixture
-def explorer():
-    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
-    yield ex
-    ex.stop()
 
 
 @pytest.fixture
@@ -154,9 +148,9 @@ def test_the_sample_budget_reaches_every_session(monkeypatch):
 def _upload(c: ViserTestClient, data: bytes, transfer: str = "t1", name: str = "p.json",
             declared: int | None = None, parts: list[bytes] | None = None) -> None:
     up = c.find("Load parameters (JSON)")
-    chunks = parts if parts is not None else [data[i:i + hardening.UPLOAD_PART_BYTES]
+    chunks = parts if parts is not None else [data[i:i + gate.UPLOAD_PART_BYTES]
                                               for i in range(0, len(data),
-                                                             hardening.UPLOAD_PART_BYTES)]
+                                                             gate.UPLOAD_PART_BYTES)]
     c.send(vm.FileTransferStartUpload(
         source_component_uuid=up, transfer_uuid=transfer, filename=name,
         mime_type="application/json", part_count=len(chunks),
@@ -245,11 +239,11 @@ def test_the_largest_honest_upload_still_goes_through(explorer):
         doc = base_params()
         doc["parameters"]["f_t"] = 4.5  # [N] (files hold SI values): shows in the plot
         data = json.dumps(doc).encode()
-        data = data + b" " * (hardening.MAX_UPLOAD_BYTES - len(data))
+        data = data + b" " * (limits.MAX_UPLOAD_BYTES - len(data))
         frame = msgspec.msgpack.encode(vm.FileTransferPart(
             source_component_uuid="x" * 36, transfer_uuid="y" * 36, part_index=0,
-            content=data[:hardening.UPLOAD_PART_BYTES]).as_serializable_dict())
-        assert len(frame) < hardening.MAX_FRAME_BYTES  # measured: the frame the client sends
+            content=data[:gate.UPLOAD_PART_BYTES]).as_serializable_dict())
+        assert len(frame) < gate.MAX_FRAME_BYTES  # measured: the frame the client sends
         _upload(c, data)
         assert c.wait_for(lambda: '"jammed (4.5 N)"' in c.plot_json(h), 60)
         assert not c.closed
@@ -288,7 +282,7 @@ def test_a_frame_over_max_size_closes_only_that_connection(explorer, pair):
     attacker, honest, h = pair
     # a well-formed message (a huge text value): viser's 50 MB limit would have decoded it
     frame = msgspec.msgpack.encode(vm.GuiUpdateMessage(
-        _ft(attacker), {"value": "9" * (hardening.MAX_FRAME_BYTES + 1)}
+        _ft(attacker), {"value": "9" * (gate.MAX_FRAME_BYTES + 1)}
     ).as_serializable_dict())
     try:
         attacker.send_raw(frame)
@@ -335,7 +329,7 @@ def test_a_click_flood_holds_one_pool_slot_while_others_are_served(explorer, pai
         release.set()
     assert wait_until(lambda: explorer.policy.counts["coalesced"] >= 1000)
     gates = [g for g in _gates(explorer)]
-    assert max(g.max_in_flight_seen for g in gates) <= hardening.MAX_IN_FLIGHT
+    assert max(g.max_in_flight_seen for g in gates) <= gate.MAX_IN_FLIGHT
     ha = attacker.plots()[0]
     assert _round_trip(attacker, ha, 6.0)  # the flood is over: the attacker's tab works
     assert len(exports) <= 2  # the one held, and at most the last click held back
@@ -353,10 +347,10 @@ def test_a_flood_of_values_coalesces_and_the_last_one_wins(explorer, pair):
     assert attacker.wait_for(lambda: f'"jammed ({last:g} N)"' in attacker.plot_json(ha), 60)
     session = explorer.sessions[min(explorer.sessions)]
     assert session.state.design.load.f_t == pytest.approx(last)
-    assert max(g.max_in_flight_seen for g in _gates(explorer)) <= hardening.MAX_IN_FLIGHT
+    assert max(g.max_in_flight_seen for g in _gates(explorer)) <= gate.MAX_IN_FLIGHT
 
 
-def _gates(explorer: Explorer) -> list[hardening.ConnectionGate]:
+def _gates(explorer: Explorer) -> list[gate.ConnectionGate]:
     return [c._scalejam_gate for c in list(explorer.policy._connections)]
 
 

@@ -14,13 +14,6 @@ from viser_client import ViserTestClient
 from app.server import Explorer
 
 
-@pytest.fixture
-def explorer():
-    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
-    yield ex
-    ex.stop()
-
-
 def test_port_zero_is_read_back(explorer):
     assert explorer.port > 0
     assert explorer.url == f"http://127.0.0.1:{explorer.port}"

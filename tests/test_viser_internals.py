@@ -43,7 +43,7 @@ def test_share_request_goes_through_the_instance_attribute():
 
 
 def test_hardening_hooks_exist():
-    """app/hardening.py swaps viser's own handlers and wraps its websockets.serve call."""
+    """app/security swaps viser's own handlers and wraps its websockets.serve call."""
     import viser.infra._infra as infra
     from viser import _gui_api
 
@@ -56,6 +56,9 @@ def test_hardening_hooks_exist():
     worker = inspect.getsource(infra.WebsockServer._background_worker)
     assert "websockets.asyncio.server.serve(" in worker and "process_request=" in worker
     assert "unregister_handler" in dir(infra.WebsockMessageHandler)
-    from app import hardening
+    from app.security.http import AccessPolicy, bind
 
-    assert isinstance(infra.websockets, hardening._Forward)  # the wrap is in place
+    real, seen = infra.websockets, []
+    bind(AccessPolicy(), lambda: seen.append(infra.websockets.asyncio.server.serve))
+    assert seen and seen[0] is not real.asyncio.server.serve  # the wrap is in place to bind
+    assert infra.websockets is real  # and only then

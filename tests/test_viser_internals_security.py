@@ -1,4 +1,4 @@
-"""The viser (and websockets) internals app/hardening.py and app/webpage.py rely on, beside
+"""The viser (and websockets) internals app/security and app/webpage.py rely on, beside
 tests/test_viser_internals.py. If an upgrade changes them, these fail.
 """
 
@@ -11,17 +11,19 @@ from viser import _gui_api
 
 
 def test_the_message_consumer_is_looked_up_per_connection():
-    """app/hardening.py replaces ``_message_consumer`` (the gate on each websocket's frames);
+    """app/security replaces ``_message_consumer`` (the gate on each websocket's frames);
     viser's handler must call it through the module global, with these arguments."""
     import viser.infra._infra as infra
 
-    from app import hardening
+    from app.security import gate
+
+    gate.install_gate()
 
     worker = inspect.getsource(infra.WebsockServer._background_worker)
     assert "_message_consumer(connection, handle_incoming, message_class)" in worker
-    assert list(inspect.signature(hardening._REAL_CONSUMER).parameters) == [
+    assert list(inspect.signature(gate.REAL_CONSUMER).parameters) == [
         "websocket", "handle_message", "message_class"]
-    assert infra._message_consumer is hardening._gated_consumer
+    assert infra._message_consumer is gate.gated_consumer
     # each message becomes tasks created right away (they inherit the gate's context)
     assert "event_loop.create_task(" in worker and "def handle_incoming" in worker
 

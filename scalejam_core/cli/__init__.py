@@ -11,12 +11,20 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from ._common import CliError, Command
+from ._common import (
+    CliError,
+    Command,
+    add_scenario_arguments,
+    read_parameter_file,
+    scenario_from_args,
+    write_output,
+)
 from .fit import COMMANDS as FIT_COMMANDS
 from .model import COMMANDS as MODEL_COMMANDS
 from .study import COMMANDS as STUDY_COMMANDS
 
-__all__ = ["CliError", "Command", "build_parser", "core_commands", "main"]
+__all__ = ["CliError", "Command", "add_scenario_arguments", "build_parser", "core_commands",
+           "main", "read_parameter_file", "scenario_from_args", "write_output"]
 
 
 def core_commands() -> dict[str, Command]:

@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from ..fileio import atomic_write, check_output_path
+from ..formatting import PLAIN
+from ..formatting import format_value as _format_value
 from ..options import READINGS, ModelOptions
 from ..parameters import parameter_index
 from ..paramfile import ParameterFile, Pin
@@ -143,11 +145,7 @@ def write_output(flag: str, path: str | Path, data: bytes) -> Path:
 
 
 def format_value(v: float | bool | None, spec: str = ".4g") -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return str(v).lower()
-    return format(v, spec)
+    return _format_value(v, spec, **PLAIN)
 
 
 def text_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:

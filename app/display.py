@@ -1,0 +1,208 @@
+"""What one tab shows of its latest result at the current instant: the 3D poses, the plots
+with their markers, playback, the theme and the renderer's detail.
+
+The scene is paced on the software path (a software rasteriser draws a frame in a fraction
+of a second: poses sent faster only queue frames it cannot draw); plot markers are refreshed
+at most every ``MARKER_PERIOD`` while playing. The session publishes each new result through
+:meth:`Display.publish_time`, :meth:`Display.plot_all` and :meth:`Display.publish_scene`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from scalejam_core.geometry import Geometry, pose_from_result
+from scalejam_core.scenario import Scenario
+
+from . import plots
+from .animation import Animator
+from .compute import Computed
+from .controls import Controls
+from .page import Page
+from .panels import Results, Widgets
+from .scene import SceneView, bounds
+from .studies_panel import StudiesPanel
+from .tables import plain
+
+__all__ = ["MARKER_PERIOD", "SCENE_PERIOD_FAST", "Display"]
+
+MARKER_PERIOD = 0.25  # [s] between plot-marker refreshes while playing
+SCENE_PERIOD_FAST = 0.3  # [s] between pose updates on the software path (about its frame time)
+
+
+def _labels(state: Scenario) -> tuple[str, str]:
+    ld = state.design.load
+    return (f"jammed ({ld.f_t:g} N)", f"unjammed ({ld.f_t_unjammed:g} N)")
+
+
+class Display:
+    """The instant on screen, its playback, plots, theme and render detail, for one tab."""
+
+    def __init__(self, view: SceneView, page: Page, atomic: Callable[[], Any],
+                 flush: Callable[[], None], widgets: Widgets, results: Results,
+                 controls: Controls, studies: StudiesPanel,
+                 latest: Callable[[], Computed | None], *, fast: bool) -> None:
+        self.view, self.page, self._atomic, self._flush = view, page, atomic, flush
+        self.w, self.results, self.controls, self.studies = widgets, results, controls, studies
+        self._latest = latest
+        self.lock = threading.RLock()  # one publish or instant update at a time
+        self._scene_lock = threading.Lock()
+        self._scene_next = 0.0
+        self._scene_deferred = False
+        self._closed = threading.Event()
+        self._geom_shown: Geometry | None = None
+        self._last_marker = 0.0
+        self.index = 0
+        self.fast = fast  # the software-renderer path: no env map, shadows, coarse mesh
+        self.dark = False
+        self.figures: dict[str, dict[str, Any]] = {k: plots.figure_dict(k, [])
+                                                   for k in plots.TITLES}
+        # late-bound: the animator calls whatever ``advance`` is at the time (tests wrap it)
+        self.animator = Animator(lambda step: self.advance(step), self.samples)  # noqa: PLW0108
+
+    # --- a new result ------------------------------------------------------------------------
+    def publish_time(self, c: Computed) -> None:
+        n = c.comparison.jammed.t.size
+        self.index = min(self.index, n - 1)
+        with self.controls.quiet():
+            if self.w.time.max != n - 1:  # each assignment is a message: send changes only
+                self.w.time.max = n - 1
+            self.w.time.value = self.index
+
+    def publish_scene(self, c: Computed, first: bool) -> None:
+        if c.geometry is not self._geom_shown:
+            self.view.build(c.geometry, _labels(c.state))
+            self._geom_shown = c.geometry
+            first = True
+        else:
+            self.view.set_labels(_labels(c.state))
+        self._show_scene(c)
+        if first:
+            self.page.frame(bounds(c.geometry, self.view.offset))
+
+    def plot_all(self, c: Computed) -> None:
+        """The plots at the current instant (pin names escaped: plotly renders tags in a trace
+        name)."""
+        pins = tuple((plain(n), cmp) for n, cmp in c.named_pins)
+        self._plot("hysteresis", plots.hysteresis_traces(c.comparison, self.index, pins=pins,
+                                                         dark=self.dark)
+                   + self.studies.extra_traces(c))
+        self._plot("time", plots.force_time_traces(c.comparison, self.index, dark=self.dark))
+        if c.antagonism is not None:
+            self._plot("antagonistic", plots.antagonistic_traces(c.antagonism))
+
+    def _plot(self, kind: str, traces: list[dict[str, Any]]) -> None:
+        # viser's GuiPlotlyHandle.figure setter validates a go.Figure and serialises it (tens
+        # of ms); the JSON it sends is the handle's ``_plotly_json_str`` prop, which we set
+        # directly. tests/test_viser_internals.py fails if a viser upgrade renames it.
+        self.figures[kind] = plots.figure_dict(kind, traces, dark=self.dark)
+        self.results.plot(kind)._plotly_json_str = plots.figure_json(kind, traces,
+                                                                     dark=self.dark)
+
+    # --- the instant on screen ---------------------------------------------------------------
+    def show(self, force_markers: bool = True) -> None:
+        """The current instant: the 3D poses (paced on the fast path) and the plot markers."""
+        c = self._latest()
+        if c is None:
+            return
+        self._request_scene()
+        now = time.monotonic()
+        if force_markers and (not self.animator.playing
+                              or now - self._last_marker >= MARKER_PERIOD):
+            self._last_marker = now
+            with self.lock, self._atomic():
+                self.plot_all(c)
+            self._flush()
+
+    def _request_scene(self) -> None:
+        """Send the poses now, or, on the software path, at most every SCENE_PERIOD_FAST; the
+        last request always arrives."""
+        with self._scene_lock:
+            now = time.monotonic()
+            wait = self._scene_next - now
+            if not self.fast or wait <= 0.0:
+                self._scene_next = now + (SCENE_PERIOD_FAST if self.fast else 0.0)
+                send = True
+            else:
+                send = False
+                if not self._scene_deferred:
+                    self._scene_deferred = True
+                    t = threading.Timer(wait, self._deferred_scene)
+                    t.daemon = True
+                    t.start()
+        if send:
+            c = self._latest()
+            if c is not None:
+                with self.lock, self._atomic():
+                    self._show_scene(c)
+
+    def _deferred_scene(self) -> None:
+        with self._scene_lock:
+            self._scene_deferred = False
+        if not self._closed.is_set():
+            self._request_scene()
+
+    def _show_scene(self, c: Computed) -> None:
+        with self.lock:
+            j = pose_from_result(c.geometry, c.comparison.jammed, self.index)
+            u = pose_from_result(c.geometry, c.comparison.unjammed, self.index)
+            self.view.show(j, u, tensions=(c.comparison.jammed.wire_tension_N,
+                                           c.comparison.unjammed.wire_tension_N))
+
+    # --- playback ----------------------------------------------------------------------------
+    def samples(self) -> int:
+        """Samples per run of the result on screen (0: none yet)."""
+        c = self._latest()
+        return 0 if c is None else int(c.comparison.jammed.t.size)
+
+    def advance(self, step: int) -> None:
+        """Move the instant ``step`` samples on (wrapping at the end of the run)."""
+        n = self.samples()
+        if n == 0:
+            return
+        self.index = (self.index + step) % n
+        with self.controls.quiet():
+            self.w.time.value = self.index
+        self.show()
+
+    def scrub(self, value: Any) -> None:
+        if self.controls.writing or self._latest() is None:
+            return
+        self.index = int(min(max(int(value), 0), self.samples() - 1))
+        self.show()
+
+    def toggle_play(self) -> None:
+        self.animator.play(not self.animator.playing)
+        self.w.play.label = "Pause" if self.animator.playing else "Play"
+
+    def set_speed(self, speed: float) -> None:
+        self.animator.speed = speed
+
+    # --- view preferences --------------------------------------------------------------------
+    def set_theme(self, *, dark: bool) -> None:
+        self.dark = dark
+        self.page.set_dark(dark)
+        self.view.configure(fast=self.fast, dark=dark)
+        with self.controls.quiet():
+            self.w.dark.value = dark
+        c = self._latest()
+        if c is not None:
+            with self.lock:
+                self.plot_all(c)
+
+    def set_render(self, *, fast: bool) -> bool:
+        """Switch the render detail; True if it changed (the meshes must be rebuilt)."""
+        if self.fast == fast:
+            return False
+        self.fast = fast
+        self.view.configure(fast=fast, dark=self.dark)
+        with self.controls.quiet():
+            self.w.quality.value = not fast
+        return True
+
+    def close(self) -> None:
+        self._closed.set()
+        self.animator.close()

@@ -1,0 +1,60 @@
+"""The files a tab exports (curves, parameters and pins, plots, the review, one scale's mesh)
+and the parameter file it takes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from scalejam_core.fileio import comparison_csv
+from scalejam_core.fit import FitResult
+from scalejam_core.geometry.export import export_bytes
+from scalejam_core.paramfile import ParameterFile, Pin
+from scalejam_core.paramfile import dumps as dump_parameter_file
+from scalejam_core.paramfile import loads as load_parameter_file
+
+from . import plots
+from .compute import Computed, check_budget
+from .limits import MAX_UPLOAD_BYTES
+
+__all__ = ["export_file", "read_parameter_upload"]
+
+
+def export_file(key: str, c: Computed, pins: tuple[Pin, ...], figures: dict[str, dict[str, Any]],
+                *, origin: str = "", fit: FitResult | None = None) -> tuple[str, bytes]:
+    """(file name, content) of export ``key`` (csv, json, html, review or stl) of ``c``."""
+    name = c.state.preset
+    if key == "csv":
+        return f"scalejam-{name}.csv", comparison_csv(c.comparison)
+    if key == "json":
+        return f"scalejam-{name}.json", dump_parameter_file(c.state, pins)
+    if key == "html":
+        figs = {k: f for k, f in figures.items()
+                if f["data"] and (k != "antagonistic" or c.antagonism is not None)}
+        return f"scalejam-{name}-plots.html", plots.plots_html(figs).encode()
+    if key == "review":
+        from .report import Review, build_review  # noqa: PLC0415  (only when asked)
+
+        text = build_review(Review(c.state, c.comparison, c.pins, origin=origin, fit=fit))
+        return f"scalejam-{name}-review.html", text.encode()
+    if key == "stl":
+        return f"scalejam-{name}-scale.stl", export_bytes(c.geometry, "scale", "stl")
+    raise ValueError(f"export {key!r} is not one of: csv, json, html, review, stl")
+
+
+def read_parameter_upload(f: Any, max_samples: int) -> ParameterFile:
+    """An uploaded parameter file (``name``, ``content``), or ValueError naming the file and why
+    (its size, its contents, a run over this server's budget)."""
+    content = bytes(getattr(f, "content", b""))
+    if len(content) > MAX_UPLOAD_BYTES:
+        raise ValueError(f"{f.name} is {len(content):,} bytes; the limit is "
+                         f"{MAX_UPLOAD_BYTES:,} bytes ({MAX_UPLOAD_BYTES >> 20} MiB)")
+    try:
+        loaded = load_parameter_file(content)
+    except ValueError as e:
+        raise ValueError(f"{f.name}: {e}") from None
+    for s in (loaded.scenario, *(p.scenario for p in loaded.pins)):
+        try:
+            check_budget(s, max_samples)
+        except ValueError as e:
+            raise ValueError(f"{f.name}: {e} (this server's budget)") from None
+    return loaded

@@ -1,0 +1,108 @@
+"""A tab's start: its link, renderer, theme and stored pins, asked of the page once.
+
+The first result waits up to ``HELLO_FIRST_WAIT`` for the answer; a slow tab sees the preset
+meanwhile, then its link's state when the answer arrives. A link is checked like any edit
+(refused parts are named, the preset's values stand for them).
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, Protocol
+
+from scalejam_core.paramfile import Pin
+from scalejam_core.paramfile import loads as load_parameter_file
+from scalejam_core.scenario import Scenario
+
+from .compute import check_budget
+from .links import scenario_query
+from .page import Hello, Page
+
+__all__ = ["HELLO_FIRST_WAIT", "STORAGE_PINS", "StartHost", "greet", "start"]
+
+HELLO_FIRST_WAIT = 2.0  # [s] the first result waits this long for the tab's link
+STORAGE_PINS = "scalejam.pins."  # + the tab's id: pins survive a reload of that tab
+
+
+class StartHost(Protocol):
+    """What a tab's start needs of the tab."""
+
+    page: Page
+    tab: str
+    origin: str
+    max_samples: int
+
+    @property
+    def state(self) -> Scenario: ...
+
+    @property
+    def fast(self) -> bool: ...
+
+    @property
+    def closed(self) -> bool: ...
+
+    def set_render(self, *, fast: bool) -> None: ...
+
+    def set_theme(self, *, dark: bool) -> None: ...
+
+    def submit(self) -> None: ...
+
+    def restart(self, state: Scenario, pins: list[Pin]) -> None: ...
+
+
+def start(host: StartHost) -> None:
+    """Ask the page, then greet (run in a thread of its own)."""
+    got: list[Hello] = []
+    done = threading.Event()
+
+    def ask() -> None:
+        try:
+            got.append(host.page.hello())
+        finally:
+            done.set()
+
+    threading.Thread(target=ask, name="scalejam-hello-wait", daemon=True).start()
+    if done.wait(HELLO_FIRST_WAIT):
+        greet(host, got[0] if got else Hello())
+        return
+    host.submit()  # the tab is slow to answer: show the preset meanwhile
+    if done.wait(60.0) and got:
+        greet(host, got[0])
+
+
+def _link_state(host: StartHost, query: str) -> Scenario:
+    state, errors = Scenario.from_query(query, default_preset=host.state.preset)
+    try:  # a link may not hand a tab more than this server's per-run budget
+        check_budget(state, host.max_samples)
+    except ValueError as e:
+        errors, state = [*errors, str(e)], host.state
+    if errors:
+        host.page.notify("Some of the link was refused", "; ".join(errors[:5])
+                         + ("; ..." if len(errors) > 5 else "")
+                         + ". The preset's values stand for those.", "warning")
+    return state
+
+
+def greet(host: StartHost, hello: Hello) -> None:
+    """Apply a page's answer: renderer, theme, the tab's stored pins and its link's state."""
+    if host.closed:  # the tab left while it was being asked
+        return
+    host.tab = hello.tab
+    host.origin = hello.origin
+    if hello.software and not host.fast:
+        host.set_render(fast=True)
+        host.page.notify("Software rendering", f"No GPU found ({hello.renderer or 'unknown'}): "
+                         "the explorer uses its fast path (no environment map or shadows, "
+                         "coarser meshes). 'High-quality rendering' under View turns it back "
+                         "on.", "info")
+    if hello.dark:
+        host.set_theme(dark=True)
+    pins: list[Pin] = []
+    stored: Any = host.page.load(STORAGE_PINS + hello.tab) if hello.tab else None
+    if stored:
+        try:
+            pins = list(load_parameter_file(stored).pins)
+        except ValueError:
+            pins = []
+    query = scenario_query(hello.query)
+    host.restart(_link_state(host, query) if query else host.state, pins)

@@ -1,0 +1,71 @@
+"""Drive one explorer tab through its public surface: its widgets, uploads and waits.
+
+Tests set a widget's value (``widget(s, "f_t").value = 4.0``: viser runs the callbacks as for
+a client's update), upload files as the upload buttons do, and wait for the runner. Widget keys
+are setting and option names (``app.controls``), the fields of ``app.panels.Widgets`` and
+``Results`` and of the studies' ``StudyControls`` and ``StudyTabs``, with ``plot:KIND``,
+``export:KEY`` and ``free:NAME`` for the plots, export buttons and fit checkboxes.
+"""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+from typing import Any
+
+from app.page import Hello, RecordingPage
+from app.session import Session
+
+__all__ = ["hysteresis", "open_tab", "settle", "upload", "widget"]
+
+_PLOTS = {"map": ("tabs", "map_plot"), "residuals": ("tabs", "residuals")}
+
+
+def open_tab(server: Any, page: RecordingPage | None = None, *, hello: Hello | None = None,
+             preset: str = "tension", fast: bool = True, **kwargs: Any) -> Session:
+    """A session on ``server``'s GUI, started and with its first result on screen."""
+    page = page if page is not None else RecordingPage(hello_reply=hello or Hello())
+    s = Session(server.gui, server.scene, server.atomic, page, preset=preset, fast_render=fast,
+                **kwargs)
+    assert s.wait_ready(60)
+    return s
+
+
+def settle(s: Session, timeout: float = 60.0) -> None:
+    """Wait until every submitted state is computed and shown."""
+    assert s.runner.wait_idle(timeout)
+
+
+def widget(s: Session, key: str) -> Any:
+    """The handle of one widget of the tab."""
+    kind, _, name = key.partition(":")
+    if kind == "plot":
+        if name in _PLOTS:
+            part, attr = _PLOTS[name]
+            return getattr(getattr(s.studies, part), attr)
+        return s.results.plot(name)
+    if kind == "export":
+        return s.w.exports[name]
+    if kind == "free":
+        return s.studies.controls.free[name]
+    if key in s.controls.handles:
+        return s.controls.handles[key]
+    for part in (s.w, s.results, s.studies.controls, s.studies.tabs):
+        if hasattr(part, key):
+            return getattr(part, key)
+    raise KeyError(key)
+
+
+def upload(s: Session, name: str, content: bytes, *, measurement: bool = False,
+           client: Any = None) -> None:
+    """Upload a file as the tab's upload button does (a parameter file, or a measurement)."""
+    f = SimpleNamespace(name=name, content=content)
+    if measurement:
+        s.studies.load_measurement(f, client)
+    else:
+        s.load_file(f, client)
+
+
+def hysteresis(s: Session) -> dict[str, Any]:
+    """The hysteresis plot's figure as sent to the browser."""
+    return json.loads(s.results.hysteresis._plotly_json_str)
