@@ -1,9 +1,13 @@
 # The scalejam explorer for a shared lab server. Build: docker build -t scalejam .
-# Run:   docker run -p 127.0.0.1:8080:8080 --memory 2g --pids-limit 512 \
+# Run:   docker run -p 127.0.0.1:8080:8080 --memory 2g --pids-limit 256 \
 #            -e SCALEJAM_TOKEN=choose-a-token scalejam
 # Without SCALEJAM_TOKEN a random token is made up and printed with the URL (docker logs).
 # Every `scalejam serve` in this image requires a token (SCALEJAM_REQUIRE_TOKEN=1 below), so a
 # CMD given to `docker run` cannot drop it; only an explicit -e SCALEJAM_REQUIRE_TOKEN=0 can.
+# Not yet pinned by digest: this was written without registry access, and a digest cannot be
+# learned offline. Pin it where the image is built, with the digest from
+#   docker buildx imagetools inspect python:3.11-slim --format '{{json .Manifest.Digest}}'
+# as FROM python:3.11-slim@sha256:<that digest> (and refresh it with requirements/docker.lock).
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \

@@ -109,6 +109,10 @@ def _aim(client: Any, position: tuple[float, float, float],
         cam.look_at = look_at
 
 
+# Page calls whose latest one is all a viewer needs: viser keeps every server-wide script for
+# new viewers unless its redundancy key repeats (tests/test_viser_internals.py checks the key).
+LATEST_ONLY = frozenset({"setQuery", "setTitle"})
+
 @dataclass
 class TabPage:
     """One browser tab (a viser client)."""
@@ -213,7 +217,11 @@ class SharedPage:
             client.send_file_download(name, data, save_immediately=True)
 
     def call(self, function: str, *args: Any) -> None:
-        self._run(_js_call(function, args))
+        message = vm.RunJavascriptMessage(source=_js_call(function, args))
+        if function in LATEST_ONLY:  # a new viewer replays the latest one, not every one
+            key = f"scalejam.{function}"
+            message.redundancy_key = lambda: key  # type: ignore[method-assign]
+        self.server.gui._websock_interface.queue_message(message)
 
     def hello(self) -> Hello:
         return Hello()  # one state for everyone: no tab's link or renderer decides it

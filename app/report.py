@@ -270,7 +270,7 @@ def _fit(r: Review) -> str:
 
 
 def _json_block(doc: Any) -> str:
-    return json.dumps(doc, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
+    return json.dumps(doc, allow_nan=False, separators=(",", ":")).replace("<", "\\u003c")
 
 
 STYLE = """
@@ -290,7 +290,8 @@ def build_review(r: Review, *, frames: int = FRAMES) -> str:
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
     query = s.to_query()
     link = f"{r.origin.rstrip('/')}/?{query}" if r.origin else f"?{query}"
-    command = r.command or "scalejam report " + shlex.join(s.cli_args()) + " --out review.html"
+    command = r.command or ("scalejam report " + shlex.join(s.cli_args()) + (  # pins: the JSON
+        f" --params scalejam-{s.preset}.json" if r.pins else "") + " --out review.html")
     scene = record_scene(r, frames)
     figs = _figures(r)
     plot_divs = "".join(f'<div id="plot-{k}" class="plot"></div>' for k, _ in figs)

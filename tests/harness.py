@@ -13,10 +13,13 @@ import json
 from types import SimpleNamespace
 from typing import Any
 
+import viser._messages as vm
+
 from app.page import Hello, RecordingPage
+from app.security.gate import UPLOAD_PART_BYTES
 from app.session import Session
 
-__all__ = ["hysteresis", "open_tab", "settle", "upload", "widget"]
+__all__ = ["hysteresis", "open_tab", "send_upload", "settle", "upload", "widget"]
 
 _PLOTS = {"map": ("tabs", "map_plot"), "residuals": ("tabs", "residuals")}
 
@@ -69,3 +72,20 @@ def upload(s: Session, name: str, content: bytes, *, measurement: bool = False,
 def hysteresis(s: Session) -> dict[str, Any]:
     """The hysteresis plot's figure as sent to the browser."""
     return json.loads(s.results.hysteresis._plotly_json_str)
+
+
+def send_upload(c: Any, data: bytes, transfer: str = "t1", name: str = "p.json",
+                declared: int | None = None, parts: list[bytes] | None = None,
+                button: str = "Load parameters (JSON)") -> None:
+    """Upload ``data`` from a websocket client (tests/viser_client.py) as viser's page does:
+    a start message, then parts of at most ``UPLOAD_PART_BYTES``."""
+    up = c.find(button)
+    chunks = parts if parts is not None else [data[i:i + UPLOAD_PART_BYTES]
+                                              for i in range(0, len(data), UPLOAD_PART_BYTES)]
+    c.send(vm.FileTransferStartUpload(
+        source_component_uuid=up, transfer_uuid=transfer, filename=name,
+        mime_type="application/json", part_count=len(chunks),
+        size_bytes=len(data) if declared is None else declared))
+    for i, chunk in enumerate(chunks):
+        c.send(vm.FileTransferPart(source_component_uuid=up, transfer_uuid=transfer,
+                                   part_index=i, content=chunk))

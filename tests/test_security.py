@@ -23,6 +23,7 @@ import pytest
 import viser
 import viser._messages as vm
 import websockets
+from harness import send_upload
 from serverproc import read_url, status, wait_until
 from viser_client import ViserTestClient
 from websockets.protocol import State
@@ -145,21 +146,6 @@ def test_the_sample_budget_reaches_every_session(monkeypatch):
     assert Explorer.__init__.__kwdefaults__["max_samples"] == server.DEFAULT_MAX_SAMPLES
 
 
-def _upload(c: ViserTestClient, data: bytes, transfer: str = "t1", name: str = "p.json",
-            declared: int | None = None, parts: list[bytes] | None = None) -> None:
-    up = c.find("Load parameters (JSON)")
-    chunks = parts if parts is not None else [data[i:i + gate.UPLOAD_PART_BYTES]
-                                              for i in range(0, len(data),
-                                                             gate.UPLOAD_PART_BYTES)]
-    c.send(vm.FileTransferStartUpload(
-        source_component_uuid=up, transfer_uuid=transfer, filename=name,
-        mime_type="application/json", part_count=len(chunks),
-        size_bytes=len(data) if declared is None else declared))
-    for i, chunk in enumerate(chunks):
-        c.send(vm.FileTransferPart(source_component_uuid=up, transfer_uuid=transfer,
-                                   part_index=i, content=chunk))
-
-
 def base_params() -> dict:
     """The tension preset's parameter file, as a dict."""
     return json.loads(dumps(Scenario.from_preset("tension")))
@@ -189,7 +175,7 @@ def test_an_upload_over_the_sample_budget_is_refused():
     try:
         h = c.wait_ready()
         before = c.plot_json(h)
-        _upload(c, _params(cycles=10, steps=10_000))  # 100,001 samples
+        send_upload(c, _params(cycles=10, steps=10_000))  # 100,001 samples
         assert c.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
                                       and "50000" in json.dumps(m).replace(",", "")
                                       for _, m in c.received), 60)
@@ -207,7 +193,7 @@ def test_an_upload_over_the_sample_budget_is_refused():
 # --- 3. uploads: bytes counted as they arrive --------------------------------------------------
 def test_an_upload_larger_than_declared_drops_the_connection(explorer, pair):
     attacker, honest, h = pair
-    _upload(attacker, b"x" * 100, declared=100, parts=[b"{" * 100, b"}" * 300_000])
+    send_upload(attacker, b"x" * 100, declared=100, parts=[b"{" * 100, b"}" * 300_000])
     assert attacker.wait_for(lambda: False, 60) is False and attacker.closed
     assert attacker.ws.close_code == 1009
     assert explorer.policy.counts["refused: upload over its size"] == 1
@@ -244,7 +230,7 @@ def test_the_largest_honest_upload_still_goes_through(explorer):
             source_component_uuid="x" * 36, transfer_uuid="y" * 36, part_index=0,
             content=data[:gate.UPLOAD_PART_BYTES]).as_serializable_dict())
         assert len(frame) < gate.MAX_FRAME_BYTES  # measured: the frame the client sends
-        _upload(c, data)
+        send_upload(c, data)
         assert c.wait_for(lambda: '"jammed (4.5 N)"' in c.plot_json(h), 60)
         assert not c.closed
     finally:

@@ -1,0 +1,184 @@
+"""Hardening part 3 (issue 18): every computation a tab asks for priced against one budget,
+uploads under the presenter lock, the pin cache bounded, user strings escaped, embedded JSON
+safe, shared-mode scripts not replayed, fits capped. Each test fails on the code before it."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+from harness import hysteresis, open_tab, send_upload, settle, upload, widget
+from viser_client import ViserTestClient
+
+from app.compute import Request, RobustSpec, Stopped, compute
+from app.page import Hello, RecordingPage, SharedPage
+from app.report import Review, build_review
+from app.server import Explorer
+from app.tables import plain
+from scalejam_core import simulate
+from scalejam_core.paramfile import Pin, dumps
+from scalejam_core.scenario import Scenario
+
+HOSTILE = ('<img src=x onerror=alert(1)>', '<a href="//evil.test">x</a>', "<script>1</script>",
+           "[link](//evil.test)")
+
+
+def _notes(page: RecordingPage, title: str) -> list[str]:
+    return [body for _, t, body in page.notes if t == title]
+
+
+# --- 18.1: one per-tab budget of samples x designs ------------------------------------------
+def test_a_band_over_the_tabs_budget_is_refused_with_the_reason(viser_server):
+    page = RecordingPage()
+    s = open_tab(viser_server, page, budget=1_000_000)
+    try:
+        widget(s, "robust_on").value = True  # 256 designs at the run's 8,000 steps: 2 million
+        settle(s)
+        assert s.latest is not None and s.latest.robust is None  # the run itself stands
+        why = _notes(page, "Study not computed")[-1]
+        assert "samples x designs" in why and "band 2,048,256" in why and "1,000,000" in why
+    finally:
+        s.close()
+
+
+def test_a_link_with_long_cycles_cannot_set_a_victim_up_for_the_band(viser_server):
+    page = RecordingPage(hello_reply=Hello(query="preset=tension&cycles=39&steps=5000"))
+    s = open_tab(viser_server, page)
+    try:
+        assert s.state.protocol.n_samples == 195_001  # one run is within the per-run budget
+        widget(s, "robust_on").value = True  # but 256 of them are not
+        settle(s)
+        assert s.latest.robust is None
+        assert "budget per tab is 4,000,000" in _notes(page, "Study not computed")[-1]
+    finally:
+        s.close()
+
+
+def test_work_for_a_closed_tab_stops():
+    with pytest.raises(Stopped):
+        compute(Request(Scenario.from_preset("tension").with_steps(200),
+                        robust=RobustSpec(0.2)), stopped=lambda: True)
+
+
+# --- 18.3: the pin cache holds only what current pins need ----------------------------------
+def test_the_pin_cache_keeps_only_the_current_pins():
+    base = Scenario.from_preset("tension").with_steps(200)
+    cache: dict = {}
+    for i in range(5):  # pin, change a value, unpin
+        pin = Pin("A", base.with_values({"f_t": 2.0 + i}))
+        compute(Request(base, (pin,)), pin_cache=cache)
+        assert list(cache) == [pin.scenario.digest()]
+        compute(Request(base), pin_cache=cache)
+        assert cache == {}
+
+
+# --- 18.2 and 18.4: uploads obey the presenter lock; user strings are escaped --------------
+def _hostile_file() -> bytes:
+    s = Scenario.from_preset("tension")
+    return dumps(s, tuple(Pin(n, s.with_values({"f_t": 2.0 + i})) for i, n in enumerate(HOSTILE)))
+
+
+def test_pin_names_are_escaped_in_tables_and_plot_legends(viser_server):
+    page = RecordingPage()
+    s = open_tab(viser_server, page)
+    try:
+        upload(s, "pins.json", _hostile_file())
+        settle(s)
+        assert [p.name for p in s.pins] == list(HOSTILE)
+        table = widget(s, "compare").content
+        names = [t["name"] for t in hysteresis(s)["data"]]
+        for text in (table, *names):
+            assert "<img" not in text and "<a " not in text and "<script" not in text
+            assert "](//evil" not in text  # no markdown link either
+        assert plain(HOSTILE[0]) in table and any(plain(HOSTILE[1]) in n for n in names)
+    finally:
+        s.close()
+
+
+def test_a_measurement_file_name_is_escaped(viser_server):
+    page = RecordingPage()
+    s = open_tab(viser_server, page)
+    try:
+        upload(s, "<img src=x onerror=alert(1)>.csv", _measured_csv(s.state, 1), measurement=True)
+        note = widget(s, "measure_note").content
+        assert "curve(s)" in note and "<img" not in note
+    finally:
+        s.close()
+
+
+def test_a_viewer_who_does_not_present_cannot_upload_a_parameter_file():
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, shared=True)
+    a = b = None
+    try:
+        a, b = ViserTestClient(ex.port), ViserTestClient(ex.port)
+        a.wait_ready()
+        b.wait_ready()
+        a.set_value(a.find_startswith("Present ("), True)
+        assert a.wait_for(lambda: ex.presenter is not None and ex.presenter.holder is not None,
+                          20)
+        send_upload(b, _hostile_file())  # b watches: refused, told so
+        assert b.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
+                                      and m["props"]["title"] == "Controls locked"
+                                      for _, m in b.received), 30)
+        assert ex.shared_session is not None and ex.shared_session.pins == []
+    finally:
+        for c in (a, b):
+            if c is not None:
+                c.close()
+        ex.stop()
+
+
+# --- 18.5: embedded JSON escapes every < ----------------------------------------------------
+def test_a_pin_named_like_a_comment_does_not_break_the_review():
+    s = Scenario.from_preset("tension").with_steps(200)
+    cmp = s.run()
+    text = build_review(Review(s, cmp, ((Pin("<!--<script>", s), cmp),)))
+    assert "<!--<script>" not in text
+    blocks = re.findall(r"<script[^>]*>(.*?)</script>", text, flags=re.S)
+    assert blocks and all("<!--" not in b for b in blocks)
+    assert "--params scalejam-tension.json" in text  # 18.9: the CLI line reproduces the pins
+
+
+# --- 18.6: presenter-mode scripts are replaced, not accumulated -----------------------------
+def test_shared_mode_keeps_only_the_latest_query_and_title_for_new_viewers(viser_server):
+    page = SharedPage(viser_server)
+    buffer = viser_server.gui._websock_interface._broadcast_buffer
+    before = len(buffer.message_from_id)
+    for i in range(50):
+        page.call("setQuery", f"preset=tension&f_t={i + 1}")
+        page.call("setTitle", f"scalejam: {i}")
+    kept = [m for m in list(buffer.message_from_id.values())[before:]
+            if type(m).__name__ == "RunJavascriptMessage"]
+    assert len(kept) == 2 and "f_t=50" in kept[0].source + kept[1].source
+
+
+# --- 18.8: fits are capped for the explorer -------------------------------------------------
+def _measured_csv(scenario: Scenario, curves: int) -> bytes:
+    r = simulate(scenario.design, scenario.with_steps(200).protocol)
+    idx = np.linspace(0, r.t.size - 1, 12).astype(int)
+    rows = ["curve,displacement_m,force_N"]
+    for c in range(curves):
+        rows += [f"c{c},{r.displacement[i]:.6g},{r.force[i]:.6g}" for i in idx]
+    return ("\n".join(rows) + "\n").encode()
+
+
+def test_a_fit_over_the_explorers_caps_is_refused(viser_server):
+    page = RecordingPage()
+    s = open_tab(viser_server, page)
+    try:
+        upload(s, "many.csv", _measured_csv(s.state, 17), measurement=True)
+        assert not widget(s, "fit").disabled
+        s.studies.start_fit()
+        why = _notes(page, "Fit refused")[-1]
+        assert "17 curves" in why and "at most 16" in why and not s.studies.fitting
+    finally:
+        s.close()
+
+
+def test_the_review_json_still_parses():
+    s = Scenario.from_preset("tension").with_steps(200)
+    text = build_review(Review(s, s.run(), ()))
+    m = re.search(r'<script type="application/json"[^>]*>(.*?)</script>', text, flags=re.S)
+    assert m is not None and json.loads(m.group(1))["scenario"] == s.to_dict()
