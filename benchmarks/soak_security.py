@@ -1,5 +1,6 @@
-"""Memory and honest-client latency under the attacks of hardening part 2 (issue items 2, 3,
-5, 6 and 10), against ``scalejam serve`` in its own process on 127.0.0.1.
+"""Memory and honest-client latency under the attacks of hardening parts 2 and 3 (issue 15's
+items 2, 3, 5, 6 and 10; issue 18's items 1, 3 and 7 as b1, b3, b7), against ``scalejam
+serve`` in its own process on 127.0.0.1.
 
     python benchmarks/soak_security.py               # every attack
     python benchmarks/soak_security.py --only 5 6    # some of them
@@ -24,6 +25,10 @@ issue measured them before this hardening, where it gave some):
   8  1,000 handshakes with wrong tokens (non-ASCII ones gave 500), or only a cookie
   9  1,000 handshakes with a rebound Host (evil.test)
   10 500 sessions opened at once (3.8 GB, 1,038 threads; 3.0 GB still held after)
+  b1 a state of 39 cycles at 5,000 steps, then "show the robustness band" (277 MB -> 3.9 GB
+     peak, 4.7 GB after the tab closed)
+  b3 pin, change a value, unpin, 30 times (345 -> 830 MB, about 16 MB a cycle)
+  b7 the design map on, then wire-tension changes at 20 a second (an honest p95 34 -> 700 ms)
 """
 
 from __future__ import annotations
@@ -271,6 +276,71 @@ def attack_10(port: int, seconds: float) -> str:
     return text
 
 
+def _notified(c: ViserTestClient, title: str, timeout: float) -> dict | None:
+    def find() -> dict | None:
+        return next((m["props"] for _, m in c.received
+                     if m.get("type") == "NotificationShowMessage"
+                     and m["props"].get("title") == title), None)
+
+    c.wait_for(lambda: find() is not None, timeout)
+    return find()
+
+
+def attack_b1(port: int, seconds: float) -> str:
+    data = _params_file(cycles=39, steps=5000)
+    c = client(port)
+    try:
+        c.wait_ready()
+        _upload(c, data, len(data), [data])
+        if _notified(c, "File loaded", 60) is None:
+            return "the 39-cycle state was not loaded"
+        c.set_value(c.find("show the robustness band"), True)
+        note = _notified(c, "Study not computed", max(seconds, 60))
+        return ("39 cycles x 5,000 steps, band on: "
+                + (f"refused: {note['body'][:150]}" if note else "no refusal seen"))
+    finally:
+        c.close()
+
+
+def attack_b3(port: int, seconds: float) -> str:
+    c = client(port)
+    try:
+        h = c.wait_ready()
+        pin, unpin = c.find("Pin as A"), c.find("Unpin")
+        f_t = c.find("wire tension f_t [N]")
+        done = 0
+        deadline = time.monotonic() + max(seconds, 60)
+        for i in range(30):
+            if time.monotonic() > deadline:
+                break
+            v = round(3.0 + 0.1 * i, 1)
+            c.set_value(pin, True)
+            c.set_value(f_t, v)
+            if not c.wait_for(lambda v=v: f'"jammed ({v:g} N)"' in c.plot_json(h), 60):
+                break
+            c.set_value(unpin, True)
+            done += 1
+        return f"{done} pin / change / unpin cycles"
+    finally:
+        c.close()
+
+
+def attack_b7(port: int, seconds: float) -> str:
+    c = client(port)
+    try:
+        c.wait_ready()
+        c.set_value(c.find("show the design map"), True)
+        f_t = c.find("wire tension f_t [N]")
+        sent, end = 0, time.monotonic() + seconds
+        while time.monotonic() < end:
+            c.set_value(f_t, round(3.0 + 0.01 * (sent % 500), 2))
+            sent += 1
+            time.sleep(0.05)
+        return f"design map on, {sent} wire-tension changes at 20 a second"
+    finally:
+        c.close()
+
+
 def _raw(port: int, request: bytes) -> bytes:
     with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
         s.sendall(request)
@@ -338,7 +408,8 @@ def attack_9(port: int, seconds: float) -> str:
 
 ATTACKS: dict[str, Callable[[int, float], str]] = {
     "1": attack_1, "2": attack_2, "3": attack_3, "4": attack_4, "5": attack_5, "6": attack_6,
-    "8": attack_8, "9": attack_9, "10": attack_10}
+    "8": attack_8, "9": attack_9, "10": attack_10, "b1": attack_b1, "b3": attack_b3,
+    "b7": attack_b7}
 
 
 def main(argv: list[str] | None = None) -> int:
