@@ -117,7 +117,7 @@ class Explorer:
                 SharedPage(self.server), flush=self.server.flush, preset=preset,
                 fast_render=fast_render,
                 max_samples=max_samples, budget=tab_budget, geometry=self.geometry,
-                shared=True, allowed=self._may_change)
+                allowed=self._may_change)
             self.guard.free.update(self.shared_session.controls.slider_uuids())
             shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
                                if hasattr(h, "_impl")}

@@ -56,7 +56,7 @@ class Session:
                  flush: Callable[[], None] | None = None,
                  preset: str = "tension", fast_render: bool = False,
                  max_samples: int = DEFAULT_MAX_SAMPLES, budget: int = DEFAULT_TAB_BUDGET,
-                 geometry: GeometryCache | None = None, shared: bool = False,
+                 geometry: GeometryCache | None = None,
                  allowed: Callable[[Any], bool] | None = None) -> None:
         self._gui = gui
         self.page = page
@@ -70,7 +70,6 @@ class Session:
         self._state_lock = threading.RLock()  # viser runs callbacks concurrently
         self.export_lock = threading.Lock()  # one export in flight per session
         self._closed = threading.Event()
-        self.shared = shared
         self.state = Scenario.from_preset(preset)
         self.history = History(self.state)
         self.pins: list[Pin] = []

@@ -367,13 +367,6 @@ class StudiesPanel:
     def cancel_fit(self) -> None:
         self._cancel.set()
 
-    def wait_fit(self, timeout: float) -> bool:
-        """Block until the running fit (if any) ends; False on timeout."""
-        t = self._fit_thread
-        if t is not None:
-            t.join(timeout)
-        return not self.fitting
-
     def _fit(self, start: Scenario, free: list[str], client: Any) -> None:
         c, t, page = self.controls, self.tabs, self.host.page
         assert self.measurement is not None

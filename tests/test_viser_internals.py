@@ -62,3 +62,12 @@ def test_hardening_hooks_exist():
     bind(AccessPolicy(), lambda: seen.append(infra.websockets.asyncio.server.serve))
     assert seen and seen[0] is not real.asyncio.server.serve  # the wrap is in place to bind
     assert infra.websockets is real  # and only then
+
+
+def test_a_scripts_redundancy_key_decides_what_new_viewers_replay():
+    """app/page.py gives presenter mode's setQuery/setTitle scripts a fixed redundancy key:
+    viser's broadcast buffer must keep one message per key, asking the message itself."""
+    from viser.infra._async_message_buffer import AsyncMessageBuffer
+
+    src = inspect.getsource(AsyncMessageBuffer)
+    assert "message.redundancy_key()" in src and "id_from_redundancy_key" in src
