@@ -9,9 +9,11 @@ the run stands, and ``stopped`` (the tab closed) ends the work between its parts
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -142,11 +144,14 @@ def _refusal(costs: dict[str, int], budget: int) -> str | None:
 def compute(request: Request, *, max_samples: int = DEFAULT_MAX_SAMPLES,
             budget: int = DEFAULT_TAB_BUDGET, geometry: GeometryCache | None = None,
             pin_cache: dict[str, Comparison] | None = None,
-            stopped: Callable[[], bool] = lambda: False) -> Computed:
+            stopped: Callable[[], bool] = lambda: False,
+            study_slots: Any = None) -> Computed:
     """Run the model for a request (pure, apart from the caches).
 
     ValueError if the run itself is refused (its samples, or the run and pins over ``budget``);
-    :class:`Stopped` if ``stopped()`` turns true between the parts.
+    :class:`Stopped` if ``stopped()`` turns true between the parts. ``study_slots`` (a
+    semaphore shared by a server's tabs) is held while the map and the band run, so studies
+    cannot take every core from other tabs' runs.
     """
     state = request.scenario
     d = state.design
@@ -185,21 +190,32 @@ def compute(request: Request, *, max_samples: int = DEFAULT_MAX_SAMPLES,
     costs = price(request, max_samples=max_samples, run_samples=int(cmp.jammed.t.size),
                   pin_samples=tuple(int(c.jammed.t.size) for _, c in pins))
     why = _refusal(costs, budget)
+    slot = study_slots if study_slots is not None else contextlib.nullcontext()
     try:
         if why is not None and (request.map_spec or request.robust):
             raise ValueError(why)
-        if request.map_spec is not None:
-            if stopped():
-                raise Stopped
-            m = request.map_spec
-            dmap = design_map(state, m.x, m.y, n=m.n, threads=1)
-        if request.robust is not None:
-            if stopped():
-                raise Stopped
-            robust = robustness(state, request.robust.band, n=ROBUST_N)
+        if request.map_spec is not None or request.robust is not None:
+            with slot:
+                dmap, robust = _studies(request, state, stopped)
     except ValueError as e:
         dmap, robust, error = None, None, str(e)
     if stopped():
         raise Stopped
     return Computed(state, cmp, ant, cache.get(d, fast=request.fast_mesh), tuple(pins),
                     dmap, request.map_spec, robust, error)
+
+
+def _studies(request: Request, state: Scenario, stopped: Callable[[], bool]
+             ) -> tuple[DesignMap | None, Robustness | None]:
+    """The map (on one core) and the band a request asks for; Stopped between them."""
+    dmap = robust = None
+    if request.map_spec is not None:
+        if stopped():
+            raise Stopped
+        m = request.map_spec
+        dmap = design_map(state, m.x, m.y, n=m.n, threads=1)
+    if request.robust is not None:
+        if stopped():
+            raise Stopped
+        robust = robustness(state, request.robust.band, n=ROBUST_N)
+    return dmap, robust

@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import gc
+import os
 import secrets
 import threading
 from typing import Any
@@ -109,6 +110,8 @@ class Explorer:
         self.shared = shared
         self._preset, self._fast = preset, fast_render
         self.geometry = GeometryCache()  # one mesh cache for every session of this server
+        # studies (map, band) and fits of every tab share these: a core is always left for runs
+        self.study_slots = threading.BoundedSemaphore(max(1, (os.cpu_count() or 2) - 1))
         self.shared_session: Session | None = None
         self.presenter: Presenter | None = None
         if shared:
@@ -117,7 +120,7 @@ class Explorer:
                 SharedPage(self.server), flush=self.server.flush, preset=preset,
                 fast_render=fast_render,
                 max_samples=max_samples, budget=tab_budget, geometry=self.geometry,
-                allowed=self._may_change)
+                allowed=self._may_change, study_slots=self.study_slots)
             self.guard.free.update(self.shared_session.controls.slider_uuids())
             shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
                                if hasattr(h, "_impl")}
@@ -159,7 +162,7 @@ class Explorer:
             client.gui, client.scene, client.atomic, TabPage(client), flush=client.flush,
             preset=self._preset,
             fast_render=self._fast, max_samples=self.max_samples, budget=self.tab_budget,
-            geometry=self.geometry)
+            geometry=self.geometry, study_slots=self.study_slots)
         self.guard.free.update(session.controls.slider_uuids())
         with self._lock:
             gone = client.client_id in self._gone

@@ -57,7 +57,8 @@ class Session:
                  preset: str = "tension", fast_render: bool = False,
                  max_samples: int = DEFAULT_MAX_SAMPLES, budget: int = DEFAULT_TAB_BUDGET,
                  geometry: GeometryCache | None = None,
-                 allowed: Callable[[Any], bool] | None = None) -> None:
+                 allowed: Callable[[Any], bool] | None = None,
+                 study_slots: Any = None) -> None:
         self._gui = gui
         self.page = page
         self._atomic = atomic
@@ -65,6 +66,7 @@ class Session:
         self.max_samples = max_samples
         self.budget = budget
         self._allowed = allowed
+        self.study_slots = study_slots  # shared by a server's tabs: studies and fits hold one
         self._geometry = geometry if geometry is not None else GeometryCache()
         self._pin_cache: dict[str, Comparison] = {}
         self._state_lock = threading.RLock()  # viser runs callbacks concurrently
@@ -261,7 +263,7 @@ class Session:
     def _compute(self, request: Request) -> Computed:
         return compute(request, max_samples=self.max_samples, budget=self.budget,
                        geometry=self._geometry, pin_cache=self._pin_cache,
-                       stopped=self._closed.is_set)
+                       stopped=self._closed.is_set, study_slots=self.study_slots)
 
     def submit(self) -> None:
         """Compute the current state (with its pins and studies); the latest request wins."""

@@ -11,6 +11,7 @@ panel talks to its tab through :class:`Host`.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import threading
@@ -59,6 +60,9 @@ class Host(Protocol):
     def apply_fit(self, res: FitResult) -> None: ...
 
     def allowed(self, client: Any) -> bool: ...
+
+    @property
+    def study_slots(self) -> Any: ...
 
 
 @dataclass
@@ -375,9 +379,11 @@ class StudiesPanel:
             # the evaluations a fit takes are not known in advance: fill towards 95%
             c.fit_progress.value = min(95.0, 100.0 * (1.0 - math.exp(-evaluations / 150.0)))
 
+        slot = self.host.study_slots
         try:
-            res = run_fit(self.measurement, start, free, progress=progress, cancel=self._cancel,
-                          max_evaluations=MAX_FIT_EVALUATIONS)
+            with slot if slot is not None else contextlib.nullcontext():
+                res = run_fit(self.measurement, start, free, progress=progress,
+                              cancel=self._cancel, max_evaluations=MAX_FIT_EVALUATIONS)
         except ValueError as e:
             page.notify("Fit refused", str(e), "error", client)
             return

@@ -12,7 +12,7 @@ import pytest
 from harness import hysteresis, open_tab, send_upload, settle, upload, widget
 from viser_client import ViserTestClient
 
-from app.compute import Request, RobustSpec, Stopped, compute
+from app.compute import MapSpec, Request, RobustSpec, Stopped, compute
 from app.page import Hello, RecordingPage, SharedPage
 from app.report import Review, build_review
 from app.server import Explorer
@@ -182,3 +182,29 @@ def test_the_review_json_still_parses():
     text = build_review(Review(s, s.run(), ()))
     m = re.search(r'<script type="application/json"[^>]*>(.*?)</script>', text, flags=re.S)
     assert m is not None and json.loads(m.group(1))["scenario"] == s.to_dict()
+
+
+# --- 18.7: a tab's studies hold one of the server's study slots -----------------------------
+class _Slots:
+    """A stand-in for the server's semaphore that records how it is held."""
+
+    def __init__(self) -> None:
+        self.entered = self.held = 0
+
+    def __enter__(self) -> None:
+        self.entered += 1
+        self.held += 1
+
+    def __exit__(self, *exc: object) -> None:
+        self.held -= 1
+
+
+def test_studies_hold_a_slot_while_they_run_and_runs_need_none():
+    slots = _Slots()
+    base = Scenario.from_preset("tension").with_steps(200)
+    compute(Request(base), study_slots=slots)
+    assert slots.entered == 0  # a plain run takes no slot
+    c = compute(Request(base, map_spec=MapSpec("alpha", "f_t", "ratio_peak_force", n=3),
+                        robust=RobustSpec(0.1)), study_slots=slots)
+    assert c.map is not None and c.robust is not None
+    assert slots.entered == 1 and slots.held == 0  # held for the studies, then given back
