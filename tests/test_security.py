@@ -23,11 +23,13 @@ import pytest
 import viser
 import viser._messages as vm
 import websockets
+from harness import send_upload
 from serverproc import read_url, status, wait_until
 from viser_client import ViserTestClient
 from websockets.protocol import State
 
-from app import hardening
+from app import limits
+from app.security import gate
 from app.server import Explorer
 from scalejam_core.paramfile import dumps
 from scalejam_core.scenario import Scenario
@@ -77,13 +79,6 @@ def _ws_status(port: int, path: str = "/", headers: dict[str, str] | None = None
         return conn.getresponse().status
     finally:
         conn.close()
-
-
-@pytest.fixture
-def explorer():
-    ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
-    yield ex
-    ex.stop()
 
 
 @pytest.fixture
@@ -151,21 +146,6 @@ def test_the_sample_budget_reaches_every_session(monkeypatch):
     assert Explorer.__init__.__kwdefaults__["max_samples"] == server.DEFAULT_MAX_SAMPLES
 
 
-def _upload(c: ViserTestClient, data: bytes, transfer: str = "t1", name: str = "p.json",
-            declared: int | None = None, parts: list[bytes] | None = None) -> None:
-    up = c.find("Load parameters (JSON)")
-    chunks = parts if parts is not None else [data[i:i + hardening.UPLOAD_PART_BYTES]
-                                              for i in range(0, len(data),
-                                                             hardening.UPLOAD_PART_BYTES)]
-    c.send(vm.FileTransferStartUpload(
-        source_component_uuid=up, transfer_uuid=transfer, filename=name,
-        mime_type="application/json", part_count=len(chunks),
-        size_bytes=len(data) if declared is None else declared))
-    for i, chunk in enumerate(chunks):
-        c.send(vm.FileTransferPart(source_component_uuid=up, transfer_uuid=transfer,
-                                   part_index=i, content=chunk))
-
-
 def base_params() -> dict:
     """The tension preset's parameter file, as a dict."""
     return json.loads(dumps(Scenario.from_preset("tension")))
@@ -195,7 +175,7 @@ def test_an_upload_over_the_sample_budget_is_refused():
     try:
         h = c.wait_ready()
         before = c.plot_json(h)
-        _upload(c, _params(cycles=10, steps=10_000))  # 100,001 samples
+        send_upload(c, _params(cycles=10, steps=10_000))  # 100,001 samples
         assert c.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
                                       and "50000" in json.dumps(m).replace(",", "")
                                       for _, m in c.received), 60)
@@ -213,7 +193,7 @@ def test_an_upload_over_the_sample_budget_is_refused():
 # --- 3. uploads: bytes counted as they arrive --------------------------------------------------
 def test_an_upload_larger_than_declared_drops_the_connection(explorer, pair):
     attacker, honest, h = pair
-    _upload(attacker, b"x" * 100, declared=100, parts=[b"{" * 100, b"}" * 300_000])
+    send_upload(attacker, b"x" * 100, declared=100, parts=[b"{" * 100, b"}" * 300_000])
     assert attacker.wait_for(lambda: False, 60) is False and attacker.closed
     assert attacker.ws.close_code == 1009
     assert explorer.policy.counts["refused: upload over its size"] == 1
@@ -245,12 +225,12 @@ def test_the_largest_honest_upload_still_goes_through(explorer):
         doc = base_params()
         doc["parameters"]["f_t"] = 4.5  # [N] (files hold --set units): shows in the plot
         data = json.dumps(doc).encode()
-        data = data + b" " * (hardening.MAX_UPLOAD_BYTES - len(data))
+        data = data + b" " * (limits.MAX_UPLOAD_BYTES - len(data))
         frame = msgspec.msgpack.encode(vm.FileTransferPart(
             source_component_uuid="x" * 36, transfer_uuid="y" * 36, part_index=0,
-            content=data[:hardening.UPLOAD_PART_BYTES]).as_serializable_dict())
-        assert len(frame) < hardening.MAX_FRAME_BYTES  # measured: the frame the client sends
-        _upload(c, data)
+            content=data[:gate.UPLOAD_PART_BYTES]).as_serializable_dict())
+        assert len(frame) < gate.MAX_FRAME_BYTES  # measured: the frame the client sends
+        send_upload(c, data)
         assert c.wait_for(lambda: '"jammed (4.5 N)"' in c.plot_json(h), 60)
         assert not c.closed
     finally:
@@ -288,7 +268,7 @@ def test_a_frame_over_max_size_closes_only_that_connection(explorer, pair):
     attacker, honest, h = pair
     # a well-formed message (a huge text value): viser's 50 MB limit would have decoded it
     frame = msgspec.msgpack.encode(vm.GuiUpdateMessage(
-        _ft(attacker), {"value": "9" * (hardening.MAX_FRAME_BYTES + 1)}
+        _ft(attacker), {"value": "9" * (gate.MAX_FRAME_BYTES + 1)}
     ).as_serializable_dict())
     try:
         attacker.send_raw(frame)
@@ -335,7 +315,7 @@ def test_a_click_flood_holds_one_pool_slot_while_others_are_served(explorer, pai
         release.set()
     assert wait_until(lambda: explorer.policy.counts["coalesced"] >= 1000)
     gates = [g for g in _gates(explorer)]
-    assert max(g.max_in_flight_seen for g in gates) <= hardening.MAX_IN_FLIGHT
+    assert max(g.max_in_flight_seen for g in gates) <= gate.MAX_IN_FLIGHT
     ha = attacker.plots()[0]
     assert _round_trip(attacker, ha, 6.0)  # the flood is over: the attacker's tab works
     assert len(exports) <= 2  # the one held, and at most the last click held back
@@ -353,10 +333,10 @@ def test_a_flood_of_values_coalesces_and_the_last_one_wins(explorer, pair):
     assert attacker.wait_for(lambda: f'"jammed ({last:g} N)"' in attacker.plot_json(ha), 60)
     session = explorer.sessions[min(explorer.sessions)]
     assert session.state.design.load.f_t == pytest.approx(last)
-    assert max(g.max_in_flight_seen for g in _gates(explorer)) <= hardening.MAX_IN_FLIGHT
+    assert max(g.max_in_flight_seen for g in _gates(explorer)) <= gate.MAX_IN_FLIGHT
 
 
-def _gates(explorer: Explorer) -> list[hardening.ConnectionGate]:
+def _gates(explorer: Explorer) -> list[gate.ConnectionGate]:
     return [c._scalejam_gate for c in list(explorer.policy._connections)]
 
 

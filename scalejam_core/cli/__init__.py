@@ -22,9 +22,17 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from .. import __version__
-from ._common import CliError, Command
+from ._common import (
+    CliError,
+    Command,
+    add_scenario_arguments,
+    read_parameter_file,
+    scenario_from_args,
+    write_output,
+)
 
-__all__ = ["CORE_COMMANDS", "CliError", "Command", "LazyCommand", "build_parser", "main"]
+__all__ = ["CORE_COMMANDS", "CliError", "Command", "LazyCommand", "add_scenario_arguments",
+           "build_parser", "main", "read_parameter_file", "scenario_from_args", "write_output"]
 
 # (the module whose COMMANDS holds it, the one line `scalejam --help` shows)
 LazyCommand = tuple[str, str]
