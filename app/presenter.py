@@ -9,7 +9,6 @@ presenter who closes the tab releases the lock.
 from __future__ import annotations
 
 import threading
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,7 +25,6 @@ class _Viewer:
     client: viser.ClientHandle
     status: Any  # a markdown handle only this tab sees
     button: Any
-    since: float
 
 
 class Presenter:
@@ -34,7 +32,6 @@ class Presenter:
 
     def __init__(self, server: viser.ViserServer, guard: GuiGuard, shared_uuids: set[str]
                  ) -> None:
-        self._server = server
         self._lock = threading.RLock()
         self._shared = shared_uuids  # the shared session's controls (the lock covers these)
         self.holder: int | None = None
@@ -51,7 +48,7 @@ class Presenter:
             button = client.gui.add_button("Present (lock the controls to this tab)")
         button.on_click(lambda _: self.toggle(client))
         with self._lock:
-            self.viewers[client.client_id] = _Viewer(client, status, button, time.time())
+            self.viewers[client.client_id] = _Viewer(client, status, button)
         self.refresh()
 
     def detach(self, client: viser.ClientHandle) -> None:

@@ -447,3 +447,11 @@ def refine(run_at: Callable[[np.ndarray, int], tuple[np.ndarray, np.ndarray, flo
         changes[pos] = ch
         active = kept[ch > tolerance]
     return steps, changes
+
+
+def compiled_functions() -> list[Any]:
+    """The kernel's compiled functions (numba dispatchers): what the warm-up compiles and
+    checks on disk (:mod:`scalejam_core.warmup`)."""
+    from numba.core.registry import CPUDispatcher  # noqa: PLC0415
+
+    return [v for v in vars(K).values() if isinstance(v, CPUDispatcher)]

@@ -19,14 +19,12 @@ __all__ = ["announce_and_compile", "compile_kernels", "kernels_cached"]
 
 
 def _dispatchers() -> list[Any]:
-    """The compiled functions the model calls from Python (the kernel's and the array path's)."""
-    from numba.core.registry import CPUDispatcher  # noqa: PLC0415
+    """The compiled functions the model calls from Python (every kernel entry point, through
+    the engine, the one module that imports the kernel)."""
+    from ._engine import compiled_functions  # noqa: PLC0415
 
-    from . import _kernel, batch  # noqa: PLC0415
-
-    return [v for m in (_kernel, batch) for v in vars(m).values()
-            if isinstance(v, CPUDispatcher)
-            and getattr(getattr(v, "_cache", None), "_cache_file", None) is not None]
+    return [v for v in compiled_functions()
+            if getattr(getattr(v, "_cache", None), "_cache_file", None) is not None]
 
 
 def kernels_cached() -> bool:

@@ -1,7 +1,7 @@
 """No dead code in scalejam_core or app: vulture over the whole repository, every finding of
 60% confidence or more in the two packages fails, except the names tests/vulture_whitelist.py
 says are used where vulture cannot see it (viser reading handle attributes, public result
-fields), and, until the app split is merged, KNOWN_APP_DEAD below."""
+fields)."""
 
 from __future__ import annotations
 
@@ -10,18 +10,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# Dead code in app/ on this branch that the app split of issue 17.8 deletes (set_render's
-# announce, _forced_fast, results_panel, Controls.set_disabled) and presenter attributes it
-# rewrites. INTEGRATOR: after merging the app split, empty this set; the test then holds app/
-# to zero findings, as scalejam_core is held now.
-KNOWN_APP_DEAD = {
-    ("app/controls.py", "set_disabled"),
-    ("app/presenter.py", "since"),
-    ("app/presenter.py", "_server"),
-    ("app/session.py", "_forced_fast"),
-    ("app/session.py", "results_panel"),
-    ("app/session.py", "announce"),
-}
 
 
 def _findings() -> list[str]:
@@ -32,14 +20,9 @@ def _findings() -> list[str]:
     return [ln for ln in r.stdout.splitlines() if ln.startswith(("scalejam_core/", "app/"))]
 
 
-def _known(line: str) -> bool:
-    path = line.split(":", 1)[0]
-    name = line.split("'")[1] if "'" in line else ""
-    return (path, name) in KNOWN_APP_DEAD
-
 
 def test_no_dead_code_in_the_packages():
-    dead = [ln for ln in _findings() if not _known(ln)]
+    dead = _findings()
     assert dead == [], "dead code (delete it, or say in tests/vulture_whitelist.py why it is " \
         "used):\n" + "\n".join(dead)
 

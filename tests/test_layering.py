@@ -12,18 +12,12 @@ from __future__ import annotations
 import ast
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from functools import cache
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("scalejam_core", "app")
-
-# Known violations in app/ on this branch, removed by the app split of issue 17.2/17.3 that is
-# merged separately. INTEGRATOR: after merging that split, delete these two sets (the test then
-# holds app/ to the same zero as scalejam_core, which has none).
-KNOWN_APP_CYCLES: set[frozenset[str]] = {frozenset({"app.session", "app.analysis", "app.report"})}
-KNOWN_APP_PRIVATE: set[tuple[str, str]] = {("app.report_cli", "scalejam_core.cli._common")}
 
 
 @cache
@@ -126,7 +120,8 @@ def _private_modules(path: str) -> list[int]:
             and not part.startswith("__")]
 
 
-def _private_imports(name: str) -> list[str]:
+def _private_imports(name: str,
+                     imports: Iterable[tuple[str, str | None, int]] | None = None) -> list[str]:
     """Private names this module imports from other project modules, as 'module: what'.
 
     A private name (``_x``) defined in a module is that module's own. A private *module*
@@ -134,7 +129,7 @@ def _private_imports(name: str) -> list[str]:
     it, which is what the leading underscore of a file name means; no one outside may.
     """
     bad = []
-    for mod, what, line in _imports(name):
+    for mod, what, line in _imports(name) if imports is None else imports:
         if mod.split(".")[0] not in PACKAGES:
             continue
         full = mod if what is None else f"{mod}.{what}"
@@ -168,24 +163,26 @@ def test_the_import_scanner_sees_deferred_imports_and_cycles():
         frozenset({"a", "b", "c"})]
     assert _cycles({"a": {"b"}, "b": set()}) == []
     # a private name and a private module used from outside its package are both seen
-    assert _private_imports("app.report_cli") == ["app.report_cli:14: scalejam_core.cli._common"]
+    assert _private_imports("app.x", [("scalejam_core.cli._common", "format_value", 3),
+                                      ("scalejam_core.results", "_ROWS", 4),
+                                      ("scalejam_core", "_engine", 5)]) == [
+        "app.x:3: scalejam_core.cli._common", "app.x:4: scalejam_core.results._ROWS",
+        "app.x:5: scalejam_core._engine"]
+    assert _private_imports("scalejam_core.batch", [("scalejam_core", "_engine", 1)]) == []
 
 
 def test_no_import_cycles():
     cycles = _cycles(_graph())
-    core = [sorted(c) for c in cycles if any(m.startswith("scalejam_core") for m in c)]
-    assert core == [], f"import cycles in scalejam_core: {core}"
-    app = {c for c in cycles if c not in KNOWN_APP_CYCLES}
-    assert not app, f"import cycles in app: {[sorted(c) for c in app]}"
+    core = [c for c in cycles if any(m.startswith("scalejam_core") for m in c)]
+    assert core == [], f"import cycles in scalejam_core: {[sorted(c) for c in core]}"
+    app = [sorted(c) for c in cycles if c not in core]
+    assert app == [], f"import cycles in app: {app}"
 
 
 def test_no_private_names_across_modules():
     bad = []
     for name in _modules():
-        for entry in _private_imports(name):
-            what = entry.partition(": ")[2]
-            if (name, what) not in KNOWN_APP_PRIVATE:
-                bad.append(entry)
+        bad.extend(_private_imports(name))
     assert bad == [], "private names imported across modules:\n" + "\n".join(bad)
 
 

@@ -34,3 +34,6 @@ _.__dir__
 _.__class__
 # arm.PatternComparison: the tension the patterns were compared at, a public result field.
 _.tension_N
+# viser's broadcast buffer calls a message's redundancy_key() (app/page.py gives the shared
+# tab's address and title scripts a fixed one, so a new viewer replays only the latest).
+_.redundancy_key

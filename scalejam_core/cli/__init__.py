@@ -126,11 +126,11 @@ def main(argv: Sequence[str] | None = None,
         warnings.showwarning = previous
 
 
-def _warn_in_one_line(message: Warning | str, category: type[Warning], filename: str,
-                      lineno: int, file: Any = None, line: str | None = None) -> None:
-    """A warning as the CLI's own line (``scalejam: warning: ...``), not Python's
-    ``file:line: Category: ...`` with a source line (an angle that looks like radians)."""
-    print(f"scalejam: warning: {message}", file=sys.stderr if file is None else file)
+def _warn_in_one_line(message: Warning | str, *_where: Any) -> None:
+    """``warnings.showwarning`` for the command line: a warning as the CLI's own line
+    (``scalejam: warning: ...``) on stderr, not Python's ``file:line: Category: ...`` with a
+    source line (an angle that looks like radians)."""
+    print(f"scalejam: warning: {message}", file=sys.stderr)
 
 
 if __name__ == "__main__":
