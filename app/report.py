@@ -14,10 +14,12 @@ bent axis, and the spring, hidden inside the scale chain, is left out.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import datetime as _dt
 import html
 import io
 import json
+import math
 import platform
 import shlex
 import subprocess
@@ -40,12 +42,13 @@ from scalejam_core.paramfile import Pin
 from scalejam_core.results import comparison_json, metric_rows
 from scalejam_core.scenario import Scenario, quantity, setting_names
 
-from . import plots
+from . import explore, plots
 from .controls import label_of, shown
 from .scene import (
     ARROW_COLOR,
     ARROW_M_PER_N,
     ARROW_MAX,
+    BASE_COLORS,
     MODULE_COLOR,
     SIDES,
     WIRE_COLOR,
@@ -71,6 +74,7 @@ class Review:
     origin: str = ""  # scheme://host:port for a full link, when known
     command: str = ""  # how it was made (the CLI line), when known
     fit: FitResult | None = None  # a fit made in the explorer, with its residuals
+    explore: tuple[explore.Axis, ...] = ()  # sliders over a grid of states (issue 19)
 
 
 def _git_commit() -> str:
@@ -277,7 +281,55 @@ def _fit(r: Review) -> str:
 
 
 def _json_block(doc: Any) -> str:
-    return json.dumps(doc, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
+    """JSON for a <script> block: every ``<`` escaped, so no text in it (a pin named
+    ``<!--<script>`` or ``</script>``) can end or change the block."""
+    return json.dumps(doc, allow_nan=False, separators=(",", ":")).replace("<", "\\u003c")
+
+
+def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int,
+             frames: int) -> tuple[str, str]:
+    """The sliders' section with its data, and its script (see :mod:`app.explore`)."""
+    s = r.scenario
+    geom = GeometryCache(size=1).get(s.design, fast=True)
+    offset = 1.4 * s.design.spring.d_s
+    fov = math.radians(50.0)
+    position, look_at = frame_camera(bounds(geom, offset), 2.0, fov)
+
+    def figures(state: Scenario, cmp: Comparison) -> list[tuple[str, dict[str, Any]]]:
+        return _figures(dataclasses.replace(r, scenario=state, comparison=cmp))
+
+    data = explore.explore_data(s, r.explore, geom=geom, frames=frames, figures=figures,
+                                fixed_bytes=fixed_bytes)
+    data["plots"] = [f"plot-{k}" for k, _ in figs]
+    data["scene"] = {"geometry": explore.geometry_data(geom, offset), "cycle_seconds":
+                     CYCLE_SECONDS, "camera": {"position": position, "look_at": look_at,
+                                               "fov": fov},
+                     "base_colors": [[c / 255 for c in BASE_COLORS[side]] for side in SIDES],
+                     "module_color": [c / 255 for c in MODULE_COLOR]}
+    sliders = []
+    for k, ax in enumerate(r.explore):
+        here = int(np.argmin(np.abs(np.array(ax.values) - s.value(ax.name))))
+        sliders.append(
+            f'<p><label for="explore-axis-{k}">{html.escape(label_of(ax.name))}</label> '
+
+            f'<input type="range" id="explore-axis-{k}" min="0" max="{len(ax.values) - 1}" '
+            f'step="1" value="{here}"> <b id="explore-value-{k}"></b> '
+            f"({ax.values[0]:g} to {ax.values[-1]:g}, {len(ax.values)} points)</p>")
+    script = (Path(__file__).parent / "web" / "review_explore.js").read_text(encoding="utf-8")
+    return (f"""<h2 id="explore">Explore</h2>
+<p class="note">{len(data["states"])} states precomputed by the model; moving a slider shows
+that grid point in the 3D below, in the plots and in this table, offline. Pins stay fixed.</p>
+{"".join(sliders)}
+<p>Reproduce this point: <code id="explore-command"></code>
+<button id="explore-copy" type="button">Copy</button></p>
+<canvas id="explore-3d"></canvas>
+<p><button id="explore-play" type="button">Pause</button>
+<input type="range" id="explore-frame" min="0" max="{frames - 1}" step="1" value="0"
+aria-label="frame"></p>
+<table><thead><tr><th>metric</th><th>jammed</th><th>unjammed</th><th>ratio</th></tr></thead>
+<tbody id="explore-metrics"></tbody></table><p id="explore-warnings"></p>
+<script type="application/json" id="scalejam-explore">{_json_block(data)}</script>""",
+            f"<script>{script}</script>")
 
 
 STYLE = """
@@ -287,7 +339,7 @@ padding:0 1rem}h1{font-size:1.5rem}h2{font-size:1.15rem;margin-top:2rem;border-b
 #dee2e6;padding:3px 7px;text-align:left;vertical-align:top}th{background:#f1f3f5}
 iframe{width:100%;height:540px;border:1px solid #dee2e6}.plots{display:grid;
 grid-template-columns:repeat(auto-fit,minmax(460px,1fr));gap:1rem}code{font-size:12px}
-.note{color:#495057}
+.note{color:#495057}#explore-3d{width:100%;height:540px;border:1px solid #dee2e6}
 """
 
 
@@ -327,6 +379,8 @@ def build_review(r: Review, *, frames: int = FRAMES) -> str:
         ["viser", viser.__version__], ["plotly", plotly.__version__],
         ["reproduce (CLI)", command], ["reproduce (explorer link)", link],
     ]
+    base_bytes = len(plotly.offline.get_plotlyjs()) + len(scene) + 200_000
+    explore_html, explore_js = _explore(r, figs, base_bytes, frames) if r.explore else ("", "")
     key = color_key_markdown().replace("**Key.**", "<b>Key.</b>")
     title = f"scalejam review: {s.preset} ({s.reading})"
     return f"""<!DOCTYPE html>
@@ -337,6 +391,7 @@ def build_review(r: Review, *, frames: int = FRAMES) -> str:
 <p class="note">Scale-jamming explorer review. Model: <i>Stiffness Control of Soft Robotic
 Manipulator for MIS Using Scale Jamming</i>, as read in the project's model document.
 Made {html.escape(now)}; scenario {s.digest()[:12]}.</p>
+{explore_html}
 <h2 id="scene">Jammed against unjammed, over the cycle</h2>
 <iframe title="3D: jammed and unjammed assemblies" srcdoc="{html.escape(scene, quote=True)}">
 </iframe>
@@ -352,5 +407,6 @@ player under the 3D to pause, scrub and change speed.</p>
 <h2 id="provenance">Provenance</h2>{_table(["", ""], provenance)}
 <script type="application/json" id="scalejam-data">{_json_block(data)}</script>
 <script>{plot_js}</script>
+{explore_js}
 </body></html>
 """

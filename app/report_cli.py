@@ -35,13 +35,21 @@ def _add_report(sub: Any) -> None:
     add_scenario_arguments(p)
     p.add_argument("--pin", action="append", default=[], metavar="FILE",
                    help=f"a parameter file to overlay as a pin (repeatable, up to {MAX_PINS})")
+    p.add_argument("--explore", action="append", default=[], metavar="NAME=START:STOP:COUNT",
+                   help="sliders in the file over a parameter (in --set units; once or twice): "
+                        "every grid state is precomputed")
     p.add_argument("--out", required=True, metavar="FILE", help="the HTML file to write")
 
 
 def _run_report(args: argparse.Namespace) -> int:
+    from .explore import parse_axis  # noqa: PLC0415
     from .report import Review, build_review  # noqa: PLC0415  (viser and plotly only here)
 
     scenario, file_pins = scenario_from_args(args)
+    try:
+        axes = tuple(parse_axis(spec) for spec in args.explore)
+    except ValueError as e:
+        raise CliError(str(e)) from None
     pins = list(file_pins)
     for path in args.pin:
         if len(pins) >= MAX_PINS:
@@ -55,7 +63,13 @@ def _run_report(args: argparse.Namespace) -> int:
     pin_args = [a for path in args.pin for a in ("--pin", path)]
     command = ("scalejam report " + shlex.join([*scenario.cli_args(), *pin_args])
                + f" --out {shlex.quote(args.out)}")
-    text = build_review(Review(scenario, cmp, ran, command=command))
+    explore_args = [a for spec in args.explore for a in ("--explore", spec)]
+    command = command.replace(" --out ", " " + shlex.join(explore_args) + " --out ", 1) \
+        if explore_args else command
+    try:
+        text = build_review(Review(scenario, cmp, ran, command=command, explore=axes))
+    except ValueError as e:
+        raise CliError(str(e)) from None
     path = write_output("--out", args.out, text.encode())
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
