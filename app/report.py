@@ -6,9 +6,9 @@ pause and scrub), the interactive plots (plotly.js embedded once) with every pin
 metrics with the paper's figures and ``validate``'s verdicts, every parameter with its unit,
 value and source, and a provenance stamp with the command and link that reproduce it.
 
-The recording sends each mesh once and only poses per frame: the scales are one batched mesh
-(a pose and colour per scale), the STIFF-FLOP module is cut into rigid slices posed along the
-bent axis, and the spring, hidden inside the scale chain, is left out.
+The recording is made by the explorer's own :class:`~app.scene.SceneView` (the same build and
+show as the live 3D) on a loopback server of its own, framed as the explorer frames a new
+viewer. ``--explore`` adds sliders over a grid of precomputed states (:mod:`app.explore`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ import datetime as _dt
 import html
 import io
 import json
-import math
 import platform
 import shlex
 import subprocess
@@ -36,7 +35,6 @@ import scalejam_core
 from scalejam_core import Comparison
 from scalejam_core.fit import FitResult
 from scalejam_core.geometry import Geometry, pose_from_result
-from scalejam_core.geometry.frames import axis_frame, matrix_to_wxyz
 from scalejam_core.options import OPTION_HELP, READING_HELP
 from scalejam_core.paramfile import Pin
 from scalejam_core.results import comparison_json, metric_rows
@@ -45,25 +43,21 @@ from scalejam_core.scenario import Scenario, quantity, setting_names
 from . import explore, plots
 from .controls import label_of, shown
 from .scene import (
-    ARROW_COLOR,
-    ARROW_M_PER_N,
-    ARROW_MAX,
     BASE_COLORS,
     MODULE_COLOR,
     SIDES,
-    WIRE_COLOR,
     GeometryCache,
-    add_base,
+    SceneView,
     bounds,
     color_key_markdown,
     frame_camera,
 )
 
-__all__ = ["Review", "build_review", "record_scene"]
+__all__ = ["Review", "build_review", "record_scene", "review_camera"]
 
 FRAMES = 72  # animation frames over one cycle
 CYCLE_SECONDS = 8.0  # one cycle plays in this many seconds
-MODULE_PIECES = 16  # rigid slices of the module in the recording
+REVIEW_FOV = 1.0  # [rad] the vertical field of view the review's 3D is framed for
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,98 +82,46 @@ def _git_commit() -> str:
     return out if r.returncode == 0 and len(out) == 40 else "unknown (not a git checkout)"
 
 
-def _module_pieces(geom: Geometry, pieces: int) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """The rest module mesh cut across its axis: (vertices around the piece's centre, faces,
-    the centre's arc length [m]) per piece."""
-    mod = geom.module
-    assert mod is not None
-    v, f = mod.rest_vertices, mod.faces
-    length = geom.design.spring.l_s0
-    edges = np.linspace(0.0, length, pieces + 1)
-    z_face = v[f].mean(axis=1)[:, 2]
-    out = []
-    for k in range(pieces):
-        sel = f[(z_face >= edges[k]) & (z_face < edges[k + 1] + (k == pieces - 1) * 1e-9)]
-        used, inverse = np.unique(sel, return_inverse=True)
-        s_mid = 0.5 * (edges[k] + edges[k + 1])
-        local = v[used] - np.array([0.0, 0.0, s_mid])
-        out.append((local.astype(np.float32), inverse.reshape(-1, 3).astype(np.uint32), s_mid))
-    return out
+# A script for the recording's page: viser's client warns each viewer on a software
+# rasteriser with a toast; the review's receiver did not ask for that, so it is taken away.
+_NO_SOFTWARE_TOAST = """<script>new MutationObserver(function(){
+document.querySelectorAll('.mantine-Notification-root').forEach(function(n){
+if(n.textContent.indexOf('Software WebGL rendering detected')>=0)n.remove();});})
+.observe(document.documentElement,{childList:true,subtree:true});</script>"""
+
+
+def review_camera(geom: Geometry, offset: float) -> tuple[tuple[float, float, float],
+                                                          tuple[float, float, float]]:
+    """The review's camera (position, look-at): the explorer's framing of a new viewer."""
+    return frame_camera(bounds(geom, offset), 1.0, REVIEW_FOV)
 
 
 def record_scene(r: Review, frames: int = FRAMES) -> str:
-    """The animated 3D as a standalone viser page (its client with the recording inside)."""
+    """The animated 3D as a standalone viser page (its client with the recording inside),
+    drawn by the explorer's own :class:`~app.scene.SceneView`."""
     d = r.scenario.design
     geom = GeometryCache(size=1).get(d, fast=True)
-    offset = 1.4 * d.spring.d_s
     # A server of its own on loopback, only to record with viser's scene serializer (no
     # browser ever connects); its banner is not the user's business.
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        sc = server.scene
-        sc.configure_environment_map(None)
-        sc.configure_default_lights(enabled=True, cast_shadow=False)
-        sc.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01, section_size=0.05,
-                    plane="xy")
-        cam = server.initial_camera
-        # the review's 3D frame is about 1090 x 540 px
-        cam.position, cam.look_at = frame_camera(bounds(geom, offset), 2.0, cam.fov)
-        cam.up = (0.0, 0.0, 1.0)
-        nodes: dict[str, Any] = {}
-        pieces = _module_pieces(geom, MODULE_PIECES) if geom.module is not None else []
         runs = (r.comparison.jammed, r.comparison.unjammed)
-        for side, sign, run in zip(SIDES, (-1.0, 1.0), runs, strict=True):
-            root = f"/{side}"
-            sc.add_frame(root, position=(sign * offset / 2, 0.0, 0.0), show_axes=False)
-            add_base(sc, root, geom, side)
-            n = geom.n_scales
-            nodes[f"{side}/scales"] = sc.add_batched_meshes_simple(
-                f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),
-                geom.scale.faces.astype(np.uint32), batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
-                batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 128, np.uint8),
-                lod="off", cast_shadow=False, receive_shadow=False)
-            for k, (verts, faces, _) in enumerate(pieces):
-                nodes[f"{side}/piece{k}"] = sc.add_frame(f"{root}/module{k}", show_axes=False)
-                sc.add_mesh_simple(f"{root}/module{k}/mesh", verts, faces, color=MODULE_COLOR,
-                                   opacity=0.55, side="double", cast_shadow=False,
-                                   receive_shadow=False)
-            nodes[f"{side}/wire"] = sc.add_line_segments(
-                f"{root}/wire", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
-                thickness=3.0, thickness_units="screen")
-            nodes[f"{side}/arrow"] = sc.add_arrows(
-                f"{root}/arrow", np.zeros((1, 2, 3), np.float32), colors=ARROW_COLOR,
-                shaft_radius=0.0008, head_radius=0.002, head_length=0.004)
-            sc.add_label(f"{root}/label", f"{side} ({run.wire_tension_N:g} N)",
-                         position=(0.0, 0.0, d.spring.l_s0 + 0.012))
+        view = SceneView(server.scene, server.atomic, fast=True)
+        view.build(geom, tuple(f"{side} ({run.wire_tension_N:g} N)"  # type: ignore[arg-type]
+                               for side, run in zip(SIDES, runs, strict=True)))
+        cam = server.initial_camera
+        cam.position, cam.look_at = review_camera(geom, view.offset)
+        cam.up, cam.fov = (0.0, 0.0, 1.0), REVIEW_FOV
         rec = server.get_scene_serializer()
-        n_samples = r.comparison.jammed.t.size
-        for i in np.linspace(0, n_samples - 1, frames).round().astype(int):
-            for side, run in zip(SIDES, runs, strict=True):
-                pose = pose_from_result(geom, run, int(i))
-                h = nodes[f"{side}/scales"]
-                h.batched_positions = pose.scale_positions.astype(np.float32)
-                h.batched_wxyzs = pose.scale_wxyzs.astype(np.float32)
-                h.batched_colors = pose.scale_colors
-                if pieces:
-                    s_mid = np.array([p[2] for p in pieces])
-                    p, T, N, B = axis_frame(s_mid, pose.axis_length, pose.bending_angle)
-                    R = np.stack([N, B, T], axis=-1)  # columns: local x, y, z in the world
-                    q = matrix_to_wxyz(R)
-                    for k in range(len(pieces)):
-                        fr = nodes[f"{side}/piece{k}"]
-                        fr.position = p[k]
-                        fr.wxyz = q[k]
-                w = pose.wire_points.astype(np.float32)
-                below = np.array([w[0, 0], w[0, 1], -0.004], np.float32)
-                nodes[f"{side}/wire"].points = np.stack(
-                    [np.stack([w[0], below]), *np.stack([w[:-1], w[1:]], axis=1)])
-                length = min(ARROW_MAX, ARROW_M_PER_N * pose.force_N)
-                tip = pose.force_origin + pose.force_direction * max(length, 1e-4)
-                nodes[f"{side}/arrow"].points = np.array([[pose.force_origin, tip]],
-                                                         dtype=np.float32)
+        tensions = (runs[0].wire_tension_N, runs[1].wire_tension_N)
+        for i in np.linspace(0, runs[0].t.size - 1, frames).round().astype(int):
+            view.show(pose_from_result(geom, runs[0], int(i)),
+                      pose_from_result(geom, runs[1], int(i)), tensions)
             rec.insert_sleep(CYCLE_SECONDS / frames)
-        return rec.as_html()
+        page = rec.as_html()
+        head = page.index("</head>")
+        return page[:head] + _NO_SOFTWARE_TOAST + page[head:]
     finally:
         with contextlib.redirect_stdout(io.StringIO()):
             server.stop()
@@ -292,8 +234,7 @@ def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int
     s = r.scenario
     geom = GeometryCache(size=1).get(s.design, fast=True)
     offset = 1.4 * s.design.spring.d_s
-    fov = math.radians(50.0)
-    position, look_at = frame_camera(bounds(geom, offset), 2.0, fov)
+    position, look_at = review_camera(geom, offset)
 
     def figures(state: Scenario, cmp: Comparison) -> list[tuple[str, dict[str, Any]]]:
         return _figures(dataclasses.replace(r, scenario=state, comparison=cmp))
@@ -303,7 +244,7 @@ def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int
     data["plots"] = [f"plot-{k}" for k, _ in figs]
     data["scene"] = {"geometry": explore.geometry_data(geom, offset), "cycle_seconds":
                      CYCLE_SECONDS, "camera": {"position": position, "look_at": look_at,
-                                               "fov": fov},
+                                               "fov": REVIEW_FOV},
                      "base_colors": [[c / 255 for c in BASE_COLORS[side]] for side in SIDES],
                      "module_color": [c / 255 for c in MODULE_COLOR]}
     sliders = []
@@ -318,7 +259,9 @@ def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int
     script = (Path(__file__).parent / "web" / "review_explore.js").read_text(encoding="utf-8")
     return (f"""<h2 id="explore">Explore</h2>
 <p class="note">{len(data["states"])} states precomputed by the model; moving a slider shows
-that grid point in the 3D below, in the plots and in this table, offline. Pins stay fixed.</p>
+that grid point in the 3D below (the scales and the module; the spring and the wire are in the
+full 3D further down, for the review's own design), in the plots and in this table, offline.
+Pins stay fixed.</p>
 {"".join(sliders)}
 <p>Reproduce this point: <code id="explore-command"></code>
 <button id="explore-copy" type="button">Copy</button></p>
@@ -395,8 +338,7 @@ Made {html.escape(now)}; scenario {s.digest()[:12]}.</p>
 <h2 id="scene">Jammed against unjammed, over the cycle</h2>
 <iframe title="3D: jammed and unjammed assemblies" srcdoc="{html.escape(scene, quote=True)}">
 </iframe>
-<p class="note">{key} The spring runs inside the scale chain and is not drawn here. Use the
-player under the 3D to pause, scrub and change speed.</p>
+<p class="note">{key} Use the player under the 3D to pause, scrub and change speed.</p>
 <h2 id="plots">Plots</h2><div class="plots">{plot_divs}</div>
 <h2 id="metrics">Metrics</h2>{_metrics(cmp)}
 {"".join(f"<p><b>Warning:</b> {html.escape(w)}</p>" for w in cmp.warnings)}
