@@ -29,6 +29,8 @@ from scalejam_core.geometry import Geometry, pose_from_result
 from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity, setting_names
 
+from .scene import GeometryCache
+
 __all__ = ["MAX_AXES", "MAX_REVIEW_BYTES", "Axis", "changed_name", "explore_data",
            "geometry_data", "metrics_rows", "parse_axis"]
 
@@ -154,26 +156,36 @@ def geometry_data(geom: Geometry, offset: float) -> dict[str, Any]:
             "base_radius": 0.5 * d.spring.d_s + d.scales.r_o + 0.003}
 
 
-def explore_data(base: Scenario, axes: Sequence[Axis], *, geom: Geometry, frames: int,
+def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
                  figures: Callable[[Scenario, Comparison], list[tuple[str, dict[str, Any]]]],
-                 fixed_bytes: int, limit: int = MAX_REVIEW_BYTES) -> dict[str, Any]:
+                 fixed_bytes: int, limit: int | None = None) -> dict[str, Any]:
     """Everything the page needs per grid state (see the module's docstring).
 
+    Each distinct geometry (an explored ``alpha``, ``d_s``, …) has its meshes written once.
     ``figures`` makes a state's figures (the static review's own); ``fixed_bytes`` is the rest
     of the file, for the size check: a grid whose file would pass ``limit`` is refused with the
-    size it would have, after its first state.
+    size it would have, after its first state (``limit`` None: :data:`MAX_REVIEW_BYTES`).
     """
+    limit = MAX_REVIEW_BYTES if limit is None else limit
     if not 1 <= len(axes) <= MAX_AXES or len({a.name for a in axes}) != len(axes):
         raise ValueError(f"--explore: give 1 to {MAX_AXES} different parameters")
     grid = _grid(base, axes)
     cols = {a.name: np.array([s.si(a.name) for _, s in grid]) for a in axes}
     flat = run_columns(base, cols).flat()
+    cache = GeometryCache(size=4)
+    geometries: dict[tuple[Any, ...], int] = {}
+    meshes: list[dict[str, Any]] = []
     out_states: list[dict[str, Any]] = []
     traces: list[list[list[Any]]] = []
     used = fixed_bytes
     for i, (point, s) in enumerate(grid):
         cmp = s.run()
         figs = figures(s, cmp)
+        geom = cache.get(s.design, fast=True)
+        key = GeometryCache.key(s.design, True)
+        if key not in geometries:  # a geometry parameter explored: its meshes, once each
+            geometries[key] = len(meshes)
+            meshes.append(geometry_data(geom, 1.4 * s.design.spring.d_s))
         traces.append([[[t.get("x", []), t.get("y", []), t.get("name", "")] for t in f["data"]]
                        for _, f in figs])
         out_states.append({
@@ -181,6 +193,7 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, geom: Geometry, frames
             "metrics": metrics_rows(flat, i, cmp),
             "warnings": list(cmp.warnings),
             "command": "scalejam simulate " + shlex.join(s.cli_args()),
+            "geometry": geometries[key],
             "poses": _poses(geom, cmp, frames)})
         if i == 0:
             per_state = len(str(out_states[0])) + len(str(traces[0]))
@@ -196,5 +209,5 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, geom: Geometry, frames
     for st, tr in zip(out_states, traces, strict=True):
         st["traces"] = [[tr[j][k] for k in ks] for j, ks in enumerate(changing)]
     return {"axes": [{"name": a.name, "label": a.label, "values": list(a.values)} for a in axes],
-            "changing": changing, "states": out_states, "frames": frames,
+            "changing": changing, "states": out_states, "frames": frames, "geometries": meshes,
             "estimated_bytes": used}

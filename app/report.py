@@ -239,12 +239,11 @@ def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int
     def figures(state: Scenario, cmp: Comparison) -> list[tuple[str, dict[str, Any]]]:
         return _figures(dataclasses.replace(r, scenario=state, comparison=cmp))
 
-    data = explore.explore_data(s, r.explore, geom=geom, frames=frames, figures=figures,
+    data = explore.explore_data(s, r.explore, frames=frames, figures=figures,
                                 fixed_bytes=fixed_bytes)
     data["plots"] = [f"plot-{k}" for k, _ in figs]
-    data["scene"] = {"geometry": explore.geometry_data(geom, offset), "cycle_seconds":
-                     CYCLE_SECONDS, "camera": {"position": position, "look_at": look_at,
-                                               "fov": REVIEW_FOV},
+    data["scene"] = {"cycle_seconds": CYCLE_SECONDS,
+                     "camera": {"position": position, "look_at": look_at, "fov": REVIEW_FOV},
                      "base_colors": [[c / 255 for c in BASE_COLORS[side]] for side in SIDES],
                      "module_color": [c / 255 for c in MODULE_COLOR]}
     sliders = []

@@ -13,8 +13,8 @@
   };
   // A pose track: per frame and side the module's bend (float32), then the scales' positions
   // and orientations (int16) and colours (uint8), block after block (app/explore.py _poses).
-  const unpack = (b) => {
-    const n = S.geometry.n_scales, m = D.frames * 2;
+  const unpack = (b, n) => {
+    const m = D.frames * 2;
     const bend = new Float32Array(b, 0, m * 2);
     const pos = new Int16Array(b, m * 8, m * n * 3);
     const q = new Int16Array(b, m * 8 + m * n * 6, m * n * 4);
@@ -23,7 +23,10 @@
   };
   const tracks = new Map();
   const track = (i) => {
-    if (!tracks.has(i)) tracks.set(i, inflate(D.states[i].poses).then(unpack));
+    if (!tracks.has(i)) {
+      const n = D.geometries[D.states[i].geometry].n_scales;
+      tracks.set(i, inflate(D.states[i].poses).then((b) => unpack(b, n)));
+    }
     return tracks.get(i);
   };
   const fmt = (v, unit) => (v === null ? "\u2014" : typeof v === "boolean" ? (v ? "yes" : "no")
@@ -112,22 +115,29 @@
     return buffer(triangles(v, f));
   };
 
-  let scaleMesh = null, moduleRest = null, moduleFaces = null, baseMesh = null;
-  const moduleMeshes = [null, null];
-  const geometryReady = (async () => {
-    const sv = new Float32Array(await inflate(S.geometry.scale.v));
-    const sf = new Uint32Array(await inflate(S.geometry.scale.f));
-    scaleMesh = buffer(triangles(sv, sf));
-    if (S.geometry.module) {
-      moduleRest = new Float32Array(await inflate(S.geometry.module.v));
-      moduleFaces = new Uint32Array(await inflate(S.geometry.module.f));
+  // The meshes of each geometry (one, unless a geometry parameter is explored), made once.
+  const meshes = new Map();
+  const meshesOf = (g) => {
+    if (!meshes.has(g)) {
+      const G = D.geometries[g];
+      meshes.set(g, (async () => {
+        const sv = new Float32Array(await inflate(G.scale.v));
+        const sf = new Uint32Array(await inflate(G.scale.f));
+        const m = { G, scale: buffer(triangles(sv, sf)), base: disc(G.base_radius, -0.0007),
+          rest: null, faces: null, bent: [null, null] };
+        if (G.module) {
+          m.rest = new Float32Array(await inflate(G.module.v));
+          m.faces = new Uint32Array(await inflate(G.module.f));
+        }
+        return m;
+      })());
     }
-    baseMesh = disc(S.geometry.base_radius, -0.0007);
-  })();
+    return meshes.get(g);
+  };
 
   // The module's rest vertices along the bent axis: p(s) + x N(s) + y B(s), s = z
   // (scalejam_core.geometry.frames.axis_frame).
-  const bend = (length, theta) => {
+  const bend = (moduleRest, moduleFaces, length, theta) => {
     const v = new Float32Array(moduleRest.length);
     const kappa = theta / length;
     for (let i = 0; i < v.length; i += 3) {
@@ -141,7 +151,7 @@
   };
 
   const view = { state: 0, frame: 0, playing: true, shown: null };
-  const render = (track) => {
+  const render = (track, mesh) => {
     const w = canvas.clientWidth, h = canvas.clientHeight;
     if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
     gl.viewport(0, 0, w, h);
@@ -150,25 +160,25 @@
     gl.enable(gl.DEPTH_TEST);
     gl.uniformMatrix4fv(U.V, false, lookAt(S.camera.position, S.camera.look_at));
     gl.uniformMatrix4fv(U.P, false, perspective(S.camera.fov, w / h, 0.005, 5));
-    const n = S.geometry.n_scales, pu = S.geometry.position_unit, qu = S.geometry.quaternion_unit;
+    const G = mesh.G, n = G.n_scales, pu = G.position_unit, qu = G.quaternion_unit;
     const transparent = [];
     for (let side = 0; side < 2; side++) {
-      const dx = (side === 0 ? -0.5 : 0.5) * S.geometry.offset;
+      const dx = (side === 0 ? -0.5 : 0.5) * G.offset;
       const r = view.frame * 2 + side;
-      draw(baseMesh, modelOf(dx, 0, 0, 1, 0, 0, 0), S.base_colors[side], 1);
+      draw(mesh.base, modelOf(dx, 0, 0, 1, 0, 0, 0), S.base_colors[side], 1);
       for (let k = 0; k < n; k++) {
         const p = (r * n + k) * 3, q = (r * n + k) * 4;
-        draw(scaleMesh, modelOf(dx + track.pos[p] * pu, track.pos[p + 1] * pu,
+        draw(mesh.scale, modelOf(dx + track.pos[p] * pu, track.pos[p + 1] * pu,
           track.pos[p + 2] * pu, track.q[q] * qu, track.q[q + 1] * qu, track.q[q + 2] * qu,
           track.q[q + 3] * qu), [track.rgb[p] / 255, track.rgb[p + 1] / 255,
           track.rgb[p + 2] / 255], 1);
       }
-      if (moduleRest) {
-        const tri = bend(track.bend[r * 2], track.bend[r * 2 + 1]);
-        if (!moduleMeshes[side]) moduleMeshes[side] = buffer(tri);
-        gl.bindBuffer(gl.ARRAY_BUFFER, moduleMeshes[side].b);
+      if (mesh.rest) {
+        const tri = bend(mesh.rest, mesh.faces, track.bend[r * 2], track.bend[r * 2 + 1]);
+        if (!mesh.bent[side]) mesh.bent[side] = buffer(tri);
+        gl.bindBuffer(gl.ARRAY_BUFFER, mesh.bent[side].b);
         gl.bufferData(gl.ARRAY_BUFFER, tri, gl.DYNAMIC_DRAW);
-        transparent.push([moduleMeshes[side], modelOf(dx, 0, 0, 1, 0, 0, 0)]);
+        transparent.push([mesh.bent[side], modelOf(dx, 0, 0, 1, 0, 0, 0)]);
       }
     }
     gl.enable(gl.BLEND);
@@ -178,16 +188,17 @@
     gl.depthMask(true);
     gl.disable(gl.BLEND);
     const r = view.frame * 2;  // what was drawn (the jammed side), for a reader of the page
-    view.shown = { state: view.state, frame: view.frame, axis_length: track.bend[r * 2],
+    view.shown = { state: view.state, geometry: D.states[view.state].geometry,
+      frame: view.frame, axis_length: track.bend[r * 2],
       bending_angle: track.bend[r * 2 + 1],
-      first_scale: Array.from(track.pos.slice(r * n * 3, r * n * 3 + 3), (v) => v * pu) };
+      first_scale: Array.from(track.pos.slice(r * n * 3, r * n * 3 + 3), (v) => v * pu),
+      colors: Array.from(track.rgb.slice(r * n * 3, (r + 1) * n * 3)) };
     canvas.dataset.shown = view.state + ":" + view.frame;
   };
   const redraw = async () => {
-    await geometryReady;
     const want = view.state;
-    const poses = await track(want);
-    if (want === view.state) render(poses);
+    const [poses, mesh] = await Promise.all([track(want), meshesOf(D.states[want].geometry)]);
+    if (want === view.state) render(poses, mesh);
   };
   let last = null;
   const tick = (t) => {
