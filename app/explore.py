@@ -31,7 +31,7 @@ from scalejam_core.scenario import Scenario, parse_number, quantity, setting_nam
 
 from .scene import GeometryCache
 
-__all__ = ["MAX_AXES", "MAX_REVIEW_BYTES", "Axis", "changed_name", "explore_data",
+__all__ = ["MAX_AXES", "MAX_REVIEW_BYTES", "Axis", "changed_name", "explore_data", "export_axes",
            "geometry_data", "metrics_rows", "parse_axis"]
 
 MAX_AXES = 2
@@ -83,6 +83,28 @@ def changed_name(old: Scenario, new: Scenario, last: str | None) -> str | None:
         if old.si(name) != new.si(name):
             return name
     return last
+
+
+EXPORT_COUNT = 11  # grid points of the explorer's Export
+EXPORT_DEFAULT = "f_t"  # explored when nothing was changed yet: the jamming control
+
+
+def export_axes(state: Scenario, name: str | None) -> tuple[Axis, ...]:
+    """What the explorer's Export explores: ``name`` (the setting last changed, else the wire
+    tension) over its slider's range, else (a point there is invalid: mu_s below mu_c, …)
+    from half to one and a half times its value; nothing when neither grid is valid."""
+    name = name or EXPORT_DEFAULT
+    q, v = quantity(name), state.value(name)
+    for lo, hi in ((q.ui or (0.5 * v, 1.5 * v)), (0.5 * v, 1.5 * v)):
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo == hi:
+            continue
+        ax = Axis(name, tuple(float(f"{x:.12g}") for x in np.linspace(lo, hi, EXPORT_COUNT)))
+        try:
+            _grid(state, (ax,))
+        except ValueError:
+            continue
+        return (ax,)
+    return ()
 
 
 def _grid(base: Scenario, axes: Sequence[Axis]) -> list[tuple[dict[str, float], Scenario]]:

@@ -33,7 +33,7 @@ from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity
 from scalejam_core.studies import DesignMap, Robustness
 
-from . import plots
+from . import explore, plots  # explore: review hook (issue 19)
 from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
 from .animation import Animator
 from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
@@ -257,6 +257,7 @@ class Session:
         self.shared = shared
         self.state = Scenario.from_preset(preset)
         self.history = History(self.state)
+        self.last_changed: str | None = None  # review hook (issue 19): Export explores it
         self.pins: list[Pin] = []
         self.tab = ""
         self.origin = ""
@@ -527,6 +528,7 @@ class Session:
                              "back.", "info", client)
 
     def _accept(self, new: Scenario, client: Any) -> None:
+        self.last_changed = explore.changed_name(self.state, new, self.last_changed)  # review hook
         self.state = new
         self.history.push(new)
         self.controls.enable(new)
@@ -848,7 +850,8 @@ class Session:
             from .report import Review, build_review  # noqa: PLC0415  (only when asked)
 
             text = build_review(Review(c.state, c.comparison, c.pins, origin=self.origin,
-                                       fit=self.analysis.fit_result))
+                                       fit=self.analysis.fit_result,  # review hook (issue 19):
+                                       explore=explore.export_axes(c.state, self.last_changed)))
             self.page.download(f"scalejam-{name}-review.html", text.encode(), client)
         elif key == "stl":
             self.page.download(f"scalejam-{name}-scale.stl",

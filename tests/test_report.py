@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import pytest
@@ -85,9 +86,31 @@ def test_the_explorer_exports_the_same_review(tmp_path):
         text = page.files["scalejam-bending-bent-review.html"].decode()
         assert _data(text)["pins"][0]["name"] == "A"
         assert _data(text)["digest"] == s.state.digest()
+        # issue 19: sliders over the parameter last changed (nothing yet: the wire tension)
+        m = re.search(r'id="scalejam-explore">(.*?)</script>', text, re.S)
+        assert m is not None
+        axes = json.loads(m.group(1))["axes"]
+        assert [a["name"] for a in axes] == ["f_t"] and len(axes[0]["values"]) == 11
     finally:
         s.close()
         server.stop()
+
+
+def test_export_explores_the_setting_last_changed():
+    from app.explore import changed_name, export_axes
+    from scalejam_core.scenario import Scenario, quantity
+
+    s = Scenario.from_preset("bending-bent")
+    t = s.with_values({"mu_s": 0.2})
+    assert changed_name(s, t, "f_t") == "mu_s"
+    assert changed_name(t, t, "f_t") == "f_t"  # no change: the last one stays
+    (ax,) = export_axes(t, "f_t")
+    assert ax.name == "f_t" and (ax.values[0], ax.values[-1]) == quantity("f_t").ui
+    # mu_s's slider starts at 0, below this design's mu_c: half to 1.5 times the value
+    (ax,) = export_axes(t, "mu_s")
+    assert ax.name == "mu_s" and (ax.values[0], ax.values[-1]) == (0.1, 0.3)
+    assert export_axes(t, None)[0].name == "f_t"
+    assert export_axes(s.with_values({"r_0": math.inf}), "r_0") == ()  # a straight module
 
 
 def test_report_refuses_a_directory_and_too_many_pins(tmp_path, capsys):
