@@ -194,7 +194,7 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
     grid = _grid(base, axes)
     cols = {a.name: np.array([s.si(a.name) for _, s in grid]) for a in axes}
     flat = run_columns(base, cols).flat()
-    cache = GeometryCache(size=4)
+    cache = GeometryCache(size=MAX_COUNT)  # the meshes of every value of one axis, kept
     geometries: dict[tuple[Any, ...], int] = {}
     meshes: list[dict[str, Any]] = []
     out_states: list[dict[str, Any]] = []
