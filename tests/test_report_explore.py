@@ -211,6 +211,9 @@ def test_the_sliders_move_plots_metrics_and_3d_together_offline(explored, capsys
                     assert (now[2] != last[2]) == (now[3] != last[3]), (k, pos)
                     moved_3d += now[2] != last[2]
                 last = now
+        page.click("#explore-copy")  # the reproduce line is copyable (from file:// too)
+        page.wait_for_function("() => document.getElementById('explore-copy').textContent"
+                               " === 'Copied'", timeout=WAIT)
         assert moved_3d >= 3  # at least the alpha moves (the scales' own shape)
         # the hostile pin names are text on the page, not markup
         assert page.evaluate("() => document.body.innerText.includes('<!--<script>')")

@@ -239,21 +239,22 @@
     }
     document.getElementById("explore-warnings").textContent = st.warnings.join(" ");
     document.getElementById("explore-command").textContent = st.command;
+    document.getElementById("explore-copy").textContent = "Copy";
     view.state = i;
     redraw();
   };
   sliders.forEach((el) => el.addEventListener("input", apply));
   document.getElementById("explore-copy").addEventListener("click", () => {
-    const text = document.getElementById("explore-command").textContent;
+    const code = document.getElementById("explore-command");
     const done = () => { document.getElementById("explore-copy").textContent = "Copied"; };
-    if (navigator.clipboard && window.isSecureContext) {
-      navigator.clipboard.writeText(text).then(done, () => {});
-    } else {
+    const select = () => {  // file:// may refuse the clipboard API: copy the selection
       const range = document.createRange();
-      range.selectNodeContents(document.getElementById("explore-command"));
+      range.selectNodeContents(code);
       const sel = window.getSelection(); sel.removeAllRanges(); sel.addRange(range);
       if (document.execCommand("copy")) done();
-    }
+    };
+    if (navigator.clipboard) navigator.clipboard.writeText(code.textContent).then(done, select);
+    else select();
   });
   const play = document.getElementById("explore-play");
   play.addEventListener("click", () => {
