@@ -8,7 +8,8 @@ milliseconds). Per state the file stores only what changes: the curves as the pl
 (already decimated to ``plots.MAX_POINTS`` per curve, the break markers exact), the metrics rows,
 the reproduce line, and a compact pose track (scale positions, orientations and colours, and the
 module's bend: its axis length and bending angle) at the animation's frame rate, deflated and in
-base64. The meshes are written once (``review_explore.js`` bends the module and draws it).
+base64. The meshes are written once per geometry (``review_explore.js`` bends the module and
+draws it). The explorer's Export explores the setting changed last (:func:`export_axes`).
 """
 
 from __future__ import annotations
