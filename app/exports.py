@@ -14,13 +14,15 @@ from scalejam_core.paramfile import loads as load_parameter_file
 
 from . import plots
 from .compute import Computed, check_budget
+from .explore import Axis
 from .limits import MAX_UPLOAD_BYTES
 
 __all__ = ["export_file", "read_parameter_upload"]
 
 
 def export_file(key: str, c: Computed, pins: tuple[Pin, ...], figures: dict[str, dict[str, Any]],
-                *, origin: str = "", fit: FitResult | None = None) -> tuple[str, bytes]:
+                *, origin: str = "", fit: FitResult | None = None,
+                explore: tuple[Axis, ...] = ()) -> tuple[str, bytes]:
     """(file name, content) of export ``key`` (csv, json, html, review or stl) of ``c``."""
     name = c.state.preset
     if key == "csv":
@@ -34,7 +36,8 @@ def export_file(key: str, c: Computed, pins: tuple[Pin, ...], figures: dict[str,
     if key == "review":
         from .report import Review, build_review  # noqa: PLC0415  (only when asked)
 
-        text = build_review(Review(c.state, c.comparison, c.pins, origin=origin, fit=fit))
+        text = build_review(Review(c.state, c.comparison, c.pins, origin=origin, fit=fit,
+                                   explore=explore))
         return f"scalejam-{name}-review.html", text.encode()
     if key == "stl":
         return f"scalejam-{name}-scale.stl", export_bytes(c.geometry, "scale", "stl")

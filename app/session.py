@@ -21,6 +21,7 @@ from scalejam_core.paramfile import MAX_PINS, Pin
 from scalejam_core.paramfile import dumps as dump_parameter_file
 from scalejam_core.scenario import Scenario
 
+from . import explore
 from .compute import Computed, Request, Stopped, check_budget, compute
 from .controls import Controls
 from .display import Display
@@ -74,6 +75,7 @@ class Session:
         self._closed = threading.Event()
         self.state = Scenario.from_preset(preset)
         self.history = History(self.state)
+        self.last_changed: str | None = None  # the setting changed last: the review explores it
         self.pins: list[Pin] = []
         self.tab = ""
         self.origin = ""
@@ -168,6 +170,7 @@ class Session:
                     self.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
                     self.controls.show(self.state)
                 return False
+            self.last_changed = explore.changed_name(self.state, new, self.last_changed)
             self.state = new
             self.history.push(new)
             self.controls.enable(new)
@@ -362,7 +365,8 @@ class Session:
                              client)
             return
         name, data = export_file(key, c, tuple(self.pins), self.display.figures,
-                                 origin=self.origin, fit=self.studies.fit_result)
+                                 origin=self.origin, fit=self.studies.fit_result,
+                                 explore=explore.export_axes(c.state, self.last_changed))
         self.page.download(name, data, client)
 
     def load_file(self, f: Any, client: Any = None) -> None:

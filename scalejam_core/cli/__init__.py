@@ -19,7 +19,7 @@ import importlib
 import sys
 import warnings
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, TextIO
 
 from .. import __version__
 from ._common import (
@@ -126,11 +126,13 @@ def main(argv: Sequence[str] | None = None,
         warnings.showwarning = previous
 
 
-def _warn_in_one_line(message: Warning | str, *_where: Any) -> None:
+def _warn_in_one_line(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
     """``warnings.showwarning`` for the command line: a warning as the CLI's own line
-    (``scalejam: warning: ...``) on stderr, not Python's ``file:line: Category: ...`` with a
-    source line (an angle that looks like radians)."""
-    print(f"scalejam: warning: {message}", file=sys.stderr)
+    (``scalejam: warning: ...``), not Python's ``file:line: Category: ...`` with a source
+    line (an angle that looks like radians)."""
+    del category, filename, lineno, line  # where in the library it was raised: not for users
+    print(f"scalejam: warning: {message}", file=sys.stderr if file is None else file)
 
 
 if __name__ == "__main__":
