@@ -3,9 +3,9 @@
 Every control's label is words, symbol and unit ("jammed wire tension f_t [N]"); its hint says
 what it means, where the value comes from (a Table 1 row, an equation, or "illustrative
 extension") and its valid and usual ranges. Values the user types are committed as typed (the
-page script holds keystrokes until Enter, blur or a pause): the session checks the committed
-value, widens a slider for a valid value beyond its ends (and says so), or refuses it with the
-reason and shows the last good value again. Nothing here runs the model.
+page script holds keystrokes while the box has focus, until Enter or blur): the session
+checks the committed value, widens a slider for a valid value beyond its ends (and says so),
+or refuses it with the reason and shows the last good value again. Nothing here runs the model.
 """
 
 from __future__ import annotations
@@ -311,6 +311,12 @@ class Controls:
                 n.handle.value = shown(name, v)
             elif n.kind == "text":
                 n.handle.value = text_of(v)
+
+    def box(self, name: str) -> tuple[str, str]:
+        """(the control's id, the text its box shows now): the page selects it after a
+        refusal, so that the next key replaces it."""
+        h = self.numeric[name].handle
+        return h._impl.uuid, str(h.value)
 
     def enable(self, s: Scenario) -> None:
         """Enable, disable and explain what the load case and the module's shape allow."""

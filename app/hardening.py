@@ -540,6 +540,8 @@ class AccessPolicy:
     max_sessions: int | None = DEFAULT_MAX_SESSIONS  # websocket connections at once
     allow_share: bool = False
     status: Callable[[], str] | None = None  # the /status body (token-protected)
+    # ui hook (app/headless.py): (path, query) -> (status, body, content type) or None
+    api: Callable[[str, str], tuple[int, bytes, str] | None] | None = None
     stall_seconds: float = STALL_SECONDS
     ping_interval: float | None = PING_INTERVAL
     ping_timeout: float | None = PING_TIMEOUT
@@ -660,6 +662,9 @@ class AccessPolicy:
         if rest == "/status":
             body = (self.status() if self.status else "ok") + "\n"
             return _response(http.HTTPStatus.OK, body.encode())
+        reply = self.api(rest, query) if self.api is not None else None  # ui hook
+        if reply is not None:
+            return _response(http.HTTPStatus(reply[0]), reply[1], reply[2])
         if self.full() and rest in ("/", "/index.html"):
             self.counts["refused: full"] += 1
             page = message_page("The explorer is full",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import secrets
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
@@ -22,18 +23,39 @@ import viser._messages as vm
 
 from .scene import Bounds, frame_camera
 
-__all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_script"]
+__all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_ids", "page_script"]
 
 Kind = Literal["error", "warning", "info", "success"]
 _COLORS: dict[Kind, Literal["red", "yellow", "blue", "green"]] = {
     "error": "red", "warning": "yellow", "info": "blue", "success": "green"}
-HELLO_TIMEOUT = 15.0  # [s] to wait for a tab's report; a tab that never answers gets defaults
+# [s] between polls of a tab's report; a poll that finds nothing asks again, until the tab
+# answers or leaves: a busy tab's report is late, never lost (nothing here is a deadline)
+HELLO_POLL = 5.0
 
 
 @cache
 def page_script() -> str:
     """The explorer's page script (``app/web/explorer.js``)."""
     return resources.files("app").joinpath("web/explorer.js").read_text(encoding="utf-8")
+
+
+def _uuid(handle: Any) -> str:
+    impl = getattr(handle, "_impl", None)
+    return str(getattr(impl, "uuid", "")) if impl is not None else ""
+
+
+def page_ids(handles: Mapping[str, Any]) -> dict[str, Any]:
+    """The ids the page script finds widgets by (``scalejam.ids``): every box a value is
+    typed into (a slider's box is "number", a text box "text"), Undo, Redo and the design
+    map's "go to cell" box. Never label text: renaming a label breaks nothing."""
+    boxes: dict[str, str] = {}
+    for h in handles.values():
+        kind = ("number" if isinstance(h, viser.GuiSliderHandle | viser.GuiNumberHandle)
+                else "text" if isinstance(h, viser.GuiTextHandle) else "")
+        if kind and _uuid(h):
+            boxes[_uuid(h)] = kind
+    return {"boxes": boxes, "undo": _uuid(handles.get("undo")),
+            "redo": _uuid(handles.get("redo")), "mapCell": _uuid(handles.get("map_go"))}
 
 
 @dataclass(frozen=True)
@@ -80,7 +102,7 @@ class Page(Protocol):
                client: Any = None) -> None: ...
     def download(self, name: str, data: bytes, client: Any = None) -> None: ...
     def call(self, function: str, *args: Any) -> None: ...
-    def hello(self) -> Hello: ...
+    def hello(self) -> Hello | None: ...
     def store(self, key: str, value: str) -> None: ...
     def load(self, key: str) -> str | None: ...
     def frame(self, b: Bounds) -> None: ...
@@ -135,24 +157,35 @@ class TabPage:
     def call(self, function: str, *args: Any) -> None:
         self._run(_js_call(function, args))
 
-    def hello(self) -> Hello:
+    def hello(self) -> Hello | None:
+        """The tab's report, however late; None if the tab left (or cannot store it).
+
+        The page script writes the report when it runs the ``hello`` call; viser answers the
+        read that follows it in the same ordered stream, so an empty answer means the script
+        has not run yet: ask again.
+        """
         nonce = secrets.token_hex(8)
         self.call("hello", nonce)
         key = f"scalejam.hello.{nonce}"
-        try:
-            text = self.client.local_storage.get_item(key, timeout=HELLO_TIMEOUT)
-        except (RuntimeError, TimeoutError):
-            return Hello()
-        self.client.local_storage.remove_item(key)
-        return Hello.parse(text)
+        storage = self.client.local_storage
+        while True:
+            try:
+                text = storage.get_item(key, timeout=HELLO_POLL)
+            except TimeoutError:  # no answer yet (a busy tab): keep asking
+                continue
+            except RuntimeError:  # the tab left, or its browser refuses localStorage
+                return None
+            if text is not None:
+                storage.remove_item(key)
+                return Hello.parse(text)
 
     def store(self, key: str, value: str) -> None:
         self.client.local_storage.set_item(key, value)
 
     def load(self, key: str) -> str | None:
-        try:
-            return self.client.local_storage.get_item(key, timeout=HELLO_TIMEOUT)
-        except (RuntimeError, TimeoutError):
+        try:  # no deadline: viser raises when the tab leaves
+            return self.client.local_storage.get_item(key)
+        except RuntimeError:
             return None
 
     def frame(self, b: Bounds) -> None:

@@ -16,6 +16,7 @@ from typing import Any
 
 import viser
 
+from . import headless
 from .hardening import (
     DEFAULT_MAX_SESSIONS,
     PING_INTERVAL,
@@ -103,6 +104,7 @@ class Explorer:
                                    bind_host=host, allowed_hosts=allowed_hosts,
                                    max_sessions=max_sessions, allow_share=allow_share,
                                    status=lambda: f"ok sessions={len(self.sessions)}",
+                                   api=headless.api(max_samples),  # ui hook
                                    stall_seconds=stall_seconds, ping_interval=ping_interval,
                                    ping_timeout=ping_timeout)
         with access_policy(self.policy):

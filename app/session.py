@@ -33,12 +33,12 @@ from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity
 from scalejam_core.studies import DesignMap, Robustness
 
-from . import plots
+from . import plots, theme
 from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
 from .animation import Animator
 from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
 from .links import History, link_for, scenario_query
-from .page import Hello, Page
+from .page import Hello, Page, page_ids
 from .runner import LatestWins
 from .scene import GeometryCache, SceneView, bounds, color_key_markdown
 
@@ -47,7 +47,7 @@ __all__ = ["Computed", "Request", "Session", "compare_markdown", "compute", "met
 
 MARKER_PERIOD = 0.25  # [s] between plot-marker refreshes while playing
 SCENE_PERIOD_FAST = 0.3  # [s] between pose updates on the software path (about its frame time)
-HELLO_FIRST_WAIT = 2.0  # [s] the first result waits this long for the tab's link
+HELLO_FIRST_WAIT = 2.0  # [s] then the preset is shown while the tab's link is awaited
 PIN_NAMES = ("A", "B", "C", "D")
 STORAGE_PINS = "scalejam.pins."  # + the tab's id: pins survive a reload of that tab
 NO_PINS = ("*No pins yet. \"Pin as A\" keeps the current design; change something and its "
@@ -273,6 +273,8 @@ class Session:
             self._compute, self._publish, self._failed)
         self.animator = Animator(self._advance, self._samples)
         self._started = threading.Event()
+        self._greeted = False  # ui hook: the address bar follows only once the tab's query is read
+        self.page.call("ids", page_ids(self.handles))  # ui hook: the page finds widgets by id
         threading.Thread(target=self._start, name="scalejam-hello", daemon=True).start()
 
     # --- layout ------------------------------------------------------------------------------
@@ -374,7 +376,8 @@ class Session:
 
     # --- startup: the tab's link, renderer and pins ------------------------------------------
     def _start(self) -> None:
-        got: list[Hello] = []
+        """Read the tab's report and apply it, however late (ui: no deadline decides)."""
+        got: list[Hello | None] = []
         done = threading.Event()
 
         def ask() -> None:
@@ -384,11 +387,10 @@ class Session:
                 done.set()
 
         threading.Thread(target=ask, name="scalejam-hello-wait", daemon=True).start()
-        if done.wait(HELLO_FIRST_WAIT):
-            self._greet(got[0] if got else Hello())
-            return
-        self._submit()  # the tab is slow to answer: show the preset meanwhile
-        if done.wait(60.0) and got and not self._closed.is_set():
+        if not done.wait(HELLO_FIRST_WAIT):
+            self._submit()  # a slow tab: the preset meanwhile; its address bar stays as it is
+            done.wait()  # the page returns when the tab answers or leaves
+        if got and got[0] is not None:
             self._greet(got[0])
 
     def _greet(self, hello: Hello) -> None:
@@ -421,9 +423,13 @@ class Session:
                                  + ". The preset's values stand for those.", "warning")
         with self._state_lock:
             self.pins = pins
-            self.history = History(state)
+            if self.history.can_undo:  # the user changed something while the link was awaited
+                self.history.push(state)
+            else:
+                self.history = History(state)
             self.state = state
             self.controls.show(state)
+            self._greeted = True
         self._sync_pins()
         self._submit()
 
@@ -477,6 +483,7 @@ class Session:
                          f"{quantity(name).display_unit}) stays.".replace(" )", ")"),
                          "error", client)
         self.controls.restore(name, self.state)
+        self.page.call("refused", *self.controls.box(name))  # ui hook: select the value back
 
     def _edit(self, name: str, make: Callable[[Scenario], Scenario], client: Any,
               typed: float) -> None:
@@ -657,7 +664,8 @@ class Session:
                 self._show_scene(c)
                 if first:
                     self._frame(c.geometry)
-                self.page.call("setQuery", query)
+                if self._greeted:  # ui hook: never before the tab's own query was read
+                    self.page.call("setQuery", query)
                 self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
 
     def _publish_panel(self, c: Computed, n: int, query: str) -> None:
@@ -710,8 +718,8 @@ class Session:
         # of ms); the JSON it sends is the handle's ``_plotly_json_str`` prop, which we set
         # directly. tests/test_viser_internals.py fails if a viser upgrade renames it.
         self.figures[kind] = plots.figure_dict(kind, traces, dark=self.dark)
-        self.handles[f"plot:{kind}"]._plotly_json_str = plots.figure_json(kind, traces,
-                                                                          dark=self.dark)
+        self.handles[f"plot:{kind}"]._plotly_json_str = theme.figure_json(  # ui hook
+            self.figures[kind], self.dark)
 
     # --- the instant on screen ---------------------------------------------------------------
     def _show_instant(self, force_markers: bool = True) -> None:

@@ -113,9 +113,16 @@ def test_typing_commits_exactly_what_was_typed(explorer):
             page.wait_for_timeout(50)
         idle(s)
         assert s.state.design.friction.mu_s == 0.3 and b.input_value() == "0.3"
-        # a pause commits too; the first keystroke "0" (below mu_c) is never judged alone
+        # a pause commits nothing (issue 16.1); leaving the box does. The first keystroke
+        # "0" (below mu_c) is never judged alone
         b = typed(page, "static friction mu_s", "0.02", enter=False)
         page.wait_for_timeout(1500)
+        idle(s)
+        assert s.state.design.friction.mu_s == 0.3 and b.input_value() == "0.02"
+        page.keyboard.press("Tab")
+        deadline = time.monotonic() + 60
+        while s.state.design.friction.mu_s != 0.02 and time.monotonic() < deadline:
+            page.wait_for_timeout(50)
         idle(s)
         assert s.state.design.friction.mu_s == 0.02 and b.input_value() == "0.02"
         assert page.get_by_text("refused").count() == 0

@@ -2,8 +2,11 @@
 //
 // Sent once per tab by app/page.py through viser's RunJavascriptMessage (the channel viser
 // itself uses for plotly.js), so it runs on the explorer's own origin under its CSP. It:
-//   * commits typed values on Enter, blur or a pause, never keystroke by keystroke (viser's
-//     boxes send every keystroke, and a server reply would rewrite the box under the cursor);
+//   * commits typed values on Enter or on leaving the box, never keystroke by keystroke and
+//     never on a timer (viser's boxes send every keystroke, and a server reply to a value
+//     typed halfway would rewrite the box under the cursor); text a number box cannot hold
+//     ("0.3.1", "abc") is named in a message and never sent;
+//   * finds widgets by the ids the server sends (``scalejam.ids``), never by label text;
 //   * reports the tab's link query, its WebGL renderer and a per-tab id to the server;
 //   * keeps the address bar's query equal to the scenario, so a reload restores it;
 //   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
@@ -11,67 +14,178 @@
 // Everything is idempotent: a second copy of this script does nothing.
 (() => {
   if (window.scalejam) return;
-  const HOLD_MS = 700; // a pause this long after the last keystroke commits the value
   const PREFIX = "viser-user:"; // viser's localStorage namespace (client.local_storage)
 
-  // --- typed values: hold, then commit --------------------------------------------------------
-  const boxOf = (el) =>
-    el && el.tagName === "INPUT" &&
-    el.closest(".mantine-NumberInput-root, .mantine-TextInput-root");
-  const numberBoxOf = (el) =>
-    el && el.tagName === "INPUT" && el.closest(".mantine-NumberInput-root");
-  const held = new Map(); // uuid -> [worker, data]
-  let timer = null;
-  // Enter commits; viser sends a box's value through a 50 ms throttle, so the value typed just
-  // before Enter may reach us after it. Until the next keystroke, such a value goes through.
-  let committed = false;
+  // --- typed values: held while the box has focus, committed on Enter or on leaving it -----
+  // The server names its controls' ids once (``scalejam.ids``); a box is found from its own
+  // <label for=id> or the slider's id, never from its label text or a component's class.
+  const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "" }; // boxes: id -> kind
   const send = Worker.prototype.postMessage;
-  const flush = () => {
-    if (timer !== null) {
-      clearTimeout(timer);
-      timer = null;
+  let transport = null; // viser's websocket worker (the first worker that sends a message)
+  const post = (uuid, value) => {
+    if (transport !== null) {
+      send.call(transport, { type: "send",
+                             message: { type: "GuiUpdateMessage", uuid, updates: { value } } });
     }
-    for (const [worker, data] of held.values()) send.call(worker, data);
-    held.clear();
   };
+  const idOf = (el) => { // the id of the control an <input> belongs to
+    if (!el || el.tagName !== "INPUT" || el.type === "hidden") return "";
+    const known = el.dataset.scalejamId;
+    if (known && ids.boxes.has(known)) return known;
+    let a = el;
+    for (let i = 0; i < 6 && a; i++) {
+      a = a.parentElement;
+      if (!a) break;
+      const found = new Set();
+      for (const e of a.querySelectorAll("label[for], [id]")) {
+        const id = e.htmlFor || e.id;
+        if (ids.boxes.has(id)) found.add(id);
+      }
+      if (found.size > 1) break;
+      if (found.size === 1) {
+        el.dataset.scalejamId = [...found][0];
+        return el.dataset.scalejamId;
+      }
+    }
+    return "";
+  };
+  const inputOf = (uuid) => { // the <input> of a control, from its id
+    let a = document.getElementById(uuid) ||
+      document.querySelector(`label[for="${CSS.escape(uuid)}"]`);
+    for (let i = 0; i < 6 && a; i++) {
+      const inp = a.querySelector && a.querySelector("input:not([type=hidden])");
+      if (inp && idOf(inp) === uuid) return inp;
+      a = a.parentElement;
+    }
+    return null;
+  };
+  const kindOf = (el) => ids.boxes.get(idOf(el)) || "";
+  const boxOf = (el) => kindOf(el) !== "";
+  const numberBoxOf = (el) => kindOf(el) === "number";
+  // The box being edited: {input, uuid, kind, before (the text in force), typed (the user
+  // changed it since the last commit), bad (text the box refused to take, or "")}.
+  let editing = null;
+  let keystrokes = 0; // keys typed into any box (a pending selection gives way to typing)
   Worker.prototype.postMessage = function (data, transfer) {
     const m = data && data.type === "send" ? data.message : null;
-    if (m && m.type === "GuiUpdateMessage" && boxOf(document.activeElement) && !committed) {
-      held.set(m.uuid, [this, data]); // the newest value per control wins
-      if (timer !== null) clearTimeout(timer);
-      timer = setTimeout(flush, HOLD_MS);
-      return undefined;
+    if (m) transport = this;
+    if (m && m.type === "GuiUpdateMessage" && editing && editing.uuid === m.uuid) {
+      return undefined; // the box's own keystrokes: its commit sends the value
     }
     return transfer === undefined ? send.call(this, data) : send.call(this, data, transfer);
   };
   const setNative = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
   const tip = document.createElement("div");
   tip.setAttribute("role", "status");
+  tip.dataset.scalejamTip = "1";
   tip.style.cssText =
-    "position:fixed;z-index:10000;display:none;max-width:16rem;padding:4px 8px;" +
+    "position:fixed;z-index:10000;display:none;max-width:18rem;padding:4px 8px;" +
     "font:12px sans-serif;background:#212529;color:#fff;border-radius:4px;pointer-events:none";
+  let tipFor = null; // the box the tip is about; it goes when that box is typed in or left
   const showTip = (el, text) => {
     const r = el.getBoundingClientRect();
     tip.textContent = text;
     tip.style.left = `${Math.max(4, r.left - 120)}px`;
     tip.style.top = `${r.bottom + 4}px`;
     tip.style.display = "block";
-    clearTimeout(showTip.t);
-    showTip.t = setTimeout(() => (tip.style.display = "none"), 2500);
+    tipFor = el;
+  };
+  const hideTip = () => {
+    tip.style.display = "none";
+    tipFor = null;
+  };
+  const show = (input, text) => { // put text in a box as if typed (the box's own state follows)
+    setNative.call(input, text);
+    input.dispatchEvent(new Event("input", { bubbles: true }));
+  };
+  const NUMBER = /^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$/;
+  const PARTIAL = /^[-+]?\d*\.?\d*$/; // what a number box may hold while it is typed
+  // A printable key in a number box: the text it would make, if the box cannot take it.
+  const refusedText = (input, key) => {
+    const v = input.value;
+    const a = input.selectionStart ?? v.length;
+    const b = input.selectionEnd ?? v.length;
+    const next = v.slice(0, a) + key + v.slice(b);
+    return PARTIAL.test(next) ? "" : next;
+  };
+  const commit = (ed) => {
+    const input = ed.input;
+    if (ed.bad) { // the box never held what was typed: say what it was, keep the value in force
+      showTip(input, `Not a number: "${ed.bad}". The value in force (${ed.before}) stays.`);
+      ed.bad = "";
+      ed.typed = false;
+      show(input, ed.before);
+      input.select();
+      return;
+    }
+    if (!ed.typed) return;
+    ed.typed = false;
+    const text = input.value.trim();
+    if (ed.kind === "number" && text === "") {
+      show(input, ed.before);
+      showTip(input, "Empty: the previous value is kept.");
+      return;
+    }
+    const value = ed.kind === "number" ? Number(text) : input.value;
+    if (ed.kind === "number" && !Number.isFinite(value)) return;
+    ed.before = input.value;
+    post(ed.uuid, value);
   };
   document.addEventListener("focusin", (e) => {
-    if (numberBoxOf(e.target)) e.target.dataset.scalejamBefore = e.target.value;
-    if (boxOf(e.target)) committed = false;
+    const kind = kindOf(e.target);
+    if (!kind) return;
+    if (editing && editing.input !== e.target) commit(editing);
+    editing = { input: e.target, uuid: idOf(e.target), kind, before: e.target.value,
+                typed: false, bad: "" };
   }, true);
   document.addEventListener("keydown", (e) => {
-    if (!boxOf(e.target)) return;
+    const ed = editing && editing.input === e.target ? editing : null;
+    if (!ed) return;
     if (e.key === "Enter") {
-      flush();
-      committed = true;
-    } else if (e.key.length === 1 || e.key === "Backspace" || e.key === "Delete") {
-      committed = false; // typing again: hold until the next commit
+      if (expo && expo.box === e.target) {
+        exponent(e);
+        return;
+      }
+      commit(ed);
+      return;
     }
-    if (numberBoxOf(e.target)) exponent(e);
+    if (e.key === "Escape" && !expo) { // back to the value in force
+      ed.bad = "";
+      ed.typed = false;
+      show(e.target, ed.before);
+      hideTip();
+      return;
+    }
+    const printable = e.key.length === 1 && !e.ctrlKey && !e.metaKey && !e.altKey;
+    if (!printable && e.key !== "Backspace" && e.key !== "Delete") return;
+    keystrokes += 1;
+    ed.typed = true;
+    if (tipFor === e.target && !expo) hideTip();
+    if (ed.kind !== "number") return;
+    if (expo || ((e.key === "e" || e.key === "E") && !ed.bad)) {
+      exponent(e);
+      return;
+    }
+    if (ed.bad) { // the typed text is not a number: collect it, so the message can name it
+      e.preventDefault();
+      if (e.key === "Backspace" || e.key === "Delete") {
+        ed.bad = ed.bad.slice(0, -1);
+        if (PARTIAL.test(ed.bad)) ed.bad = "";
+      } else {
+        ed.bad += e.key;
+      }
+      if (ed.bad) showTip(e.target, `Not a number: "${ed.bad}" (Backspace or Escape)`);
+      else hideTip();
+      return;
+    }
+    if (printable) {
+      const bad = refusedText(e.target, e.key);
+      if (bad) {
+        e.preventDefault();
+        ed.bad = bad;
+        showTip(e.target, `Not a number: "${bad}" (Backspace or Escape)`);
+      }
+    }
   }, true);
   // Scientific notation in number boxes. The box drops an "e" ("1e3" became 13), so from the
   // "e" on the keys are collected here and shown ("1e3 = 1000, Enter applies"); Enter puts
@@ -110,61 +224,92 @@
     } else if (e.key === "Enter") {
       const v = Number(`${expo.mantissa}e${expo.exp}`);
       expo = null;
-      if (Number.isFinite(v)) {
-        setNative.call(box, decimal(v));
-        box.dispatchEvent(new Event("input", { bubbles: true }));
-        committed = true;
-        flush();
+      hideTip();
+      if (Number.isFinite(v) && editing && editing.input === box) {
+        show(box, decimal(v));
+        editing.typed = true;
+        commit(editing);
       }
-      tip.style.display = "none";
+      return;
+    } else if (e.key.length === 1) {
+      const bad = `${expo.mantissa}e${expo.exp}${e.key}`;
+      expo = null;
+      if (editing && editing.input === box) editing.bad = bad;
+      e.preventDefault();
+      showTip(box, `Not a number: "${bad}" (Backspace or Escape)`);
       return;
     } else {
       return;
     }
     e.preventDefault();
     if (expo) showTip(box, expoText());
-    else tip.style.display = "none";
+    else hideTip();
   }
+  const waiting = new Set(); // boxes whose blur waits for the slider to have room
   document.addEventListener("focusout", (e) => {
-    const box = numberBoxOf(e.target);
     if (expo && expo.box === e.target) expo = null;
-    if (box && e.target.value.trim() === "" && e.target.dataset.scalejamBefore) {
-      // An emptied box sends nothing; show the value that is still in force.
-      setNative.call(e.target, e.target.dataset.scalejamBefore);
-      e.target.dispatchEvent(new Event("input", { bubbles: true }));
-      showTip(e.target, "Empty: the previous value is kept.");
+    if (tipFor === e.target && tip.textContent.startsWith("Not a number") && !editing?.bad) {
+      hideTip();
     }
-    if (boxOf(e.target)) flush();
-    // On blur the box clamps a typed value to the slider's ends and sends the clamped value;
-    // the server decides about ranges (it widens the slider, or refuses and says why). So a
-    // value beyond the ends keeps its blur from the box until the slider has room for it,
-    // or the server has put the value in force back.
-    if (box && outOfRange(e.target)) {
+    const ed = editing && editing.input === e.target ? editing : null;
+    if (!ed) return;
+    commit(ed);
+    editing = null;
+    // On blur the box clamps a typed value to the slider's ends; the server decides about
+    // ranges (it widens the slider, or refuses and says why). So a value beyond the ends keeps its blur from the box until
+    // the slider has room for it, or the server has put the value in force back.
+    if (ed.kind === "number" && outOfRange(e.target)) {
       e.stopPropagation();
-      releaseWhenInRange(e.target);
+      waiting.add(e.target);
     }
   }, true);
   const rangeOf = (input) => {
-    const row = input.closest(".mantine-Flex-root");
-    const thumb = row && row.querySelector("[role=slider]");
-    if (!thumb) return null;
-    return [Number(thumb.getAttribute("aria-valuemin")),
-            Number(thumb.getAttribute("aria-valuemax"))];
+    let a = input;
+    for (let i = 0; i < 4 && a; i++) {
+      a = a.parentElement;
+      const thumb = a && a.querySelector("[role=slider]");
+      if (thumb) {
+        return [Number(thumb.getAttribute("aria-valuemin")),
+                Number(thumb.getAttribute("aria-valuemax"))];
+      }
+    }
+    return null;
   };
   const outOfRange = (input) => {
     const r = rangeOf(input);
     const v = Number(input.value);
     return r !== null && Number.isFinite(v) && (v < r[0] || v > r[1]);
   };
-  const releaseWhenInRange = (input) => {
-    let tries = 0;
-    const t = setInterval(() => {
-      if (outOfRange(input) && ++tries < 100) return;
-      clearInterval(t);
-      if (document.activeElement !== input) {
-        input.dispatchEvent(new FocusEvent("focusout", { bubbles: true }));
+  const release = () => { // the slider moved its ends, or the server restored a value
+    for (const input of [...waiting]) {
+      if (!input.isConnected) {
+        waiting.delete(input);
+      } else if (!outOfRange(input)) {
+        waiting.delete(input);
+        if (document.activeElement !== input) {
+          input.dispatchEvent(new FocusEvent("focusout", { bubbles: true }));
+        }
       }
-    }, 100);
+    }
+  };
+  // After a refusal the server has put the value in force back: once the box shows it,
+  // select it, so that the next key replaces it (unless the user has typed since).
+  const selectRestored = (uuid, text) => {
+    const start = keystrokes;
+    let frames = 0;
+    const step = () => {
+      const input = inputOf(uuid);
+      const shows = input && (kindOf(input) === "number"
+        ? Number(input.value) === Number(text) : input.value === text);
+      if (shows) {
+        release();
+        if (editing && editing.input === input) editing.before = input.value;
+        if (document.activeElement === input && keystrokes === start) input.select();
+        return;
+      }
+      if (keystrokes === start && ++frames < 600) requestAnimationFrame(step);
+    };
+    step();
   };
 
   // --- what the server asks ----------------------------------------------------------------
@@ -229,6 +374,14 @@
       const url = location.pathname + (query ? `?${query}` : "");
       if (url !== location.pathname + location.search) history.replaceState(null, "", url);
     },
+    ids(map) { // the server's ids for the page's widgets: {boxes: {id: kind}, undo, redo, ...}
+      ids.boxes = new Map(Object.entries(map.boxes || {}));
+      for (const k of ["undo", "redo", "mapCell"]) ids[k] = String(map[k] || "");
+      enhance();
+    },
+    refused(uuid, text) { // a committed value was refused and the value in force is back
+      selectRestored(String(uuid), String(text));
+    },
     setTitle(title) {
       document.title = title;
     },
@@ -240,12 +393,11 @@
   };
 
   // --- keyboard: undo / redo ---------------------------------------------------------------
-  const clickButton = (text) => {
-    for (const b of document.querySelectorAll("button")) {
-      if (b.textContent.trim() === text && !b.disabled) {
-        b.click();
-        return true;
-      }
+  const clickButton = (uuid) => {
+    const b = uuid ? document.getElementById(uuid) : null;
+    if (b && b.tagName === "BUTTON" && !b.disabled) {
+      b.click();
+      return true;
     }
     return false;
   };
@@ -254,7 +406,7 @@
     const key = e.key.toLowerCase();
     if (key === "z" || key === "y") {
       const redo = key === "y" || e.shiftKey;
-      if (clickButton(redo ? "Redo" : "Undo")) e.preventDefault();
+      if (clickButton(redo ? ids.redo : ids.undo)) e.preventDefault();
     }
   });
 
@@ -267,6 +419,9 @@
     ":root[data-mantine-color-scheme=dark]{--mantine-color-dimmed:#ced4da!important}",
     ".mantine-Slider-markLabel{font-size:11px!important}",
     "[data-scalejam-folder]:focus-visible{outline:2px solid #1c7ed6;outline-offset:1px}",
+    // viser's own "Software WebGL rendering detected" toast never closes and covers the
+    // tabs; the explorer says the same once, in a notification that closes.
+    "#webgl-software-rendering{display:none!important}",
   ].join("\n");
   document.head.appendChild(style);
   document.body.appendChild(tip);
@@ -275,19 +430,21 @@
     return lab ? lab.textContent.trim() : "";
   };
   const enhance = () => {
-    for (const root of document.querySelectorAll(".mantine-Slider-root[id]")) {
-      const name = labelFor(root.id);
-      if (!name) continue;
+    for (const [uuid, kind] of ids.boxes) { // sliders and their boxes: named for screen readers
+      if (kind !== "number") continue;
+      const name = labelFor(uuid);
+      const root = document.getElementById(uuid);
+      if (!name || !root) continue;
       const thumb = root.querySelector("[role=slider]");
       if (thumb && thumb.getAttribute("aria-label") !== name) thumb.setAttribute("aria-label", name);
-      const box = root.parentElement && root.parentElement.querySelector("input");
+      const box = inputOf(uuid);
       if (box && box.getAttribute("aria-label") !== name) box.setAttribute("aria-label", name);
     }
-    // A folder's header is the clickable first child of a folder's outer Paper.
+    // A folder's header is the clickable sibling before its collapsible body.
     // (viser's Folder: <Paper><Paper onClick=toggle>label</Paper><Collapse>...</Collapse>)
-    for (const head of document.querySelectorAll(
-        ".mantine-Paper-root > .mantine-Paper-root:first-child")) {
-      if (head.dataset.scalejamFolder || !head.nextElementSibling) continue;
+    for (const body of document.querySelectorAll("div[aria-hidden]")) {
+      const head = body.previousElementSibling;
+      if (!head || head.dataset.scalejamFolder || head.style.cursor !== "pointer") continue;
       head.dataset.scalejamFolder = "1";
       head.tabIndex = 0;
       head.setAttribute("role", "button");
@@ -298,12 +455,11 @@
         }
       });
     }
-    // The design map: a click on a cell fills in the "go to map cell" box and commits it
-    // (neither viser nor plotly tells the server about plot clicks).
+    // The design map (the explorer's one heatmap): a click on a cell fills in the map's "go to
+    // cell" box and commits it (neither viser nor plotly tells the server about plot clicks).
     for (const gd of document.querySelectorAll(".js-plotly-plot")) {
-      const title = gd.layout && gd.layout.title && gd.layout.title.text;
-      if (gd.dataset.scalejamMap || !title || !String(title).startsWith("Design map")) continue;
-      if (typeof gd.on !== "function") continue;
+      if (gd.dataset.scalejamMap || typeof gd.on !== "function") continue;
+      if (!(gd.data || []).some((t) => t.type === "heatmap")) continue;
       gd.dataset.scalejamMap = "1";
       gd.on("plotly_click", (ev) => {
         const p = ev && ev.points && ev.points[0];
@@ -311,23 +467,17 @@
         goToCell(`${p.x}, ${p.y}`);
       });
     }
-    for (const el of document.querySelectorAll(".mantine-Notification-description")) {
+    for (const el of document.querySelectorAll("[role=alert] div, [role=alert] p")) {
       // viser's upload button says "success" before the server has read the file.
-      if (el.textContent === "File uploaded successfully.") el.textContent = "Received; checking it...";
+      if (el.childElementCount === 0 && el.textContent === "File uploaded successfully.") {
+        el.textContent = "Received; checking it...";
+      }
     }
+    release();
   };
   const goToCell = (text) => {
-    const lab = [...document.querySelectorAll("label")].find(
-      (l) => l.textContent.trim() === "go to map cell (x, y)");
-    let a = lab;
-    let input = null;
-    for (let i = 0; i < 6 && a && !input; i++) {
-      a = a.parentElement;
-      input = a && a.querySelector("input");
-    }
-    if (!input) return;
-    setNative.call(input, text);
-    input.dispatchEvent(new Event("input", { bubbles: true })); // not focused: sent at once
+    const input = ids.mapCell ? inputOf(ids.mapCell) : null;
+    if (input) show(input, text); // not focused: sent at once
   };
   let queued = false;
   new MutationObserver(() => {
@@ -337,6 +487,7 @@
       queued = false;
       enhance();
     });
-  }).observe(document.body, { childList: true, subtree: true });
+  }).observe(document.body, { childList: true, subtree: true, attributes: true,
+                              attributeFilter: ["aria-valuemin", "aria-valuemax"] });
   enhance();
 })();

@@ -1,0 +1,147 @@
+"""A tab's link on a busy machine (issue 16.2), in-process: its report is read however late,
+it still applies, and the address bar is not rewritten before it was read."""
+
+from __future__ import annotations
+
+import json
+import threading
+from dataclasses import dataclass, field
+
+import pytest
+import viser
+
+from app.page import Hello, RecordingPage, TabPage, page_ids
+from app.session import Session
+
+
+@pytest.fixture
+def server():
+    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield s
+    s.stop()
+
+
+@dataclass
+class LatePage(RecordingPage):
+    """A tab that answers only when the test says so (a tab on a loaded machine)."""
+
+    answer: threading.Event = field(default_factory=threading.Event)
+
+    def hello(self) -> Hello:
+        self.answer.wait()
+        return self.hello_reply
+
+
+def test_a_late_report_still_applies_and_the_address_waits_for_it(server):
+    page = LatePage(hello_reply=Hello(query="?preset=bending-bent&f_t=3", tab="t1"))
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        assert s._started.wait(60) and s.runner.wait_idle(60)  # the preset, meanwhile
+        assert s.state.preset == "tension" and s.latest is not None
+        assert not [c for c in page.calls if c[0] == "setQuery"]  # the link is not destroyed
+        page.answer.set()  # far later than any deadline the server had (15 s, then 60 s)
+        for _ in range(600):
+            if s.state.preset == "bending-bent":
+                break
+            threading.Event().wait(0.05)
+        assert s.runner.wait_idle(60)
+        assert s.state.preset == "bending-bent" and s.state.design.load.f_t == 3.0
+        queries = [c[1][0] for c in page.calls if c[0] == "setQuery"]
+        assert queries and all("f_t=3" in q for q in queries)
+    finally:
+        page.answer.set()
+        s.close()
+
+
+def test_an_edit_made_while_the_link_was_awaited_can_be_undone_to(server):
+    page = LatePage(hello_reply=Hello(query="?f_t=3"))
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        assert s._started.wait(60) and s.runner.wait_idle(60)
+        s.handles["f_t"].value = 12.0
+        assert s.runner.wait_idle(60) and s.state.design.load.f_t == 12.0
+        page.answer.set()
+        for _ in range(600):
+            if s.state.design.load.f_t == 3.0:
+                break
+            threading.Event().wait(0.05)
+        assert s.state.design.load.f_t == 3.0
+        s.undo()
+        assert s.state.design.load.f_t == 12.0
+    finally:
+        page.answer.set()
+        s.close()
+
+
+class _Storage:
+    """viser's LocalStorageHandle as a busy tab answers it: timeouts, then the report."""
+
+    def __init__(self, timeouts: int, text: str | None, gone: bool = False) -> None:
+        self.timeouts, self.text, self.gone = timeouts, text, gone
+        self.removed: list[str] = []
+
+    def get_item(self, key: str, timeout: float | None = None) -> str | None:
+        if self.timeouts > 0:
+            self.timeouts -= 1
+            raise TimeoutError("no answer yet")
+        if self.gone:
+            raise RuntimeError("the client disconnected")
+        return self.text
+
+    def remove_item(self, key: str) -> None:
+        self.removed.append(key)
+
+
+class _Client:
+    def __init__(self, storage: _Storage) -> None:
+        self.local_storage = storage
+
+
+def _tab(storage: _Storage) -> TabPage:
+    page = TabPage.__new__(TabPage)  # no page script: the storage is what is tested
+    page.client = _Client(storage)  # type: ignore[assignment]
+    page._run = lambda source: None  # type: ignore[method-assign]
+    return page
+
+
+def test_a_tab_page_keeps_asking_until_the_tab_answers():
+    report = json.dumps({"query": "?f_t=3", "tab": "x", "origin": "http://127.0.0.1:1"})
+    storage = _Storage(timeouts=5, text=report)  # 5 polls: 25 s on the real clock
+    hello = _tab(storage).hello()
+    assert hello is not None and hello.query == "?f_t=3" and hello.tab == "x"
+    assert storage.removed  # the report does not stay in the browser
+
+
+def test_a_tab_that_leaves_gives_no_report_not_the_defaults():
+    assert _tab(_Storage(timeouts=2, text=None, gone=True)).hello() is None
+
+
+def test_the_page_gets_ids_never_labels(server):
+    page = RecordingPage()
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        ids = page_ids(s.handles)
+        assert ("ids", (ids,)) in page.calls
+        uuid = s.handles["mu_s"]._impl.uuid
+        assert ids["boxes"][uuid] == "number"
+        assert ids["boxes"][s.handles["pin_name"]._impl.uuid] == "text"
+        assert ids["undo"] == s.handles["undo"]._impl.uuid
+        assert ids["mapCell"] == s.handles["map_go"]._impl.uuid
+        assert not any(" " in k for k in ids["boxes"])  # ids, not label text
+    finally:
+        s.close()
+
+
+def test_a_refused_commit_asks_the_page_to_select_the_value_in_force(server):
+    page = RecordingPage()
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        assert s._started.wait(60) and s.runner.wait_idle(60)
+        before = s.state.design.friction.mu_s
+        s.handles["mu_s"].value = 0.001  # below mu_c: refused
+        assert s.runner.wait_idle(60) and s.state.design.friction.mu_s == before
+        uuid = s.handles["mu_s"]._impl.uuid
+        assert ("refused", (uuid, str(s.handles["mu_s"].value))) in page.calls
+        assert float(s.handles["mu_s"].value) == before
+    finally:
+        s.close()
