@@ -2,17 +2,23 @@
 
 The page's address carries the scenario (``Scenario.to_query``: the preset, the reading and
 what differs from it, in ``--set`` units), so a link reopens exactly that state and a reload
-restores it. The token, if any, is never part of it.
+restores it. "Copy link" adds the pins (``pin.A=<A's own query>``) and the camera
+(``camera=px,py,pz,lx,ly,lz``), up to :data:`MAX_LINK_CHARS`. The token is never part of it.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from urllib.parse import parse_qsl, urlencode
 
+from scalejam_core.paramfile import MAX_PINS, Pin
 from scalejam_core.scenario import Scenario
 
-__all__ = ["HISTORY_LIMIT", "VIEWER_KEYS", "History", "link_for", "scenario_query"]
+__all__ = ["CAMERA_KEY", "HISTORY_LIMIT", "MAX_LINK_CHARS", "PIN_PREFIX", "VIEWER_KEYS",
+           "Camera", "History", "Shared", "camera_of", "link_for", "parse_shared", "scenario_query",
+           "shared_query"]
 
 HISTORY_LIMIT = 200  # undo steps kept per tab
 # Query keys viser's client reads for itself (client/src: App.tsx, DevSettingsStore.ts,
@@ -28,6 +34,79 @@ def scenario_query(query: str) -> str:
     """A page's query without viser's own keys."""
     pairs = parse_qsl(query.lstrip("?"), keep_blank_values=True)
     return urlencode([(k, v) for k, v in pairs if k not in VIEWER_KEYS])
+
+
+PIN_PREFIX = "pin."  # pin.<name>=<the pin's own scenario query>
+CAMERA_KEY = "camera"  # camera=px,py,pz,lx,ly,lz: position and look-at point [m]
+# A link longer than this may be cut by mail clients, chat tools and older servers (2,000 is
+# the long-standing safe length for a URL); a longer one is not offered.
+MAX_LINK_CHARS = 2000
+Camera = tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+@dataclass(frozen=True)
+class Shared:
+    """What a link carries besides the scenario."""
+
+    query: str  # the scenario's own query (``Scenario.from_query`` reads it)
+    pins: tuple[Pin, ...] = ()
+    camera: Camera | None = None
+    errors: tuple[str, ...] = ()  # pins or a camera the link could not give
+
+
+def shared_query(scenario: Scenario, pins: tuple[Pin, ...] = (),
+                 camera: Camera | None = None) -> str:
+    """The query of a link that reopens the scenario, its pins and the camera."""
+    items = parse_qsl(scenario.to_query(), keep_blank_values=True)
+    items += [(PIN_PREFIX + p.name, p.scenario.to_query()) for p in pins]
+    if camera is not None:
+        items.append((CAMERA_KEY, ",".join(f"{v:.5g}" for v in (*camera[0], *camera[1]))))
+    return urlencode(items)
+
+
+def camera_of(position: Sequence[float], look_at: Sequence[float]) -> Camera:
+    p, q = [float(x) for x in position], [float(x) for x in look_at]
+    return (p[0], p[1], p[2]), (q[0], q[1], q[2])
+
+
+def _camera(text: str) -> Camera:
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 6 or not all(math.isfinite(x) and abs(x) < 1e3 for x in v):
+        raise ValueError(f"camera = {text[:60]!r} must be six finite numbers "
+                         "(px,py,pz,lx,ly,lz in m)")
+    return camera_of(v[:3], v[3:])
+
+
+def parse_shared(query: str, default_preset: str = "tension") -> Shared:
+    """Split a page's query (viser's own keys already dropped) into the scenario's query, the
+    pins and the camera; a pin or camera that cannot be read is an error, never a crash."""
+    kept: list[tuple[str, str]] = []
+    pins: list[Pin] = []
+    errors: list[str] = []
+    camera: Camera | None = None
+    for k, v in parse_qsl(query.lstrip("?"), keep_blank_values=True):
+        if k.startswith(PIN_PREFIX):
+            if len(pins) >= MAX_PINS:
+                errors.append(f"pin {k[len(PIN_PREFIX):]!r}: at most {MAX_PINS} pins")
+                continue
+            s, bad = Scenario.from_query(v, default_preset=default_preset)
+            try:
+                pins.append(Pin(k[len(PIN_PREFIX):], s))
+            except ValueError as e:
+                errors.append(str(e))
+                continue
+            errors += [f"pin {k[len(PIN_PREFIX):]}: {b}" for b in bad]
+        elif k == CAMERA_KEY:
+            try:
+                camera = _camera(v)
+            except ValueError as e:
+                errors.append(str(e))
+        else:
+            kept.append((k, v))
+    return Shared(urlencode(kept), tuple(pins), camera, tuple(errors))
 
 
 def link_for(origin: str, query: str) -> str:

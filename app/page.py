@@ -21,6 +21,7 @@ import numpy as np
 import viser
 import viser._messages as vm
 
+from .links import Camera
 from .scene import Bounds, frame_camera
 
 __all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_ids", "page_script"]
@@ -106,6 +107,7 @@ class Page(Protocol):
     def store(self, key: str, value: str) -> None: ...
     def load(self, key: str) -> str | None: ...
     def frame(self, b: Bounds) -> None: ...
+    def aim(self, camera: Camera) -> None: ...
     def set_dark(self, dark: bool) -> None: ...
 
 
@@ -138,6 +140,7 @@ class TabPage:
     client: viser.ClientHandle
     _bounds: Bounds | None = None
     _aimed: tuple[Any, float] | None = None  # the position we set, and for which aspect
+    _fixed: Camera | None = None  # a link's camera: kept instead of the framing
     _watching: bool = False
 
     def __post_init__(self) -> None:
@@ -204,7 +207,17 @@ class TabPage:
         if cam._state.update_timestamp != 0.0:  # the canvas is known
             self._aim(cam)
 
+    def aim(self, camera: Camera) -> None:
+        """Put the camera where a link says (from now on instead of the framing)."""
+        self._fixed = camera
+        if self.client.camera._state.update_timestamp != 0.0:
+            _aim(self.client, *camera)
+
     def _aim(self, cam: Any) -> None:
+        if self._fixed is not None:
+            self._aimed = (np.asarray(self._fixed[0], dtype=float), cam.aspect)
+            _aim(self.client, *self._fixed)
+            return
         if self._bounds is None:
             return
         pos, look = frame_camera(self._bounds, cam.aspect, cam.fov)
@@ -265,6 +278,9 @@ class SharedPage:
             if c.camera._state.update_timestamp != 0.0:  # a viewer whose canvas is known
                 _aim(c, *frame_camera(b, c.camera.aspect, c.camera.fov))
 
+    def aim(self, camera: Camera) -> None:
+        """Presenter mode: the presenter's view is the shared one, not a link's."""
+
     def set_dark(self, dark: bool) -> None:
         _theme(self.server.gui, dark)
 
@@ -302,6 +318,9 @@ class RecordingPage:
 
     def frame(self, b: Bounds) -> None:
         self.cameras.append(frame_camera(b, 1.6, 1.0))
+
+    def aim(self, camera: Camera) -> None:
+        self.cameras.append(camera)
 
     def set_dark(self, dark: bool) -> None:
         self.dark = dark

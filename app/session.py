@@ -37,7 +37,15 @@ from . import plots, theme
 from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
 from .animation import Animator
 from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
-from .links import History, link_for, scenario_query
+from .links import (
+    MAX_LINK_CHARS,
+    History,
+    camera_of,
+    link_for,
+    parse_shared,
+    scenario_query,
+    shared_query,
+)
 from .page import Hello, Page, page_ids
 from .runner import LatestWins
 from .scene import GeometryCache, SceneView, bounds, color_key_markdown
@@ -414,9 +422,14 @@ class Session:
             except ValueError:
                 pins = []
         state = self.state
-        query = scenario_query(hello.query)
-        if query:
+        link = parse_shared(scenario_query(hello.query), self.state.preset)  # ui hook
+        pins = list(link.pins) or pins  # a link's pins win over the tab's stored ones
+        if link.camera is not None:
+            self.page.aim(link.camera)
+        query = link.query
+        if query or link.errors:
             state, errors = Scenario.from_query(query, default_preset=self.state.preset)
+            errors = [*errors, *link.errors]
             if errors:
                 self.page.notify("Some of the link was refused", "; ".join(errors[:5])
                                  + ("; ..." if len(errors) > 5 else "")
@@ -820,9 +833,7 @@ class Session:
         self._submit()  # meshes of the new detail
 
     def _copy_link(self, client: Any) -> None:
-        self.page.call("copy", self.handles["link"].value)
-        self.page.notify("Link copied", "Paste it anywhere: it reopens this state (the token, "
-                         "if the server needs one, is not in it).", "success", client)
+        self._copy_shared_link(client)  # ui hook: app.links builds the link with pins, camera
 
     # --- files -------------------------------------------------------------------------------
     def export(self, key: str, client: Any = None) -> None:
@@ -902,6 +913,27 @@ class Session:
                 label = self.analysis.stderr_label(name)
                 if label is not None and name in self.controls.numeric:
                     self.controls.set_label(name, label)
+
+    def _copy_shared_link(self, client: Any) -> None:
+        cam = getattr(client, "camera", None)
+        camera = None if cam is None else camera_of(cam.position, cam.look_at)
+        with self._state_lock:
+            state, pins = self.state, tuple(self.pins)
+        origin = self.origin or ""
+        link = link_for(origin, shared_query(state, pins, camera))
+        what = "this state" + (f", pins {', '.join(p.name for p in pins)}" if pins else "")
+        if len(link) > MAX_LINK_CHARS:
+            link = link_for(origin, state.to_query())
+            self.page.notify("Link too long", f"With its pins the link would be longer than "
+                             f"{MAX_LINK_CHARS:,} characters, which mail and chat tools may "
+                             "cut; the copied link carries the scenario only. 'Download "
+                             "parameters and pins (JSON)' under Export carries the pins.",
+                             "warning", client)
+            what = "this state (without pins)"
+        self.page.call("copy", link)
+        self.page.notify("Link copied", f"Paste it anywhere: it reopens {what} and the view "
+                         "(the token, if the server needs one, is not in it).", "success",
+                         client)
 
     def close(self) -> None:
         self._closed.set()

@@ -41,7 +41,8 @@ def styled(fig: dict[str, Any], dark: bool) -> dict[str, Any]:
     p = DARK if dark else LIGHT
     out = {**fig, "layout": copy.deepcopy(fig.get("layout", {}))}
     lay = out["layout"]
-    lay.pop("template", None)  # a name plotly.js cannot resolve; the colours below stand
+    # the template's name stays (plotly.py, e.g. the HTML export, resolves it); plotly.js
+    # does not, so every colour is also written out
     lay["paper_bgcolor"], lay["plot_bgcolor"] = p["paper"], p["plot"]
     lay.setdefault("font", {})["color"] = p["ink"]
     title = lay.setdefault("title", {})

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import pytest
 import viser
 
+from app.links import MAX_LINK_CHARS, parse_shared, shared_query
 from app.page import Hello, RecordingPage, TabPage, page_ids
 from app.session import Session
 
@@ -40,8 +41,8 @@ def test_a_late_report_still_applies_and_the_address_waits_for_it(server):
         assert s.state.preset == "tension" and s.latest is not None
         assert not [c for c in page.calls if c[0] == "setQuery"]  # the link is not destroyed
         page.answer.set()  # far later than any deadline the server had (15 s, then 60 s)
-        for _ in range(600):
-            if s.state.preset == "bending-bent":
+        for _ in range(1200):
+            if s.latest is not None and s.latest.state.preset == "bending-bent":
                 break
             threading.Event().wait(0.05)
         assert s.runner.wait_idle(60)
@@ -143,5 +144,80 @@ def test_a_refused_commit_asks_the_page_to_select_the_value_in_force(server):
         uuid = s.handles["mu_s"]._impl.uuid
         assert ("refused", (uuid, str(s.handles["mu_s"].value))) in page.calls
         assert float(s.handles["mu_s"].value) == before
+    finally:
+        s.close()
+
+
+class _Camera:
+    position = (0.01, -0.1, 0.05)
+    look_at = (0.0, 0.0, 0.012)
+
+
+class _Viewer:
+    camera = _Camera()
+
+
+def _copied(page: RecordingPage) -> str:
+    return [c[1][0] for c in page.calls if c[0] == "copy"][-1]
+
+
+def test_a_copied_link_carries_the_pins_and_the_camera(server):
+    """Issue 16.3: pin A, change f_t, pin B, copy: a fresh tab had no pins."""
+    page = RecordingPage(hello_reply=Hello(origin="http://127.0.0.1:9"))
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        assert s._started.wait(60) and s.runner.wait_idle(60)
+        s.pin()
+        s.handles["f_t"].value = 20.0
+        assert s.runner.wait_idle(60)
+        s.pin()
+        s._copy_link(_Viewer())
+        link = _copied(page)
+        assert link.startswith("http://127.0.0.1:9/?") and len(link) <= MAX_LINK_CHARS
+    finally:
+        s.close()
+    query = link.split("?", 1)[1]
+    again = RecordingPage(hello_reply=Hello(query="?" + query))
+    t = Session(server.gui, server.scene, server.atomic, again, preset="tension")
+    try:
+        assert t._started.wait(60) and t.runner.wait_idle(60)
+        assert [p.name for p in t.pins] == ["A", "B"]
+        assert [p.scenario.design.load.f_t for p in t.pins] == [10.0, 20.0]
+        assert t.state.design.load.f_t == 20.0
+        assert again.cameras[0] == ((0.01, -0.1, 0.05), (0.0, 0.0, 0.012))
+        assert not [n for n in again.notes if "refused" in n[1]]
+    finally:
+        t.close()
+
+
+def test_four_pins_of_eight_changes_fit_in_a_link_and_read_back():
+    from scalejam_core.paramfile import Pin
+    from scalejam_core.scenario import Scenario
+
+    base = Scenario.from_preset("tension")
+    changed = base.with_values({n: base.value(n) * 1.01 for n in ("f_t", "mu_s", "mu_c", "w",
+                                                                   "h", "d_s", "E_s", "G_s")})
+    pins = tuple(Pin(f"{'x' * 39}{i}", changed) for i in range(4))
+    assert len(shared_query(changed, pins)) < MAX_LINK_CHARS
+    shared = parse_shared(shared_query(changed, pins, ((1.0, 2.0, 3.0), (0.0, 0.0, 0.0))))
+    assert [p.scenario for p in shared.pins] == [changed] * 4
+    assert shared.camera == ((1.0, 2.0, 3.0), (0.0, 0.0, 0.0)) and not shared.errors
+    bad = parse_shared("f_t=3&camera=1,2,nan,0,0,0&pin.=f_t%3D2")
+    assert bad.query == "f_t=3" and bad.camera is None and len(bad.errors) == 2
+    assert any("camera" in e for e in bad.errors)
+
+
+def test_copy_link_refuses_a_link_over_the_limit(server, monkeypatch):
+    import app.session as session_module
+
+    monkeypatch.setattr(session_module, "MAX_LINK_CHARS", 60)
+    page = RecordingPage()
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        assert s._started.wait(60) and s.runner.wait_idle(60)
+        s.pin()
+        s._copy_link(_Viewer())
+        assert "pin." not in _copied(page) and "camera" not in _copied(page)
+        assert any(n[1] == "Link too long" for n in page.notes)
     finally:
         s.close()

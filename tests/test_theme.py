@@ -27,7 +27,6 @@ def test_every_text_of_a_published_figure_has_the_themes_ink(dark):
     fig = json.loads(theme.figure_json(plots.figure_dict("hysteresis", [trace], dark=dark),
                                        dark))
     lay, p = fig["layout"], theme.DARK if dark else theme.LIGHT
-    assert "template" not in lay  # a name plotly.js cannot resolve
     inks = [lay["font"]["color"], lay["title"]["font"]["color"], lay["legend"]["font"]["color"],
             fig["data"][0]["colorbar"]["tickfont"]["color"],
             fig["data"][0]["colorbar"]["title"]["font"]["color"]]
