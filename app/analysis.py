@@ -9,7 +9,6 @@ bar and a cancel; its result sets the sliders and shows each fitted value's stan
 
 from __future__ import annotations
 
-import json
 import math
 import threading
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ from scalejam_core.scenario import Scenario, quantity, setting_names
 from scalejam_core.studies import DesignMap, Robustness, design_map, robustness
 from scalejam_core.studies.dataset import metric_attrs, metric_names
 
-from . import plots
+from . import plots, theme
 from .controls import label_of
 
 if TYPE_CHECKING:
@@ -265,8 +264,8 @@ class Analysis:
     def publish(self, c: Computed, dark: bool) -> None:
         h = self.h
         if c.map is not None and c.map_spec is not None:
-            h["plot:map"]._plotly_json_str = json.dumps(
-                map_figure(c.map, c.map_spec.metric, dark), separators=(",", ":"))
+            h["plot:map"]._plotly_json_str = theme.figure_json(  # ui hook: the page's theme
+                map_figure(c.map, c.map_spec.metric, dark), dark)
             h["plot:map"].visible = True
             bad = int((~c.map.valid).sum())
             h["map_note"].content = (
@@ -371,8 +370,8 @@ class Analysis:
             h["fit_progress"].visible = False
         self.fit_result = res
         h["fit_table"].content = fit_markdown(res)
-        h["plot:residuals"]._plotly_json_str = json.dumps(residual_figure(res, self.s.dark),
-                                                          separators=(",", ":"))
+        h["plot:residuals"]._plotly_json_str = theme.figure_json(  # ui hook
+            residual_figure(res, self.s.dark), self.s.dark)
         h["plot:residuals"].visible = True
         self.s.apply_fit(res)
         self.s.page.notify("Fit stopped" if res.stopped else "Fit done",

@@ -33,7 +33,7 @@ from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity
 from scalejam_core.studies import DesignMap, Robustness
 
-from . import plots, theme
+from . import glossary, plots, theme
 from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
 from .animation import Animator
 from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
@@ -370,6 +370,7 @@ class Session:
             h["plot:hysteresis"] = g.add_plotly(plots.make_figure("hysteresis", []),
                                                 aspect=0.85)
             h["metrics"] = g.add_markdown("*computing...*")
+            self._paper = glossary.build(g, h)  # ui hook: paper values, key, definitions
         with tabs.add_tab("Force vs time"):
             h["plot:time"] = g.add_plotly(plots.make_figure("time", []), aspect=0.75)
         with tabs.add_tab("Compare"):
@@ -688,6 +689,7 @@ class Session:
                 h["time"].max = n - 1
             h["time"].value = self.index
         h["metrics"].content = metrics_markdown(c)
+        self._paper.publish(c.state.preset)  # ui hook
         h["compare"].content = compare_markdown(c)
         self._plots(c)
         ant = c.antagonism is not None
