@@ -4,8 +4,10 @@ page's token and within the server's sample budget."""
 from __future__ import annotations
 
 import json
+import re
 import urllib.error
 import urllib.request
+from pathlib import Path
 
 import pytest
 
@@ -52,3 +54,14 @@ def test_the_route_needs_the_token(explorer):
     status, body = _get(f"http://127.0.0.1:{explorer.port}{METRICS_PATH}?f_t=3"
                         f"&token={explorer.token}")
     assert status == 200 and body["jammed"]["wire_tension_N"] == 3.0
+
+
+def test_the_readme_headless_example_runs(capsys):
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = re.search(r"\*\*Headless\.\*\*.*?```py\n(.*?)```", text, flags=re.S)
+    assert block is not None
+    exec(compile(block.group(1), "README.md (headless)", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    peak = float(next(x for x in lines if re.fullmatch(r"[-+0-9.e]+", x.strip())))
+    s, _ = Scenario.from_query("preset=bending-bent&f_t=3")
+    assert peak == pytest.approx(s.run().jammed.metrics.peak_force_N)
