@@ -82,6 +82,14 @@ def shown(name: str, v: float) -> float:
     return float(f"{v:.9g}")
 
 
+def _cover(handle: Any, v: float) -> None:
+    """Let a slider's box show every decimal of ``v`` (a map cell at 26.25 showed 26.3 while
+    the link held 26.25): viser limits the digits a box shows and takes to its precision."""
+    digits = len(f"{v:.6f}".rstrip("0").partition(".")[2])
+    if getattr(handle, "precision", digits) < digits:
+        handle.precision = digits
+
+
 def text_of(v: float) -> str:
     return f"{v:.6g}"
 
@@ -269,6 +277,7 @@ class Controls:
                         continue  # r_0 of a straight module: the checkbox says it
                     v = shown(name, v)
                     self.widen(name, v)
+                    _cover(n.handle, v)
                     if n.handle.value != v:
                         n.handle.value = v
                 else:

@@ -221,3 +221,18 @@ def test_copy_link_refuses_a_link_over_the_limit(server, monkeypatch):
         assert any(n[1] == "Link too long" for n in page.notes)
     finally:
         s.close()
+
+
+def test_a_value_with_more_decimals_than_the_slider_shows_in_full(server):
+    """Issue 16.11: after a map click the box showed 26.3 while the URL held 26.25."""
+    page = RecordingPage()
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        assert s._started.wait(60) and s.runner.wait_idle(60)
+        h = s.handles["alpha"]
+        s.apply_state(s.state.with_values({"alpha": 26.25}))
+        assert s.runner.wait_idle(60)
+        assert h.value == 26.25 and h.precision >= 2
+        assert "alpha=26.25" in s.state.to_query()
+    finally:
+        s.close()
