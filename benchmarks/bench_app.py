@@ -18,9 +18,13 @@ Figures (medians and 95th percentiles; the machines are shared and noisy):
   software-renderer fast path the explorer switches a tab to on its own, against the same tab
   forced back to high quality (environment map, shadows, full meshes) in the same run.
 
+* against a bare viser app (one slider, one plotly figure) served in the same run: page to
+  first plot, and a second ``--shared`` viewer against the first; the first design map.
+
 Targets (issue 4): round trip median <= 50 ms and p95 <= 100 ms with one client, p95 <= 150 ms
 with 8; server work median <= 16 ms; page load <= 5 s. Issue 10: typed value to plot under
-SwiftShader under 1 s.
+SwiftShader under 1 s. Issue 16.4: page to first plot <= 1.5x the bare app, a second
+``--shared`` viewer <= 1.5x the first, first design map <= 3 s.
 """
 
 from __future__ import annotations
@@ -181,6 +185,79 @@ def bench_page_load(repeats: int) -> list[float]:
     return out
 
 
+class BareApp:
+    """The baseline of issue 16.4: a bare viser app with one slider and one plotly figure,
+    served the same way (127.0.0.1, port 0) in the same run."""
+
+    def __init__(self) -> None:
+        self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        x = np.linspace(0.0, 1.0, plots.MAX_POINTS)
+        slider = self.server.gui.add_slider("f", min=0.0, max=20.0, step=0.1, initial_value=10.0)
+        fig = plots.make_figure("hysteresis", [{"type": "scatter", "x": x.tolist(),
+                                                "y": (10.0 * x).tolist(), "name": "f 10"}])
+        plot = self.server.gui.add_plotly(fig)
+
+        @slider.on_update
+        def _(_: object) -> None:
+            plot.figure = plots.make_figure("hysteresis", [{
+                "type": "scatter", "x": x.tolist(), "y": (slider.value * x).tolist(),
+                "name": f"f {slider.value:g}"}])
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server.get_port()}/"
+
+    def stop(self) -> None:
+        self.server.stop()
+
+
+def page_to_first_plot(url: str) -> float:
+    """Navigation to the first plotly figure with data (Chromium, SwiftShader) [s]."""
+    with chromium_page() as page:
+        t0 = time.perf_counter()
+        page.goto(url)
+        page.wait_for_function(PLOTS_READY, timeout=300_000)
+        return time.perf_counter() - t0
+
+
+def bench_against_bare(repeats: int) -> dict[str, list[float]]:
+    """Page to first plot: the explorer (one tab, its own session), a second viewer of a
+    ``--shared`` explorer (the first one still open), and the bare app, interleaved."""
+    out: dict[str, list[float]] = {"bare": [], "explorer": [], "shared first": [],
+                                   "shared second": []}
+    bare, ex = BareApp(), Explorer(host="127.0.0.1", port=0)
+    try:
+        for _ in range(repeats):
+            out["bare"].append(page_to_first_plot(bare.url))
+            out["explorer"].append(page_to_first_plot(ex.url))
+    finally:
+        bare.stop()
+        ex.stop()
+    for _ in range(repeats):
+        shared = Explorer(host="127.0.0.1", port=0, shared=True)
+        try:
+            with chromium_page() as first:
+                t0 = time.perf_counter()
+                first.goto(shared.url)
+                first.wait_for_function(PLOTS_READY, timeout=300_000)
+                out["shared first"].append(time.perf_counter() - t0)
+                out["shared second"].append(page_to_first_plot(shared.url))
+        finally:
+            shared.stop()
+    return out
+
+
+def bench_first_map() -> float:
+    """The first design map of a session (25 x 25 over alpha and f_t), in-process [s]."""
+    from app.analysis import MapSpec, compute_studies  # noqa: PLC0415
+    from scalejam_core.scenario import Scenario  # noqa: PLC0415
+
+    t0 = time.perf_counter()
+    compute_studies(Scenario.from_preset("tension"), MapSpec("alpha", "f_t",
+                                                             "jammed_peak_force_N"), None)
+    return time.perf_counter() - t0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -197,12 +274,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"server work per change (model + plots + scene): median {w['median_s'] * 1e3:.2f} ms;"
           f" through go.Figure: {w['baseline_median_s'] * 1e3:.2f} ms "
           f"({w['baseline_median_s'] / w['median_s']:.1f}x)")
+    print(f"first design map (25 x 25, in-process): {bench_first_map():.2f} s (target <= 3 s)")
     if args.no_browser:
         return 0
     reason = unavailable_reason()
     if reason:
         print(f"page load: not measured ({reason})")
         return 0
+    vs = bench_against_bare(1 if args.quick else 3)
+    med = {k: statistics.median(v) for k, v in vs.items()}
+    print(f"page to first plot (Chromium, SwiftShader), medians of {len(vs['bare'])}: bare "
+          f"viser app {med['bare']:.2f} s, explorer {med['explorer']:.2f} s "
+          f"({med['explorer'] / med['bare']:.2f}x bare; target <= 1.5x); --shared: first "
+          f"viewer {med['shared first']:.2f} s, second {med['shared second']:.2f} s "
+          f"({med['shared second'] / med['shared first']:.2f}x the first; target <= 1.5x)")
     loads = bench_page_load(2 if args.quick else 5)
     print(f"page load to first rendered frame (Chromium, SwiftShader), {len(loads)} loads: "
           f"median {statistics.median(loads):.2f} s, max {max(loads):.2f} s")
