@@ -69,6 +69,7 @@ class Hello:
     renderer: str = ""  # the WebGL renderer's name
     software: bool = False  # a software rasteriser (SwiftShader, llvmpipe): use the fast path
     dark: bool = False  # the browser prefers a dark theme
+    width: int = 0  # the window's width [CSS px] (0: not reported)
 
     @classmethod
     def parse(cls, text: str | None) -> Hello:
@@ -83,7 +84,8 @@ class Hello:
         return cls(query=as_str(d.get("query")), origin=_origin(as_str(d.get("origin"))),
                    tab=as_str(d.get("tab"))[:64],
                    renderer=as_str(r.get("name"))[:200], software=r.get("software") is True,
-                   dark=d.get("dark") is True)
+                   dark=d.get("dark") is True,
+                   width=w if isinstance(w := d.get("width"), int) and 0 < w < 100_000 else 0)
 
 
 def _origin(text: str) -> str:

@@ -33,7 +33,7 @@ from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity
 from scalejam_core.studies import DesignMap, Robustness
 
-from . import glossary, plots, theme
+from . import glossary, layout, plots, theme
 from .analysis import Analysis, MapSpec, RobustSpec, compute_studies
 from .animation import Animator
 from .controls import DEFAULT_PRESET_OF_CASE, Controls, label_of, shown
@@ -415,6 +415,8 @@ class Session:
                              "turns it back on.", "info")
         if hello.dark:
             self.set_theme(dark=True)
+        if hasattr(self._gui, "main_panel"):  # ui hook: stack the panels on a narrow window
+            layout.fit(self._gui.main_panel, self.results_panel, hello.width)
         pins: list[Pin] = []
         stored = self.page.load(STORAGE_PINS + hello.tab) if hello.tab else None
         if stored:

@@ -363,7 +363,8 @@
     // The server reads this back with client.local_storage.get_item("scalejam.hello.<nonce>").
     hello(nonce) {
       const info = { query: location.search, origin: location.origin, tab: tabId,
-                     renderer: renderer(), dark: matchMedia("(prefers-color-scheme: dark)").matches };
+                     renderer: renderer(), dark: matchMedia("(prefers-color-scheme: dark)").matches,
+                     width: Math.round(window.innerWidth) };
       try {
         localStorage.setItem(`${PREFIX}scalejam.hello.${nonce}`, JSON.stringify(info));
       } catch (err) {
