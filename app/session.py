@@ -397,7 +397,9 @@ class Session:
 
         threading.Thread(target=ask, name="scalejam-hello-wait", daemon=True).start()
         if not done.wait(HELLO_FIRST_WAIT):
-            self._submit()  # a slow tab: the preset meanwhile; its address bar stays as it is
+            with self._state_lock:  # a slow tab: the preset meanwhile (its address bar stays)
+                self.controls.show(self.state)
+            self._submit()
             done.wait()  # the page returns when the tab answers or leaves
         if got and got[0] is not None:
             self._greet(got[0])
