@@ -241,7 +241,11 @@ def bench_against_bare(repeats: int) -> dict[str, list[float]]:
                 first.goto(shared.url)
                 first.wait_for_function(PLOTS_READY, timeout=300_000)
                 out["shared first"].append(time.perf_counter() - t0)
-                out["shared second"].append(page_to_first_plot(shared.url))
+                second = first.context.new_page()  # a second viewer, the first still open
+                t0 = time.perf_counter()
+                second.goto(shared.url)
+                second.wait_for_function(PLOTS_READY, timeout=300_000)
+                out["shared second"].append(time.perf_counter() - t0)
         finally:
             shared.stop()
     return out
