@@ -3,9 +3,9 @@
 Every control's label is words, symbol and unit ("jammed wire tension f_t [N]"); its hint says
 what it means, where the value comes from (a Table 1 row, an equation, or "illustrative
 extension") and its valid and usual ranges. Values the user types are committed as typed (the
-page script holds keystrokes until Enter, blur or a pause): the session checks the committed
-value, widens a slider for a valid value beyond its ends (and says so), or refuses it with the
-reason and shows the last good value again. Nothing here runs the model.
+page script holds keystrokes while the box has focus, until Enter or blur): the session
+checks the committed value, widens a slider for a valid value beyond its ends (and says so),
+or refuses it with the reason and shows the last good value again. Nothing here runs the model.
 """
 
 from __future__ import annotations
@@ -80,6 +80,14 @@ def shown(name: str, v: float) -> float:
     if q.step > 0 and name not in _TEXT:
         return round(v, _decimals(q.step) + 2)
     return float(f"{v:.9g}")
+
+
+def _cover(handle: Any, v: float) -> None:
+    """Let a slider's box show every decimal of ``v`` (a map cell at 26.25 showed 26.3 while
+    the link held 26.25): viser limits the digits a box shows and takes to its precision."""
+    digits = len(f"{v:.6f}".rstrip("0").partition(".")[2])
+    if getattr(handle, "precision", digits) < digits:
+        handle.precision = digits
 
 
 def text_of(v: float) -> str:
@@ -269,6 +277,7 @@ class Controls:
                         continue  # r_0 of a straight module: the checkbox says it
                     v = shown(name, v)
                     self.widen(name, v)
+                    _cover(n.handle, v)
                     if n.handle.value != v:
                         n.handle.value = v
                 else:
@@ -311,6 +320,12 @@ class Controls:
                 n.handle.value = shown(name, v)
             elif n.kind == "text":
                 n.handle.value = text_of(v)
+
+    def box(self, name: str) -> tuple[str, str]:
+        """(the control's id, the text its box shows now): the page selects it after a
+        refusal, so that the next key replaces it."""
+        h = self.numeric[name].handle
+        return h._impl.uuid, str(h.value)
 
     def enable(self, s: Scenario) -> None:
         """Enable, disable and explain what the load case and the module's shape allow."""

@@ -17,7 +17,7 @@ from typing import Any
 from scalejam_core.geometry import Geometry, pose_from_result
 from scalejam_core.scenario import Scenario
 
-from . import plots
+from . import plots, theme
 from .animation import Animator
 from .compute import Computed
 from .controls import Controls
@@ -99,8 +99,8 @@ class Display:
         # of ms); the JSON it sends is the handle's ``_plotly_json_str`` prop, which we set
         # directly. tests/test_viser_internals.py fails if a viser upgrade renames it.
         self.figures[kind] = plots.figure_dict(kind, traces, dark=self.dark)
-        self.results.plot(kind)._plotly_json_str = plots.figure_json(kind, traces,
-                                                                     dark=self.dark)
+        self.results.plot(kind)._plotly_json_str = theme.figure_json(self.figures[kind],
+                                                                     self.dark)
 
     # --- the instant on screen ---------------------------------------------------------------
     def show(self, force_markers: bool = True) -> None:

@@ -87,6 +87,8 @@ class Edits:
                               f"{quantity(name).display_unit}) stays.".replace(" )", ")"),
                               "error", client)
         self.host.controls.restore(name, state)
+        self.host.page.call("refused", *self.host.controls.box(name))  # select it: the next
+        # key replaces the restored text
 
     def _edit(self, name: str, make: Callable[[Scenario], Scenario], client: Any,
               typed: float) -> None:

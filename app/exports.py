@@ -3,6 +3,8 @@ and the parameter file it takes."""
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from typing import Any
 
 from scalejam_core.fileio import comparison_csv
@@ -16,8 +18,9 @@ from . import plots
 from .compute import Computed, check_budget
 from .explore import Axis
 from .limits import MAX_UPLOAD_BYTES
+from .page import Page
 
-__all__ = ["export_file", "read_parameter_upload"]
+__all__ = ["export_file", "export_once", "read_parameter_upload"]
 
 
 def export_file(key: str, c: Computed, pins: tuple[Pin, ...], figures: dict[str, dict[str, Any]],
@@ -61,3 +64,21 @@ def read_parameter_upload(f: Any, max_samples: int) -> ParameterFile:
         except ValueError as e:
             raise ValueError(f"{f.name}: {e} (this server's budget)") from None
     return loaded
+
+
+def export_once(page: Page, lock: threading.Lock, made: Callable[[], tuple[str, bytes] | None],
+                client: Any = None) -> None:
+    """One export at a time per tab: download what ``made()`` gives (file name, content), or
+    say why not (another export is running; no result yet)."""
+    if not lock.acquire(blocking=False):
+        page.notify("Export already running", "One export at a time: wait for the file before "
+                    "asking for another.", "warning", client)
+        return
+    try:
+        file = made()
+        if file is None:
+            page.notify("Nothing to export yet", "wait for the first result", "warning", client)
+            return
+        page.download(*file, client)
+    finally:
+        lock.release()

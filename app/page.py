@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import secrets
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
@@ -20,20 +21,41 @@ import numpy as np
 import viser
 import viser._messages as vm
 
+from .links import Camera
 from .scene import Bounds, frame_camera
 
-__all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_script"]
+__all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_ids", "page_script"]
 
 Kind = Literal["error", "warning", "info", "success"]
 _COLORS: dict[Kind, Literal["red", "yellow", "blue", "green"]] = {
     "error": "red", "warning": "yellow", "info": "blue", "success": "green"}
-HELLO_TIMEOUT = 15.0  # [s] to wait for a tab's report; a tab that never answers gets defaults
+# [s] between polls of a tab's report; a poll that finds nothing asks again, until the tab
+# answers or leaves: a busy tab's report is late, never lost (nothing here is a deadline)
+HELLO_POLL = 5.0
 
 
 @cache
 def page_script() -> str:
     """The explorer's page script (``app/web/explorer.js``)."""
     return resources.files("app").joinpath("web/explorer.js").read_text(encoding="utf-8")
+
+
+def _uuid(handle: Any) -> str:
+    impl = getattr(handle, "_impl", None)
+    return str(getattr(impl, "uuid", "")) if impl is not None else ""
+
+
+def page_ids(widgets: Iterable[Any], *, undo: Any, redo: Any, map_cell: Any) -> dict[str, Any]:
+    """The ids the page script finds widgets by (``scalejam.ids``): every box a value is
+    typed into (a slider's box is "number", a text box "text"), Undo, Redo and the design
+    map's "go to cell" box. Never label text: renaming a label breaks nothing."""
+    boxes: dict[str, str] = {}
+    for h in widgets:
+        kind = ("number" if isinstance(h, viser.GuiSliderHandle | viser.GuiNumberHandle)
+                else "text" if isinstance(h, viser.GuiTextHandle) else "")
+        if kind and _uuid(h):
+            boxes[_uuid(h)] = kind
+    return {"boxes": boxes, "undo": _uuid(undo), "redo": _uuid(redo), "mapCell": _uuid(map_cell)}
 
 
 @dataclass(frozen=True)
@@ -46,6 +68,7 @@ class Hello:
     renderer: str = ""  # the WebGL renderer's name
     software: bool = False  # a software rasteriser (SwiftShader, llvmpipe): use the fast path
     dark: bool = False  # the browser prefers a dark theme
+    width: int = 0  # the window's width [CSS px] (0: not reported)
 
     @classmethod
     def parse(cls, text: str | None) -> Hello:
@@ -60,7 +83,8 @@ class Hello:
         return cls(query=as_str(d.get("query")), origin=_origin(as_str(d.get("origin"))),
                    tab=as_str(d.get("tab"))[:64],
                    renderer=as_str(r.get("name"))[:200], software=r.get("software") is True,
-                   dark=d.get("dark") is True)
+                   dark=d.get("dark") is True,
+                   width=w if isinstance(w := d.get("width"), int) and 0 < w < 100_000 else 0)
 
 
 def _origin(text: str) -> str:
@@ -80,10 +104,11 @@ class Page(Protocol):
                client: Any = None) -> None: ...
     def download(self, name: str, data: bytes, client: Any = None) -> None: ...
     def call(self, function: str, *args: Any) -> None: ...
-    def hello(self) -> Hello: ...
+    def hello(self) -> Hello | None: ...
     def store(self, key: str, value: str) -> None: ...
     def load(self, key: str) -> str | None: ...
     def frame(self, b: Bounds) -> None: ...
+    def aim(self, camera: Camera) -> None: ...
     def set_dark(self, dark: bool) -> None: ...
 
 
@@ -120,6 +145,7 @@ class TabPage:
     client: viser.ClientHandle
     _bounds: Bounds | None = None
     _aimed: tuple[Any, float] | None = None  # the position we set, and for which aspect
+    _fixed: Camera | None = None  # a link's camera: kept instead of the framing
     _watching: bool = False
 
     def __post_init__(self) -> None:
@@ -139,24 +165,35 @@ class TabPage:
     def call(self, function: str, *args: Any) -> None:
         self._run(_js_call(function, args))
 
-    def hello(self) -> Hello:
+    def hello(self) -> Hello | None:
+        """The tab's report, however late; None if the tab left (or cannot store it).
+
+        The page script writes the report when it runs the ``hello`` call; viser answers the
+        read that follows it in the same ordered stream, so an empty answer means the script
+        has not run yet: ask again.
+        """
         nonce = secrets.token_hex(8)
         self.call("hello", nonce)
         key = f"scalejam.hello.{nonce}"
-        try:
-            text = self.client.local_storage.get_item(key, timeout=HELLO_TIMEOUT)
-        except (RuntimeError, TimeoutError):
-            return Hello()
-        self.client.local_storage.remove_item(key)
-        return Hello.parse(text)
+        storage = self.client.local_storage
+        while True:
+            try:
+                text = storage.get_item(key, timeout=HELLO_POLL)
+            except TimeoutError:  # no answer yet (a busy tab): keep asking
+                continue
+            except RuntimeError:  # the tab left, or its browser refuses localStorage
+                return None
+            if text is not None:
+                storage.remove_item(key)
+                return Hello.parse(text)
 
     def store(self, key: str, value: str) -> None:
         self.client.local_storage.set_item(key, value)
 
     def load(self, key: str) -> str | None:
-        try:
-            return self.client.local_storage.get_item(key, timeout=HELLO_TIMEOUT)
-        except (RuntimeError, TimeoutError):
+        try:  # no deadline: viser raises when the tab leaves
+            return self.client.local_storage.get_item(key)
+        except RuntimeError:
             return None
 
     def frame(self, b: Bounds) -> None:
@@ -175,7 +212,17 @@ class TabPage:
         if cam._state.update_timestamp != 0.0:  # the canvas is known
             self._aim(cam)
 
+    def aim(self, camera: Camera) -> None:
+        """Put the camera where a link says (from now on instead of the framing)."""
+        self._fixed = camera
+        if self.client.camera._state.update_timestamp != 0.0:
+            _aim(self.client, *camera)
+
     def _aim(self, cam: Any) -> None:
+        if self._fixed is not None:
+            self._aimed = (np.asarray(self._fixed[0], dtype=float), cam.aspect)
+            _aim(self.client, *self._fixed)
+            return
         if self._bounds is None:
             return
         pos, look = frame_camera(self._bounds, cam.aspect, cam.fov)
@@ -240,6 +287,9 @@ class SharedPage:
             if c.camera._state.update_timestamp != 0.0:  # a viewer whose canvas is known
                 _aim(c, *frame_camera(b, c.camera.aspect, c.camera.fov))
 
+    def aim(self, camera: Camera) -> None:
+        """Presenter mode: the presenter's view is the shared one, not a link's."""
+
     def set_dark(self, dark: bool) -> None:
         _theme(self.server.gui, dark)
 
@@ -277,6 +327,9 @@ class RecordingPage:
 
     def frame(self, b: Bounds) -> None:
         self.cameras.append(frame_camera(b, 1.6, 1.0))
+
+    def aim(self, camera: Camera) -> None:
+        self.cameras.append(camera)
 
     def set_dark(self, dark: bool) -> None:
         self.dark = dark

@@ -13,7 +13,8 @@ from typing import Any
 
 from scalejam_core.paramfile import MAX_PIN_NAME, MAX_PINS
 
-from . import plots
+from . import glossary, plots
+from .glossary import PaperNote
 from .scene import color_key_markdown
 from .tables import NO_PINS
 
@@ -71,6 +72,12 @@ class Results(_Handles):
     compare: Any
     ant_note: Any
     antagonistic: Any
+    paper: PaperNote  # the paper's figures for the preset (not a handle: not in all())
+    panel: Any = None  # the right-hand panel (None without panels): stacked on a narrow tab
+
+    def all(self) -> Iterator[Any]:
+        yield from (self.hysteresis, self.metrics, self.time, self.compare, self.ant_note,
+                    self.antagonistic)
 
     def plot(self, kind: str) -> Any:
         """The plot of a :data:`app.plots.TITLES` kind."""
@@ -148,6 +155,7 @@ def build_results(g: Any, tabs: Any) -> Results:
     with tabs.add_tab("Hysteresis"):
         hysteresis = g.add_plotly(plots.make_figure("hysteresis", []), aspect=0.85)
         metrics = g.add_markdown("*computing...*")
+        paper = glossary.build(g)  # the paper's figures, the colour key, the definitions
     with tabs.add_tab("Force vs time"):
         time = g.add_plotly(plots.make_figure("time", []), aspect=0.75)
     with tabs.add_tab("Compare"):
@@ -156,7 +164,8 @@ def build_results(g: Any, tabs: Any) -> Results:
         ant_note = g.add_markdown("")
         antagonistic = g.add_plotly(plots.make_figure("antagonistic", []), aspect=0.85,
                                     visible=False)
-    return Results(hysteresis, metrics, time, compare, ant_note, antagonistic)
+    return Results(hysteresis, metrics, time, compare, ant_note, antagonistic, paper,
+                   tabs if hasattr(tabs, "dock_right") else None)
 
 
 def show_pins(w: Widgets, names: tuple[str, ...], select: str | None = None) -> None:

@@ -19,6 +19,7 @@ from typing import Any
 
 import viser
 
+from . import headless
 from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS, DEFAULT_TAB_BUDGET
 from .page import SharedPage, TabPage
 from .presenter import Presenter
@@ -95,6 +96,7 @@ class Explorer:
                                    bind_host=host, allowed_hosts=allowed_hosts,
                                    max_sessions=max_sessions, allow_share=allow_share,
                                    status=lambda: f"ok sessions={len(self.sessions)}",
+                                   api=headless.api(max_samples),
                                    stall_seconds=stall_seconds, ping_interval=ping_interval,
                                    ping_timeout=ping_timeout)
         # viser 1.1.1 prints a boxed banner with its bare URL whatever `verbose` says; with a

@@ -21,19 +21,18 @@ from scalejam_core.paramfile import MAX_PINS, Pin
 from scalejam_core.paramfile import dumps as dump_parameter_file
 from scalejam_core.scenario import Scenario
 
-from . import explore
+from . import explore, layout
 from .compute import Computed, Request, Stopped, check_budget, compute
 from .controls import Controls
 from .display import Display
 from .edits import Edits
-from .exports import export_file, read_parameter_upload
+from .exports import export_file, export_once, read_parameter_upload
 from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_TAB_BUDGET
 from .links import History, link_for
-from .page import Page
+from .page import Page, page_ids
 from .panels import (
     PIN_NAMES,
     Results,
-    Widgets,
     build_panel,
     build_results,
     edit_folder,
@@ -42,12 +41,13 @@ from .panels import (
 )
 from .runner import LatestWins
 from .scene import GeometryCache, SceneView
+from .share import copy_shared_link
 from .startup import STORAGE_PINS, start
 from .studies_panel import StudiesPanel
 from .tables import compare_markdown, metrics_markdown, reading_note
+from .wiring import wire
 
 __all__ = ["Session"]
-
 
 
 class Session:
@@ -85,6 +85,8 @@ class Session:
         self.runner: LatestWins[Request, Computed] = LatestWins(
             self._compute, self._publish, self._failed)
         self._started = threading.Event()
+        self._greeted = False  # the address bar follows the state once the tab's query is read
+        self.page.call("ids", self.ids())  # the page finds widgets by these ids, never labels
         threading.Thread(target=start, args=(self,), name="scalejam-hello", daemon=True).start()
 
     # --- layout ------------------------------------------------------------------------------
@@ -102,26 +104,7 @@ class Session:
         self.display = Display(self.view, self.page, self._atomic, self._flush, self.w,
                                self.results, self.controls, self.studies, lambda: self.latest,
                                fast=fast)
-        self._wire(self.w, self.display)
-
-    def _wire(self, w: Widgets, d: Display) -> None:
-        w.undo.on_click(lambda e: self.undo(e.client))
-        w.redo.on_click(lambda e: self.redo(e.client))
-        w.pin.on_click(lambda e: self.pin(e.client))
-        w.unpin.on_click(lambda e: self.unpin(w.pin_pick.value, e.client))
-        w.pin_name.on_update(lambda e: self.rename_pin(w.pin_pick.value, e.target.value,
-                                                       e.client))
-        w.pin_pick.on_update(lambda e: self._sync_pins())
-        w.pin_3d.on_update(lambda e: d.show())
-        w.copy.on_click(lambda e: self._copy_link(e.client))
-        w.play.on_click(lambda _: d.toggle_play())
-        w.speed.on_update(lambda e: d.set_speed(float(e.target.value)))
-        w.time.on_update(lambda e: d.scrub(e.target.value))
-        w.dark.on_update(lambda e: self.set_theme(dark=bool(e.target.value)))
-        w.quality.on_update(lambda e: self.set_render(fast=not e.target.value))
-        for key, button in w.exports.items():
-            button.on_click(lambda e, k=key: self.export(k, e.client))
-        w.upload.on_upload(lambda e: self.load_file(e.target.value, e.client))
+        wire(self.w, self.display, self)
 
     def widgets(self) -> Iterator[Any]:
         """Every widget of the tab (the presenter lock covers these in presenter mode)."""
@@ -129,6 +112,11 @@ class Session:
         yield from self.w.all()
         yield from self.results.all()
         yield from self.studies.handles()
+
+    def ids(self) -> dict[str, Any]:
+        """The widget ids the page script uses (:func:`app.page.page_ids`)."""
+        return page_ids(self.widgets(), undo=self.w.undo, redo=self.w.redo,
+                        map_cell=self.studies.controls.map_go)
 
     def wait_ready(self, timeout: float) -> bool:
         """Block until the tab has started and its first result is on screen."""
@@ -138,15 +126,31 @@ class Session:
     def closed(self) -> bool:
         return self._closed.is_set()
 
+    def preview(self) -> None:
+        """The preset on screen while a slow tab's link is awaited (the address bar waits)."""
+        with self._state_lock:
+            self.controls.show(self.state)
+        self.submit()
+
+    def fit_layout(self, width: int) -> None:
+        """Stack the panels on a narrow window (:func:`app.layout.fit`)."""
+        if hasattr(self._gui, "main_panel"):
+            layout.fit(self._gui.main_panel, self.results.panel, width)
+
     def restart(self, state: Scenario, pins: list[Pin]) -> None:
-        """Start over from ``state`` and ``pins`` (the tab's link and stored pins): a new
-        history, controls and pins shown, one computation."""
+        """Start over from ``state`` and ``pins`` (the tab's link and stored pins): controls
+        and pins shown, one computation. A new history, unless the user changed something
+        while the link was awaited (then the link's state is one more step, undoable)."""
         with self._state_lock:
             self.pins = pins
-            self.history = History(state)
+            if self.history.can_undo:
+                self.history.push(state)
+            else:
+                self.history = History(state)
             self.state = state
             self.controls.show(state)
-        self._sync_pins()
+            self._greeted = True
+        self.show_pins()
         self.submit()
 
     # --- changing the state ------------------------------------------------------------------
@@ -190,7 +194,7 @@ class Session:
             if pins is not None:
                 self.pins = list(pins)
             self.controls.show(state)
-        self._sync_pins()
+        self.show_pins()
         self.submit()
 
     def undo(self, client: Any = None) -> None:
@@ -249,11 +253,12 @@ class Session:
         self._pins_changed(select=new)
 
     def _pins_changed(self, select: str | None = None) -> None:
-        self._sync_pins(select=select)
+        self.show_pins(select=select)
         self._save_pins()
         self.submit()
 
-    def _sync_pins(self, select: str | None = None) -> None:
+    def show_pins(self, select: str | None = None) -> None:
+        """The pin widgets for the current pins (``select`` picked)."""
         with self.controls.quiet():
             show_pins(self.w, tuple(p.name for p in self.pins), select)
 
@@ -300,13 +305,15 @@ class Session:
             # 2. The scene, in a batch of its own.
             with self._atomic():
                 self.display.publish_scene(c, first)
-                self.page.call("setQuery", query)
+                if self._greeted:  # never before the tab's own query was read
+                    self.page.call("setQuery", query)
                 self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
 
     def _publish_panel(self, c: Computed, query: str) -> None:
         r, w = self.results, self.w
         self.display.publish_time(c)
         r.metrics.content = metrics_markdown(c)
+        r.paper.publish(c.state.preset)
         r.compare.content = compare_markdown(c)
         self.display.plot_all(c)
         ant = c.antagonism is not None
@@ -342,32 +349,21 @@ class Session:
     def fast(self) -> bool:
         return self.display.fast
 
-    def _copy_link(self, client: Any) -> None:
-        self.page.call("copy", self.w.link.value)
-        self.page.notify("Link copied", "Paste it anywhere: it reopens this state (the token, "
-                         "if the server needs one, is not in it).", "success", client)
+    def copy_link(self, client: Any) -> None:
+        with self._state_lock:
+            state, pins = self.state, tuple(self.pins)
+        copy_shared_link(self.page, self.origin, state, pins, client)
 
     # --- files -------------------------------------------------------------------------------
     def export(self, key: str, client: Any = None) -> None:
-        if not self.export_lock.acquire(blocking=False):
-            self.page.notify("Export already running", "One export at a time: wait for the "
-                             "file before asking for another.", "warning", client)
-            return
-        try:
-            self._export(key, client)
-        finally:
-            self.export_lock.release()
+        def made() -> tuple[str, bytes] | None:
+            c = self.latest
+            return None if c is None else export_file(
+                key, c, tuple(self.pins), self.display.figures, origin=self.origin,
+                fit=self.studies.fit_result, explore=explore.export_axes(c.state,
+                                                                         self.last_changed))
 
-    def _export(self, key: str, client: Any) -> None:
-        c = self.latest
-        if c is None:
-            self.page.notify("Nothing to export yet", "wait for the first result", "warning",
-                             client)
-            return
-        name, data = export_file(key, c, tuple(self.pins), self.display.figures,
-                                 origin=self.origin, fit=self.studies.fit_result,
-                                 explore=explore.export_axes(c.state, self.last_changed))
-        self.page.download(name, data, client)
+        export_once(self.page, self.export_lock, made, client)
 
     def load_file(self, f: Any, client: Any = None) -> None:
         """An uploaded parameter file (``name``, ``content``): its scenario and pins replace the

@@ -1,8 +1,9 @@
 """A tab's start: its link, renderer, theme and stored pins, asked of the page once.
 
 The first result waits up to ``HELLO_FIRST_WAIT`` for the answer; a slow tab sees the preset
-meanwhile, then its link's state when the answer arrives. A link is checked like any edit
-(refused parts are named, the preset's values stand for them).
+meanwhile (its address bar untouched), then its link's state whenever the answer arrives: no
+deadline decides. A link is checked like any edit (refused parts are named, the preset's
+values stand for them); its pins win over the tab's stored ones, its camera is the view.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from scalejam_core.paramfile import loads as load_parameter_file
 from scalejam_core.scenario import Scenario
 
 from .compute import check_budget
-from .links import scenario_query
+from .links import parse_shared, scenario_query
 from .page import Hello, Page
 
 __all__ = ["HELLO_FIRST_WAIT", "STORAGE_PINS", "StartHost", "greet", "start"]
@@ -47,12 +48,16 @@ class StartHost(Protocol):
 
     def submit(self) -> None: ...
 
+    def preview(self) -> None: ...
+
+    def fit_layout(self, width: int) -> None: ...
+
     def restart(self, state: Scenario, pins: list[Pin]) -> None: ...
 
 
 def start(host: StartHost) -> None:
     """Ask the page, then greet (run in a thread of its own)."""
-    got: list[Hello] = []
+    got: list[Hello | None] = []
     done = threading.Event()
 
     def ask() -> None:
@@ -62,16 +67,16 @@ def start(host: StartHost) -> None:
             done.set()
 
     threading.Thread(target=ask, name="scalejam-hello-wait", daemon=True).start()
-    if done.wait(HELLO_FIRST_WAIT):
-        greet(host, got[0] if got else Hello())
-        return
-    host.submit()  # the tab is slow to answer: show the preset meanwhile
-    if done.wait(60.0) and got:
+    if not done.wait(HELLO_FIRST_WAIT):
+        host.preview()  # a slow tab: the preset meanwhile
+        done.wait()  # the page returns when the tab answers or leaves
+    if got and got[0] is not None:
         greet(host, got[0])
 
 
-def _link_state(host: StartHost, query: str) -> Scenario:
+def _link_state(host: StartHost, query: str, link_errors: list[str]) -> Scenario:
     state, errors = Scenario.from_query(query, default_preset=host.state.preset)
+    errors = [*errors, *link_errors]
     try:  # a link may not hand a tab more than this server's per-run budget
         check_budget(state, host.max_samples)
     except ValueError as e:
@@ -97,6 +102,7 @@ def greet(host: StartHost, hello: Hello) -> None:
                          "on.", "info")
     if hello.dark:
         host.set_theme(dark=True)
+    host.fit_layout(hello.width)
     pins: list[Pin] = []
     stored: Any = host.page.load(STORAGE_PINS + hello.tab) if hello.tab else None
     if stored:
@@ -104,5 +110,10 @@ def greet(host: StartHost, hello: Hello) -> None:
             pins = list(load_parameter_file(stored).pins)
         except ValueError:
             pins = []
-    query = scenario_query(hello.query)
-    host.restart(_link_state(host, query) if query else host.state, pins)
+    link = parse_shared(scenario_query(hello.query), host.state.preset)
+    pins = list(link.pins) or pins  # a link's pins win over the tab's stored ones
+    if link.camera is not None:
+        host.page.aim(link.camera)
+    state = (_link_state(host, link.query, list(link.errors)) if link.query or link.errors
+             else host.state)
+    host.restart(state, pins)

@@ -12,7 +12,6 @@ panel talks to its tab through :class:`Host`.
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import threading
 from collections.abc import Callable
@@ -28,7 +27,7 @@ from scalejam_core.scenario import Scenario, quantity, setting_names
 from scalejam_core.studies import DesignMap, Robustness
 from scalejam_core.studies.dataset import metric_attrs, metric_names
 
-from . import plots
+from . import plots, theme
 from .compute import MAP_SIDE, ROBUST_N, Computed, MapSpec, RobustSpec
 from .controls import label_of
 from .limits import MAX_FIT_CURVES, MAX_FIT_EVALUATIONS, MAX_FIT_ROWS, MAX_UPLOAD_BYTES
@@ -270,8 +269,8 @@ class StudiesPanel:
     def publish(self, c: Computed, dark: bool) -> None:
         t = self.tabs
         if c.map is not None and c.map_spec is not None:
-            t.map_plot._plotly_json_str = json.dumps(map_figure(c.map, c.map_spec.metric, dark),
-                                                     separators=(",", ":"))
+            t.map_plot._plotly_json_str = theme.figure_json(
+                map_figure(c.map, c.map_spec.metric, dark), dark)
             t.map_plot.visible = True
             bad = int((~c.map.valid).sum())
             t.map_note.content = (
@@ -393,8 +392,8 @@ class StudiesPanel:
             c.fit_progress.visible = False
         self.fit_result = res
         t.fit_table.content = fit_markdown(res)
-        t.residuals._plotly_json_str = json.dumps(residual_figure(res, self.host.dark),
-                                                  separators=(",", ":"))
+        t.residuals._plotly_json_str = theme.figure_json(residual_figure(res, self.host.dark),
+                                                         self.host.dark)
         t.residuals.visible = True
         self.host.apply_fit(res)
         page.notify("Fit stopped" if res.stopped else "Fit done",
