@@ -83,6 +83,7 @@ class PaperNote:
     """The markdown under the metrics that shows the paper's figures for the preset."""
 
     handle: Any
+    key: Any = None  # the 3D's colour key beside it
     preset: str = ""
 
     def publish(self, preset: str) -> None:
@@ -102,7 +103,7 @@ class PaperNote:
 
 def build(gui: Any) -> PaperNote:
     """Under the metrics: the paper's figures, the 3D's colour key and the definitions."""
-    note = PaperNote(gui.add_markdown("*The paper's figures: computing...*"))
-    gui.add_markdown(color_key_markdown())
+    note = PaperNote(gui.add_markdown("*The paper's figures: computing...*"),
+                     gui.add_markdown(color_key_markdown()))
     gui.add_markdown(glossary_markdown())
     return note

@@ -206,9 +206,9 @@ def test_four_pins_of_eight_changes_fit_in_a_link_and_read_back():
 
 
 def test_copy_link_refuses_a_link_over_the_limit(server, monkeypatch):
-    import app.session as session_module
+    import app.links as links_module
 
-    monkeypatch.setattr(session_module, "MAX_LINK_CHARS", 60)
+    monkeypatch.setattr(links_module, "MAX_LINK_CHARS", 60)
     page = RecordingPage()
     s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
     try:

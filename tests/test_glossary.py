@@ -40,14 +40,14 @@ def test_the_explorer_shows_the_paper_figures_under_the_metrics():
     s = Session(server.gui, server.scene, server.atomic, RecordingPage(),
                 preset="bending-bent")
     try:
-        assert s._started.wait(60) and s.runner.wait_idle(60)
+        assert s.wait_ready(60)
         want = glossary.paper_markdown("bending-bent")  # cached: the same text the tab shows
         for _ in range(600):
-            if s.handles["paper"].content == want:
+            if s.results.paper.handle.content == want:
                 break
             threading.Event().wait(0.05)
-        assert s.handles["paper"].content == want
-        assert "sticking" in s.handles["key_results"].content
+        assert s.results.paper.handle.content == want
+        assert "sticking" in s.results.paper.key.content
     finally:
         s.close()
         server.stop()

@@ -19,7 +19,7 @@ import importlib
 import sys
 import warnings
 from collections.abc import Mapping, Sequence
-from typing import Any, TextIO
+from typing import Any
 
 from .. import __version__
 from ._common import (
@@ -107,8 +107,8 @@ def main(argv: Sequence[str] | None = None,
     table = {**CORE_COMMANDS, **(extra or {})}
     chosen = _chosen(argv)
     args = build_parser(table, chosen if chosen in table else None).parse_args(argv)
-    previous = warnings.showwarning
-    warnings.showwarning = _warn_in_one_line
+    previous = warnings.formatwarning
+    warnings.formatwarning = _one_line
     try:
         run = load_command(table, args.command)[1]
         if args.command in CORE_COMMANDS and args.command not in _NO_KERNEL:
@@ -123,16 +123,17 @@ def main(argv: Sequence[str] | None = None,
         print("scalejam: interrupted", file=sys.stderr)
         return 130
     finally:
-        warnings.showwarning = previous
+        warnings.formatwarning = previous
 
 
-def _warn_in_one_line(message: Warning | str, category: type[Warning], filename: str,
-                      lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
-    """``warnings.showwarning`` for the command line: a warning as the CLI's own line
+def _one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+              line: str | None = None) -> str:
+    """``warnings.formatwarning`` for the command line: a warning as the CLI's own line
     (``scalejam: warning: ...``), not Python's ``file:line: Category: ...`` with a source
-    line (an angle that looks like radians)."""
+    line (an angle that looks like radians). Only the text changes: where warnings go (and
+    whether a test records them) stays Python's."""
     del category, filename, lineno, line  # where in the library it was raised: not for users
-    print(f"scalejam: warning: {message}", file=sys.stderr if file is None else file)
+    return f"scalejam: warning: {message}\n"
 
 
 if __name__ == "__main__":
