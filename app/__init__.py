@@ -1,6 +1,6 @@
 """The scalejam explorer: a viser web app over ``scalejam_core``.
 
-``scalejam serve`` or ``python -m app`` starts it. Importing this package does not import
+``scalejam serve`` or ``python -m scalejam_app`` starts it. Importing this package does not import
 viser; ``app.server`` does. Its packages are the ``explorer`` extra (``pip install
 'scalejam[explorer]'``): :func:`require_explorer` says so when they are missing.
 """

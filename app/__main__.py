@@ -1,4 +1,4 @@
-"""``python -m app [serve options]``: start the explorer."""
+"""``python -m scalejam_app [serve options]``: start the explorer."""
 
 import sys
 

@@ -37,7 +37,7 @@ HELLO_POLL = 5.0
 @cache
 def page_script() -> str:
     """The explorer's page script (``app/web/explorer.js``)."""
-    return resources.files("app").joinpath("web/explorer.js").read_text(encoding="utf-8")
+    return resources.files(__package__).joinpath("web/explorer.js").read_text(encoding="utf-8")
 
 
 def _uuid(handle: Any) -> str:

@@ -49,13 +49,12 @@ from browser import (  # noqa: E402
     chromium_page,
     unavailable_reason,
 )
+from scalejam_app import plots  # noqa: E402
+from scalejam_app.compute import Request  # noqa: E402
+from scalejam_app.page import RecordingPage  # noqa: E402
+from scalejam_app.server import Explorer  # noqa: E402
+from scalejam_app.session import Session  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
-
-from app import plots  # noqa: E402
-from app.compute import Request  # noqa: E402
-from app.page import RecordingPage  # noqa: E402
-from app.server import Explorer  # noqa: E402
-from app.session import Session  # noqa: E402
 
 
 def p95(xs: list[float]) -> float:
@@ -254,7 +253,8 @@ def bench_against_bare(repeats: int) -> dict[str, list[float]]:
 
 def bench_first_map() -> float:
     """The first design map of a session (25 x 25 over alpha and f_t), in-process [s]."""
-    from app.compute import MapSpec, Request, compute  # noqa: PLC0415
+    from scalejam_app.compute import MapSpec, Request, compute  # noqa: PLC0415
+
     from scalejam_core.scenario import Scenario  # noqa: PLC0415
 
     t0 = time.perf_counter()

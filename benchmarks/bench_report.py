@@ -20,9 +20,9 @@ import statistics
 import time
 
 import numpy as np
+from scalejam_app.explore import parse_axis
+from scalejam_app.report import Review, build_review
 
-from app.explore import parse_axis
-from app.report import Review, build_review
 from scalejam_core.batch import run_columns
 from scalejam_core.scenario import Scenario
 

@@ -3,7 +3,7 @@
     python benchmarks/soak_app.py                # 20 clients x 5 Hz x 60 s, 1,000 churns
     python benchmarks/soak_app.py --seconds 10 --churn 200
 
-The server runs in its own process (``python -m app``), as it would for browsers. Reports the
+The server runs in its own process (``python -m scalejam_app``), as it would for browsers. Reports the
 round-trip median and p95, errors, whether every client ends on the model's result for its last
 input, the server's RSS growth under load, and sessions left and RSS drift over the churn; then
 how long one tab waits for its result while another tab's computation takes 3 s.
@@ -26,11 +26,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from scalejam_app.server import Explorer  # noqa: E402
 from serverproc import rss_mb, served, status  # noqa: E402
 from test_hardening import connect, drive_load  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
-
-from app.server import Explorer  # noqa: E402
 
 P95_TARGET = 0.150  # [s]
 RSS_LOAD_TARGET = 30.0  # [MB]

@@ -65,14 +65,14 @@ TOKEN = "soak-token-0123456789"
 
 
 class Server:
-    """``python -m app`` on port 0 with a token file, with an RSS sampler."""
+    """``python -m scalejam_app`` on port 0 with a token file, with an RSS sampler."""
 
     def __init__(self, *args: str, rss_cap_mb: float) -> None:
         self._dir = tempfile.TemporaryDirectory(prefix="scalejam-soak-")
         token_file = Path(self._dir.name) / "token"
         token_file.write_text(TOKEN)
         token_file.chmod(0o600)
-        self.proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0",
+        self.proc = subprocess.Popen([sys.executable, "-m", "scalejam_app", "--port", "0",
                                       "--fast-render", "--token-file", str(token_file), *args],
                                      stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         self.port = int(read_url(self.proc).split("/")[2].rsplit(":", 1)[1])

@@ -267,7 +267,9 @@ def _path(root: Path, m: Mutant) -> Path:
 
 
 def _apply(m: Mutant, dest: Path) -> None:
-    path = _path(dest, m)
+    # in the copy, app/ is under its import name (see _copy)
+    path = (dest / "scalejam_app" / m.file.removeprefix("app/") if m.file.startswith("app/")
+            else _path(dest, m))
     text = path.read_text()
     count = text.count(m.old)
     if count != 1:
@@ -276,8 +278,10 @@ def _apply(m: Mutant, dest: Path) -> None:
 
 
 def _copy(dest: Path) -> None:
-    for package in (PACKAGE, ROOT / "app"):
-        shutil.copytree(package, dest / package.name,
+    """The two packages under their import names (app/ is installed as scalejam_app), so that
+    with PYTHONPATH=dest the copies, not the editable install, are what the tests import."""
+    for package, name in ((PACKAGE, "scalejam_core"), (ROOT / "app", "scalejam_app")):
+        shutil.copytree(package, dest / name,
                         ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
 
 
@@ -292,8 +296,8 @@ def run_one(m: Mutant | None, tests: list[str], timeout: float) -> tuple[str, st
         env = {**os.environ, "NUMBA_CACHE_DIR": str(dest / "numba-cache"),
                "PYTHONDONTWRITEBYTECODE": "1", "PYTHONPATH": str(dest)}
         env.pop("CI", None)  # the developer profile of the property tests is enough here
-        where = subprocess.run([sys.executable, "-c", "import scalejam_core, app; "
-                                "print(scalejam_core.__file__); print(app.__file__)"],
+        where = subprocess.run([sys.executable, "-c", "import scalejam_core, scalejam_app; "
+                                "print(scalejam_core.__file__); print(scalejam_app.__file__)"],
                                cwd=dest, env=env, capture_output=True, text=True, check=False)
         found = where.stdout.split()
         if len(found) != 2 or not all(f.startswith(str(dest)) for f in found):

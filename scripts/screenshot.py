@@ -16,8 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from browser import PLOTS_READY, chromium_page, unavailable_reason  # noqa: E402
-
-from app.server import Explorer  # noqa: E402
+from scalejam_app.server import Explorer  # noqa: E402
 
 
 def shoot(query: str, out: Path, size: tuple[int, int], pin: bool = False) -> None:

@@ -46,7 +46,7 @@ def viser_server():
 @pytest.fixture
 def explorer():
     """A running explorer on 127.0.0.1 (a free port), fast rendering, stopped afterwards."""
-    from app.server import Explorer
+    from scalejam_app.server import Explorer
 
     ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
     yield ex

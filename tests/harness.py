@@ -14,10 +14,9 @@ from types import SimpleNamespace
 from typing import Any
 
 import viser._messages as vm
-
-from app.page import Hello, RecordingPage
-from app.security.gate import UPLOAD_PART_BYTES
-from app.session import Session
+from scalejam_app.page import Hello, RecordingPage
+from scalejam_app.security.gate import UPLOAD_PART_BYTES
+from scalejam_app.session import Session
 
 __all__ = ["hysteresis", "open_tab", "send_upload", "settle", "upload", "widget"]
 

@@ -24,7 +24,7 @@ def read_url(proc: subprocess.Popen, timeout: float = 60.0) -> str:
 
 @contextmanager
 def served(*args: str) -> Iterator[tuple[subprocess.Popen, int]]:
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0", "--fast-render", *args],
+    proc = subprocess.Popen([sys.executable, "-m", "scalejam_app", "--port", "0", "--fast-render", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = read_url(proc)

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 import trimesh
 from harness import hysteresis, open_tab, settle, upload, widget
+from scalejam_app import plots
+from scalejam_app.controls import label_of
+from scalejam_app.page import RecordingPage
+from scalejam_app.runner import LatestWins
 
-from app import plots
-from app.controls import label_of
-from app.page import RecordingPage
-from app.runner import LatestWins
 from scalejam_core.geometry import pose_from_result
 from scalejam_core.paramfile import dumps
 from scalejam_core.scenario import Scenario

@@ -24,8 +24,7 @@ from browser import (
     chromium_page,
     unavailable_reason,
 )
-
-from app.server import Explorer
+from scalejam_app.server import Explorer
 
 ARTIFACTS = Path(os.environ.get("SCALEJAM_ARTIFACTS", Path(__file__).resolve().parents[1]
                                 / "artifacts"))
@@ -369,7 +368,8 @@ def test_pin_a_then_change_shows_two_sets_of_curves_and_a_ratio(explorer):
 def test_the_review_opens_from_disk_offline(tmp_path, capsys):
     """Issue 11.5: file:// with the network off; the 3D renders; the plots hold the data
     `scalejam simulate --json` prints for the same scenario; no console errors."""
-    from app.cli import main as app_main
+    from scalejam_app.cli import main as app_main
+
     from scalejam_core.cli import main as core_main
 
     out = tmp_path / "review.html"

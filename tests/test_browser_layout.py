@@ -5,9 +5,8 @@ artifacts/ for a person to look at."""
 from __future__ import annotations
 
 import pytest
+from scalejam_app.server import Explorer
 from test_browser import ARTIFACTS, opened
-
-from app.server import Explorer
 
 # The widest span of the window no panel covers [px], and whether the hysteresis plot and
 # the metrics table lie inside the window once their panel is scrolled to them.

@@ -11,9 +11,8 @@ from __future__ import annotations
 import time
 
 import pytest
+from scalejam_app.server import Explorer
 from test_browser import WAIT, box, idle, opened
-
-from app.server import Explorer
 
 PAUSE_MS = 1500  # mid-number: twice the old page's commit-on-pause hold
 

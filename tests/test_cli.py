@@ -144,7 +144,7 @@ def test_serve_with_a_token_prints_only_the_url_that_answers():
     import time
 
     env = {**os.environ, "SCALEJAM_TOKEN": "a-test-token"}
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0", "--fast-render"],
+    proc = subprocess.Popen([sys.executable, "-m", "scalejam_app", "--port", "0", "--fast-render"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     lines = []
     try:

@@ -63,7 +63,7 @@ def test_the_dockerfile_installs_from_the_lock_only():
 def test_a_server_told_to_require_a_token_by_the_environment_makes_one_up():
     """What the image's SCALEJAM_REQUIRE_TOKEN=1 does for ``docker run IMAGE serve ...``."""
     env = {k: v for k, v in os.environ.items() if k != "SCALEJAM_TOKEN"}
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", "0",
+    proc = subprocess.Popen([sys.executable, "-m", "scalejam_app.cli", "serve", "--port", "0",
                              "--fast-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env={**env, "SCALEJAM_REQUIRE_TOKEN": "1"})
     try:

@@ -8,10 +8,10 @@ import math
 
 import pytest
 from harness import hysteresis, open_tab, settle, widget
+from scalejam_app.controls import FOLDERS, hint_of, label_of
+from scalejam_app.page import Hello, RecordingPage
+from scalejam_app.scene import FAST_MESH, GeometryCache
 
-from app.controls import FOLDERS, hint_of, label_of
-from app.page import Hello, RecordingPage
-from app.scene import FAST_MESH, GeometryCache
 from scalejam_core.scenario import Scenario
 
 

@@ -9,10 +9,9 @@ from dataclasses import dataclass, field
 
 import pytest
 from harness import widget
-
-from app.links import MAX_LINK_CHARS, parse_shared, shared_query
-from app.page import Hello, RecordingPage, TabPage
-from app.session import Session
+from scalejam_app.links import MAX_LINK_CHARS, parse_shared, shared_query
+from scalejam_app.page import Hello, RecordingPage, TabPage
+from scalejam_app.session import Session
 
 
 @pytest.fixture
@@ -206,7 +205,7 @@ def test_four_pins_of_eight_changes_fit_in_a_link_and_read_back():
 
 
 def test_copy_link_refuses_a_link_over_the_limit(server, monkeypatch):
-    import app.links as links_module
+    import scalejam_app.links as links_module
 
     monkeypatch.setattr(links_module, "MAX_LINK_CHARS", 60)
     page = RecordingPage()

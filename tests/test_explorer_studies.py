@@ -8,8 +8,8 @@ import threading
 import numpy as np
 import pytest
 from harness import open_tab, settle, upload, widget
+from scalejam_app.page import RecordingPage
 
-from app.page import RecordingPage
 from scalejam_core import simulate
 from scalejam_core.scenario import Scenario
 from scalejam_core.studies import design_map

@@ -5,10 +5,10 @@ from __future__ import annotations
 import threading
 
 import viser
+from scalejam_app import glossary
+from scalejam_app.page import RecordingPage
+from scalejam_app.session import Session
 
-from app import glossary
-from app.page import RecordingPage
-from app.session import Session
 from scalejam_core.results import metric_rows
 from scalejam_core.scenario import Scenario
 from scalejam_core.validate import claims_for

@@ -17,11 +17,10 @@ import pytest
 import viser._messages as vm
 import websockets
 from harness import widget
+from scalejam_app.controls import FOLDERS
+from scalejam_app.server import Explorer
 from serverproc import served, status, wait_until
 from viser_client import ViserTestClient
-
-from app.controls import FOLDERS
-from app.server import Explorer
 
 CI = bool(os.environ.get("CI"))
 

@@ -10,9 +10,9 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from scalejam_app.headless import METRICS_PATH
+from scalejam_app.server import Explorer
 
-from app.headless import METRICS_PATH
-from app.server import Explorer
 from scalejam_core.scenario import Scenario
 
 

@@ -18,7 +18,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 tomllib = pytest.importorskip("tomllib")  # 3.11+
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
-OWN = {"scalejam_core", "app"}
+OWN = {"scalejam_core", "app", "scalejam_app"}
 
 
 def _names(reqs: list[str]) -> set[str]:
@@ -81,7 +81,7 @@ def test_each_part_declares_what_it_imports():
     app_top, app_inner = _imports("app")
     assert _distributions(app_top | app_inner) <= base | explorer, \
         _distributions(app_top | app_inner) - base - explorer
-    from app import EXPLORER_PACKAGES
+    from scalejam_app import EXPLORER_PACKAGES
 
     assert _names(list(EXPLORER_PACKAGES)) == explorer
     assert {"zstandard", "websockets", "msgspec", "viser"} <= _distributions(app_top)
@@ -101,7 +101,7 @@ def test_help_does_not_import_the_model_meshes_or_the_viewer():
     """`scalejam --help` and `scalejam presets` load neither numba, trimesh nor viser (their
     time is benchmarks/bench_startup.py's)."""
     for argv in (["--help"], ["presets"], ["serve", "--help"], ["simulate", "--help"]):
-        code = ("import sys\nfrom app.cli import main\ntry:\n    main(sys.argv[1:])\n"
+        code = ("import sys\nfrom scalejam_app.cli import main\ntry:\n    main(sys.argv[1:])\n"
                 "except SystemExit:\n    pass\n"
                 "print(sorted({m.split('.')[0] for m in sys.modules} & "
                 "{'numba', 'trimesh', 'viser', 'scipy', 'xarray', 'plotly'}))")
@@ -112,7 +112,7 @@ def test_help_does_not_import_the_model_meshes_or_the_viewer():
 
 
 def test_serve_without_the_explorer_says_how_to_install_it():
-    code = ("import sys\nsys.modules['viser'] = None\nfrom app.cli import main\n"
+    code = ("import sys\nsys.modules['viser'] = None\nfrom scalejam_app.cli import main\n"
             "sys.exit(main(sys.argv[1:]))")
     for argv in (["serve", "--port", "0"], ["report", "tension", "--out", "r.html"]):
         r = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True,
@@ -211,3 +211,19 @@ def test_a_cold_kernel_cache_is_compiled_with_a_message_once(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
     assert again.returncode == 0 and again.stderr == ""
     assert again.stdout == first.stdout  # the same numbers, from the cached kernel
+
+
+def test_a_users_own_app_module_does_not_shadow_the_explorer(tmp_path):
+    """Issue 20.1: the wheel installed a top-level `app`; in a folder holding the user's own
+    app.py, `from app.plots import ...` failed and `python -m app` ran the user's file."""
+    (tmp_path / "app.py").write_text("raise SystemExit('the user app ran')\n")
+    code = ("import importlib.util, scalejam_app.plots as p\n"
+            "print(importlib.util.find_spec('app').origin, callable(p.hysteresis_traces))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                       text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    origin, ok = r.stdout.split()
+    assert Path(origin).resolve() == (tmp_path / "app.py").resolve() and ok == "True"
+    r = subprocess.run([sys.executable, "-m", "scalejam_app", "--help"], cwd=tmp_path,
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0 and "--port" in r.stdout, r.stderr

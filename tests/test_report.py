@@ -7,8 +7,8 @@ import math
 import re
 
 import pytest
+from scalejam_app.cli import main as app_main
 
-from app.cli import main as app_main
 from scalejam_core.cli import main as core_main
 
 MAX_REVIEW_BYTES = 10_000_000  # issue 11.4: under 10 MB for a preset
@@ -71,9 +71,8 @@ def test_the_review_is_self_contained_and_stamped(review):
 
 def test_the_explorer_exports_the_same_review(tmp_path):
     import viser
-
-    from app.page import RecordingPage
-    from app.session import Session
+    from scalejam_app.page import RecordingPage
+    from scalejam_app.session import Session
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     page = RecordingPage()
@@ -97,7 +96,8 @@ def test_the_explorer_exports_the_same_review(tmp_path):
 
 
 def test_export_explores_the_setting_last_changed():
-    from app.explore import changed_name, export_axes
+    from scalejam_app.explore import changed_name, export_axes
+
     from scalejam_core.scenario import Scenario, quantity
 
     s = Scenario.from_preset("bending-bent")

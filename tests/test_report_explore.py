@@ -15,8 +15,8 @@ import zlib
 
 import numpy as np
 import pytest
+from scalejam_app.cli import main as app_main
 
-from app.cli import main as app_main
 from scalejam_core.cli import main as core_main
 from scalejam_core.paramfile import Pin, dumps
 from scalejam_core.scenario import Scenario
@@ -81,8 +81,9 @@ def test_every_state_holds_what_simulate_prints(explored, capsys):
 
 
 def test_the_pose_track_is_the_cores_pose(explored):
-    from app.explore import POSITION_UNIT, QUATERNION_UNIT
-    from app.scene import GeometryCache
+    from scalejam_app.explore import POSITION_UNIT, QUATERNION_UNIT
+    from scalejam_app.scene import GeometryCache
+
     from scalejam_core.geometry import pose_from_result
 
     data = _block(explored.read_text(encoding="utf-8"), "scalejam-explore")
@@ -106,9 +107,9 @@ def test_the_pose_track_is_the_cores_pose(explored):
 
 
 def test_the_grid_is_refused_past_the_size_limit(tmp_path, capsys, monkeypatch):
-    import app.explore
+    import scalejam_app.explore
 
-    monkeypatch.setattr(app.explore, "MAX_REVIEW_BYTES", 2_000_000)
+    monkeypatch.setattr(scalejam_app.explore, "MAX_REVIEW_BYTES", 2_000_000)
     out = tmp_path / "r.html"
     code = app_main(["report", "bending-bent", "--explore", "f_t=0:20:11", "--out", str(out)])
     err = capsys.readouterr().err
@@ -146,8 +147,9 @@ PAGE_STATE = """() => {
 def test_the_sliders_move_plots_metrics_and_3d_together_offline(explored, capsys):
     if (why := unavailable_reason()) is not None:
         pytest.skip(why)
-    from app import plots
-    from app.scene import GeometryCache
+    from scalejam_app import plots
+    from scalejam_app.scene import GeometryCache
+
     from scalejam_core.geometry import pose_from_result
 
     data = _block(explored.read_text(encoding="utf-8"), "scalejam-explore")

@@ -16,8 +16,8 @@ import warnings
 from urllib.parse import urlsplit
 
 import pytest
+from scalejam_app.links import link_for, scenario_query
 
-from app.links import link_for, scenario_query
 from scalejam_core.cli import main
 from scalejam_core.parameters import AngleUnitWarning
 from scalejam_core.paramfile import dumps, loads

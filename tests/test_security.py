@@ -24,13 +24,13 @@ import viser
 import viser._messages as vm
 import websockets
 from harness import send_upload
+from scalejam_app import limits
+from scalejam_app.security import gate
+from scalejam_app.server import Explorer
 from serverproc import read_url, status, wait_until
 from viser_client import ViserTestClient
 from websockets.protocol import State
 
-from app import limits
-from app.security import gate
-from app.server import Explorer
 from scalejam_core.paramfile import dumps
 from scalejam_core.scenario import Scenario
 
@@ -125,7 +125,7 @@ def test_a_link_that_names_another_server_is_stripped(explorer, query):
 # --- 2. the sample budget --------------------------------------------------------------------
 def test_the_sample_budget_reaches_every_session(monkeypatch):
     """``serve --max-samples`` -> ``Explorer(max_samples=)`` -> ``Session(max_samples=)``."""
-    from app import server
+    from scalejam_app import server
 
     made: list[dict] = []
 
@@ -160,7 +160,7 @@ def _params(cycles: int, steps: int, pad: int = 0) -> bytes:
 def _session_takes_max_samples() -> bool:
     import inspect
 
-    from app.session import Session
+    from scalejam_app.session import Session
 
     return "max_samples" in inspect.signature(Session).parameters
 
@@ -367,7 +367,7 @@ def test_the_token_is_in_the_path_and_never_in_a_cookie():
 def _cli(*args: str, env: dict[str, str] | None = None, timeout: float = 60
          ) -> subprocess.CompletedProcess:
     e = {k: v for k, v in os.environ.items() if k != "SCALEJAM_TOKEN"}
-    return subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", "0",
+    return subprocess.run([sys.executable, "-m", "scalejam_app.cli", "serve", "--port", "0",
                            "--fast-render", *args], capture_output=True, text=True,
                           env={**e, **(env or {})}, timeout=timeout, check=False)
 
@@ -394,7 +394,7 @@ def test_a_token_file_is_read_and_a_command_line_token_warned_about(tmp_path):
     f = tmp_path / "token"
     f.write_text("from-a-file_123\n")
     f.chmod(0o600)
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", "0",
+    proc = subprocess.Popen([sys.executable, "-m", "scalejam_app.cli", "serve", "--port", "0",
                              "--fast-render", "--token-file", str(f)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -406,7 +406,7 @@ def test_a_token_file_is_read_and_a_command_line_token_warned_about(tmp_path):
         proc.terminate()
         _, err = proc.communicate(timeout=30)
     assert "WARNING" not in err
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", "0",
+    proc = subprocess.Popen([sys.executable, "-m", "scalejam_app.cli", "serve", "--port", "0",
                              "--fast-render", "--token", "on-the-command-line"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

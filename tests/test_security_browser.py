@@ -21,8 +21,7 @@ from typing import Any
 import pytest
 import viser
 from browser import ARGS, CHROMIUM, ENABLE_HINT, MAX_TRIANGLES, PLOTS_READY, unavailable_reason
-
-from app.server import Explorer
+from scalejam_app.server import Explorer
 
 reason = unavailable_reason()
 if reason is not None:

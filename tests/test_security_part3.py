@@ -10,13 +10,13 @@ import re
 import numpy as np
 import pytest
 from harness import hysteresis, open_tab, send_upload, settle, upload, widget
+from scalejam_app.compute import MapSpec, Request, RobustSpec, Stopped, compute
+from scalejam_app.page import Hello, RecordingPage, SharedPage
+from scalejam_app.report import Review, build_review
+from scalejam_app.server import Explorer
+from scalejam_app.tables import plain
 from viser_client import ViserTestClient
 
-from app.compute import MapSpec, Request, RobustSpec, Stopped, compute
-from app.page import Hello, RecordingPage, SharedPage
-from app.report import Review, build_review
-from app.server import Explorer
-from app.tables import plain
 from scalejam_core import simulate
 from scalejam_core.paramfile import Pin, dumps
 from scalejam_core.scenario import Scenario

@@ -8,10 +8,9 @@ import sys
 import time
 
 import pytest
+from scalejam_app.server import Explorer
 from serverproc import read_url
 from viser_client import ViserTestClient
-
-from app.server import Explorer
 
 
 def test_port_zero_is_read_back(explorer):
@@ -113,12 +112,12 @@ def test_share_tunnel_is_never_opened(explorer):
 
 # --- the serve command ----------------------------------------------------------------------------
 def _serve(*args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--fast-render", *args],
+    return subprocess.Popen([sys.executable, "-m", "scalejam_app.cli", "serve", "--fast-render", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def test_serve_help():
-    out = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--help"], capture_output=True,
+    out = subprocess.run([sys.executable, "-m", "scalejam_app.cli", "serve", "--help"], capture_output=True,
                          text=True, check=True).stdout
     for flag in ("--host", "--port", "--preset", "--shared", "--fast-render", "127.0.0.1",
                  "--token-file", "--allow-host", "--max-sessions", "--max-samples"):
@@ -131,7 +130,7 @@ def test_serve_help():
     (["--bogus"], "unrecognized arguments"),
 ])
 def test_serve_bad_flags_exit_2(args, needle):
-    r = subprocess.run([sys.executable, "-m", "app.cli", "serve", *args], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "scalejam_app.cli", "serve", *args], capture_output=True,
                        text=True, check=False, timeout=60)
     assert r.returncode == 2
     assert needle in r.stderr
@@ -157,7 +156,7 @@ def test_serve_on_a_busy_port_says_where_it_really_serves():
 
 
 def test_python_m_app_serves_on_loopback_and_warns_for_other_hosts():
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0", "--fast-render",
+    proc = subprocess.Popen([sys.executable, "-m", "scalejam_app", "--port", "0", "--fast-render",
                              "--host", "0.0.0.0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     try:

@@ -6,8 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-
-from app import plots, theme
+from scalejam_app import plots, theme
 
 
 def _luminance(hex_color: str) -> float:

@@ -12,9 +12,8 @@ from __future__ import annotations
 import inspect
 
 import viser
+from scalejam_app.server import Explorer
 from viser import _gui_handles, _messages
-
-from app.server import Explorer
 
 VERIFIED = "1.1.1"
 
@@ -56,7 +55,7 @@ def test_hardening_hooks_exist():
     worker = inspect.getsource(infra.WebsockServer._background_worker)
     assert "websockets.asyncio.server.serve(" in worker and "process_request=" in worker
     assert "unregister_handler" in dir(infra.WebsockMessageHandler)
-    from app.security.http import AccessPolicy, bind
+    from scalejam_app.security.http import AccessPolicy, bind
 
     real, seen = infra.websockets, []
     bind(AccessPolicy(), lambda: seen.append(infra.websockets.asyncio.server.serve))

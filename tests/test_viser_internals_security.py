@@ -14,8 +14,7 @@ def test_the_message_consumer_is_looked_up_per_connection():
     """app/security replaces ``_message_consumer`` (the gate on each websocket's frames);
     viser's handler must call it through the module global, with these arguments."""
     import viser.infra._infra as infra
-
-    from app.security import gate
+    from scalejam_app.security import gate
 
     gate.install_gate()
 
@@ -60,7 +59,7 @@ def test_the_websocket_connection_internals_the_watchdog_reads():
 def test_the_page_layout_the_content_policy_hashes():
     """One loader script with a base-88 zstd payload (CSS then JS) that it inserts as an inline
     module script; app/webpage.py decodes it and hashes both scripts."""
-    from app import webpage
+    from scalejam_app import webpage
 
     page = webpage.client_page()
     assert page.css_bytes > 10_000 and page.app_bytes > 1_000_000
@@ -74,7 +73,7 @@ def test_the_client_takes_its_server_only_from_these_query_keys():
     server); the others only change the display. A new key in an upgrade fails here."""
     import re
 
-    from app import webpage
+    from scalejam_app import webpage
 
     src = webpage.VISER_INDEX.parents[1] / "src"
     keys = set()
