@@ -5,8 +5,8 @@
 
 The server runs in its own process (``python -m scalejam_app``), as it would for browsers.
 Reports the round-trip median and p95, errors, whether every client ends on the model's result
-for its last input, the server's RSS growth under load, and sessions left and RSS drift over the churn; then
-how long one tab waits for its result while another tab's computation takes 3 s.
+for its last input, the server's RSS growth under load, and sessions left and RSS drift over
+the churn; then how long one tab waits for its result while another tab's computation takes 3 s.
 Targets (checked here, not in the tests: they depend on how busy the machine is): p95 <= 150 ms,
 0 errors, RSS growth < 30 MB under load; churn 0 errors, 0 sessions left, RSS flat after
 warm-up within 20 MB; the other tab's round trip < 2 s (and well under the 3 s computation).
