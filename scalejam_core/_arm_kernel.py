@@ -19,11 +19,10 @@ sum J_i dtheta_i = dx. With the limits frozen each module's torque is continuous
 increasing in its angle, so the step has one root in F, found by Newton's method safeguarded
 by bisection (and, per module, the angle for a torque the same way).
 
-What this shares with the single-module kernel, re-derived here so that this module never
-imports it (the integrator may route both through one engine): the sine integral of Eq. (10)
-(:func:`_si`, the same Taylor series), and the seated scale element of MODEL.md section 5
-(:func:`element`, written as a pure function of the frozen limits so that it can be evaluated
-inside the root search). The friction laws, Eq. (6)/(15) and Eq. (7), are
+What this shares with the single-module kernel: the sine integral of Eq. (10)
+(:mod:`scalejam_core._special`, imported by both); and it re-derives the seated scale element
+of MODEL.md section 5 (:func:`element`, written as a pure function of the frozen limits so that
+it can be evaluated inside the root search). The friction laws, Eq. (6)/(15) and Eq. (7), are
 :mod:`scalejam_core.friction`'s, imported.
 """
 
@@ -34,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._special import sine_integral
 from .friction import flank_ratio, stribeck
 
 # Module coefficient row -----------------------------------------------------------------------
@@ -82,21 +82,6 @@ _JOINT_ITER = 12
 # Taylor coefficients of the sine integral Si(t) = sum (-1)^n t^(2n+1) / ((2n+1) (2n+1)!)
 # (Abramowitz & Stegun 5.2.14), enough terms for |t| <= pi to round-off: the same series the
 # single-module kernel evaluates for Eq. (10).
-_SI_COEF = np.array(
-    [(-1.0) ** n / ((2 * n + 1) * math.factorial(2 * n + 1)) for n in range(14)]
-)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _si(t: float) -> float:
-    """Si(t) for |t| <= pi, by Horner's rule in t^2."""
-    t2 = t * t
-    acc = 0.0
-    for n in range(_SI_COEF.size - 1, -1, -1):
-        acc = acc * t2 + _SI_COEF[n]
-    return acc * t
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def _sinc(t: float) -> float:
     """sin(t)/t, 1 at t = 0."""
@@ -196,7 +181,7 @@ def module_torque(th, row, si0, th_n, inv_dt, s, m, jammed, l_kin, l_static, l_r
     length, th0 = row[A_L], row[A_THETA0]
     big_q, _s, _m, _state, dq = element(th - th0, s, m, row[A_K_E], jammed, l_kin, l_static,
                                         l_return)
-    x_mod = length * (_si(th) - si0)  # Eq. (10): X_i = l (Si(theta) - Si(theta_0))
+    x_mod = length * (sine_integral(th) - si0)  # Eq. (10): X_i = l (Si(theta) - Si(theta_0))
     if abs(th) < _SERIES_ANGLE:
         t2 = th * th
         xp = length * (1.0 - t2 / 6.0 + t2 * t2 / 120.0)  # X_i' = l sin(theta)/theta
@@ -329,7 +314,7 @@ def run_arm_kernel(rows, jac_mode, kin_mode, ret_mode, t, x, force, theta, torqu
     si0 = np.empty(n_mod)
     g_static = np.empty(n_mod)
     for i in range(n_mod):
-        si0[i] = _si(th[i])
+        si0[i] = sine_integral(th[i])
         g_static[i] = flank_ratio(rows[i, A_MU_S], rows[i, A_SIN_A], rows[i, A_COS_A])
     s = np.zeros(n_mod)  # slider offsets (0: seated)
     m = np.zeros(n_mod)

@@ -56,6 +56,7 @@ from ._layout import (
     SLIDE_DOWN,
     STICK,
 )
+from ._special import sine_integral
 from .friction import flank_ratio, slip_indicator, stribeck
 
 # Coefficient row layout --------------------------------------------------------------------------
@@ -116,21 +117,6 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(24)
 
 # Taylor coefficients of the sine integral Si(t) = sum (-1)^n t^(2n+1) / ((2n+1) (2n+1)!),
 # enough terms for |t| <= pi to round-off (the first term left out is 1e-18 at t = pi).
-_SI_COEF = np.array(
-    [(-1.0) ** n / ((2 * n + 1) * math.factorial(2 * n + 1)) for n in range(14)]
-)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def sine_integral(t: float) -> float:
-    """Si(t) for |t| <= pi (Abramowitz & Stegun 5.2.14), by Horner's rule in t^2."""
-    t2 = t * t
-    acc = 0.0
-    for n in range(_SI_COEF.size - 1, -1, -1):
-        acc = acc * t2 + _SI_COEF[n]
-    return acc * t
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def arc_tip_speed(theta: float) -> float:
     """|dP/dtheta| / l of the arc's tip (see ``_PATH_COEF``): 1/2 at theta = 0."""

@@ -28,6 +28,7 @@ from types import MappingProxyType
 import numpy as np
 
 from . import _arm_kernel as AK
+from ._special import sine_integral
 from .loadcases import AUTO_TOLERANCE
 from .options import (
     ForceArm,
@@ -504,7 +505,7 @@ def run_arm(arm: Arm, protocol: Protocol | None = None) -> ArmResult:
     for i in range(n_mod):
         r = rows[i]
         q = theta[i] - r[AK.A_THETA0]
-        x_end = r[AK.A_L] * (AK._si(theta[i, -1]) - AK._si(r[AK.A_THETA0]))
+        x_end = r[AK.A_L] * (sine_integral(theta[i, -1]) - sine_integral(r[AK.A_THETA0]))
         stored = 0.5 * r[AK.A_K_SPRING] * q[-1] ** 2 + 0.5 * r[AK.A_K_B] * x_end**2
         if r[AK.A_F_T] > 0.0:
             stored += 0.5 * torque[i, -1] ** 2 / r[AK.A_K_E]

@@ -16,6 +16,7 @@ from scipy.integrate import solve_ivp
 from scipy.special import sici
 
 from scalejam_core import SinusoidProtocol, derive, get_preset, simulate
+from scalejam_core._special import sine_integral
 from scalejam_core.arm import (
     Arm,
     ArmModule,
@@ -360,7 +361,7 @@ def test_the_bracketed_search_finds_the_joint_newton_root():
     j_eq, j_c, wy, we = (np.empty(3) for _ in range(4))
     AK.jacobian(th + dth_prev, rows[:, AK.A_L].copy(), AK.KIN_CHORD, j_eq, wy, we)
     AK.jacobian(th + dth_prev / 2, rows[:, AK.A_L].copy(), AK.KIN_CHORD, j_c, wy, we)
-    si0 = np.array([AK._si(t) for t in rows[:, AK.A_THETA0]])
+    si0 = np.array([sine_integral(t) for t in rows[:, AK.A_THETA0]])
     k_e = rows[:, AK.A_K_E]
     s, m = np.zeros(3), np.zeros(3)  # every slider seated
     jammed = np.ones(3, dtype=np.bool_)
