@@ -6,7 +6,9 @@ one call for the whole grid); the plots' curves and the 3D pose tracks need time
 only the per-design path keeps, so each state is also run once (``Scenario.run``, a few
 milliseconds). Per state the file stores only what changes: the curves as the plots draw them
 (already decimated to ``plots.MAX_POINTS`` per curve, the break markers exact), the metrics rows,
-the reproduce line, and a compact pose track (scale positions, orientations and colours, and the
+the verdicts of the paper's claims on that state (:func:`scalejam_core.validate.state_verdicts`,
+from the state's own run; the paper's values and sources are written once), the reproduce line,
+and a compact pose track (scale positions, orientations and colours, and the
 module's bend: its axis length and bending angle) at the animation's frame rate, deflated and in
 base64. The meshes are written once per geometry (``review_explore.js`` bends the module and
 draws it). The explorer's Export explores the setting changed last (:func:`export_axes`).
@@ -27,13 +29,14 @@ import numpy as np
 from scalejam_core import Comparison
 from scalejam_core.batch import run_columns
 from scalejam_core.geometry import Geometry, pose_from_result
-from scalejam_core.results import metric_rows
+from scalejam_core.results import METRIC_ROWS, metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity, setting_names
+from scalejam_core.validate import CLAIM_METRICS, Claim, state_verdicts
 
 from .scene import GeometryCache
 
 __all__ = ["MAX_AXES", "MAX_REVIEW_BYTES", "Axis", "changed_name", "explore_data", "export_axes",
-           "geometry_data", "metrics_rows", "parse_axis"]
+           "geometry_data", "metrics_rows", "paper_rows", "parse_axis"]
 
 MAX_AXES = 2
 MAX_COUNT = 101  # grid points per axis
@@ -179,10 +182,22 @@ def geometry_data(geom: Geometry, offset: float) -> dict[str, Any]:
             "base_radius": 0.5 * d.spring.d_s + d.scales.r_o + 0.003}
 
 
+def paper_rows(claims: Sequence[Claim]) -> list[list[Any]]:
+    """The paper's values beside the metrics: [claim number, metrics-table labels, the
+    paper's figure, its source] per claim one state's run decides."""
+    label = {key: words for key, words, *_ in METRIC_ROWS}
+    return [[c.number, [label[k] for k in CLAIM_METRICS[c.number]], c.paper, c.source]
+            for c in claims if c.number in CLAIM_METRICS]
+
+
 def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
                  figures: Callable[[Scenario, Comparison], list[tuple[str, dict[str, Any]]]],
-                 fixed_bytes: int, limit: int | None = None) -> dict[str, Any]:
+                 fixed_bytes: int, claims: Sequence[Claim],
+                 limit: int | None = None) -> dict[str, Any]:
     """Everything the page needs per grid state (see the module's docstring).
+
+    ``claims`` are the paper's about the preset (:func:`scalejam_core.validate.claims_for`):
+    their values are written once (:func:`paper_rows`), their verdicts per state.
 
     Each distinct geometry (an explored ``alpha``, ``d_s``, …) has its meshes written once.
     ``figures`` makes a state's figures (the static review's own); ``fixed_bytes`` is the rest
@@ -193,6 +208,7 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
     if not 1 <= len(axes) <= MAX_AXES or len({a.name for a in axes}) != len(axes):
         raise ValueError(f"--explore: give 1 to {MAX_AXES} different parameters")
     grid = _grid(base, axes)
+    paper = paper_rows(claims)
     cols = {a.name: np.array([s.si(a.name) for _, s in grid]) for a in axes}
     flat = run_columns(base, cols).flat()
     cache = GeometryCache(size=MAX_COUNT)  # the meshes of every value of one axis, kept
@@ -204,6 +220,7 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
     for i, (point, s) in enumerate(grid):
         cmp = s.run()
         figs = figures(s, cmp)
+        verdicts = state_verdicts(s.preset, cmp, s.design.spring.l_s0)
         geom = cache.get(s.design, fast=True)
         key = GeometryCache.key(s.design, True)
         if key not in geometries:  # a geometry parameter explored: its meshes, once each
@@ -214,6 +231,7 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
         out_states.append({
             "values": [point[a.name] for a in axes],
             "metrics": metrics_rows(flat, i, cmp),
+            "verdicts": [verdicts[p[0]] for p in paper],
             "warnings": list(cmp.warnings),
             "command": "scalejam simulate " + shlex.join(s.cli_args()),
             "geometry": geometries[key],
@@ -232,5 +250,5 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
     for st, tr in zip(out_states, traces, strict=True):
         st["traces"] = [[tr[j][k] for k in ks] for j, ks in enumerate(changing)]
     return {"axes": [{"name": a.name, "label": a.label, "values": list(a.values)} for a in axes],
-            "changing": changing, "states": out_states, "frames": frames, "geometries": meshes,
-            "estimated_bytes": used}
+            "changing": changing, "paper": paper, "states": out_states, "frames": frames,
+            "geometries": meshes, "estimated_bytes": used}

@@ -224,6 +224,8 @@ def _json_block(doc: Any) -> str:
 def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int,
              frames: int) -> tuple[str, str]:
     """The sliders' section with its data, and its script (see :mod:`app.explore`)."""
+    from scalejam_core.validate import claims_for  # noqa: PLC0415
+
     s = r.scenario
     geom = GeometryCache(size=1).get(s.design, fast=True)
     offset = 1.4 * s.design.spring.d_s
@@ -233,7 +235,7 @@ def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int
         return _figures(dataclasses.replace(r, scenario=state, comparison=cmp))
 
     data = explore.explore_data(s, r.explore, frames=frames, figures=figures,
-                                fixed_bytes=fixed_bytes)
+                                fixed_bytes=fixed_bytes, claims=claims_for(s.preset))
     data["plots"] = [f"plot-{k}" for k, _ in figs]
     data["scene"] = {"cycle_seconds": CYCLE_SECONDS,
                      "camera": {"position": position, "look_at": look_at, "fov": REVIEW_FOV},
@@ -253,7 +255,8 @@ def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int
 <p class="note">{len(data["states"])} states precomputed by the model; moving a slider shows
 that grid point in the 3D below (the scales and the module; the spring and the wire are in the
 full 3D further down, for the review's own design), in the plots and in this table, offline.
-Pins stay fixed.</p>
+Pins stay fixed. The paper column gives the paper's figure for a metric, its source and the
+claim's verdict judged on this point alone.</p>
 {"".join(sliders)}
 <p>Reproduce this point: <code id="explore-command"></code>
 <button id="explore-copy" type="button">Copy</button></p>
@@ -261,7 +264,8 @@ Pins stay fixed.</p>
 <p><button id="explore-play" type="button">Pause</button>
 <input type="range" id="explore-frame" min="0" max="{frames - 1}" step="1" value="0"
 aria-label="frame"></p>
-<table><thead><tr><th>metric</th><th>jammed</th><th>unjammed</th><th>ratio</th></tr></thead>
+<table><thead><tr><th>metric</th><th>jammed</th><th>unjammed</th><th>ratio</th>
+<th>paper (verdict here)</th></tr></thead>
 <tbody id="explore-metrics"></tbody></table><p id="explore-warnings"></p>
 <script type="application/json" id="scalejam-explore">{_json_block(data)}</script>""",
             f"<script>{script}</script>")

@@ -20,8 +20,9 @@ from .parameters import Design
 from .presets import get_preset
 from .results import Comparison
 
-__all__ = ["HYSTERESIS_LOW", "SMALL_CHANGE", "VERDICTS", "Claim", "claims_for",
-           "hysteresis_verdict", "small_change_verdict", "summary_counts", "validate_claims"]
+__all__ = ["CLAIM_METRICS", "HYSTERESIS_LOW", "SMALL_CHANGE", "VERDICTS", "Claim", "claims_for",
+           "hysteresis_verdict", "small_change_verdict", "state_verdicts", "summary_counts",
+           "validate_claims"]
 
 Verdict = Literal["reproduced", "partly", "not", "n/a"]
 VERDICTS: tuple[Verdict, ...] = ("reproduced", "partly", "not", "n/a")
@@ -286,3 +287,29 @@ def claims_for(preset: str, steps_per_cycle: int = 2000) -> list[Claim]:
     """The claims about one preset's load case (the review report shows these)."""
     return [c for c in validate_claims(steps_per_cycle)
             if preset in _CLAIM_PRESETS.get(c.number, ())]
+
+
+# The metrics-table rows (results.METRIC_ROWS fields) of the claims one load case's comparison
+# decides (:func:`state_verdicts`); claims 6 and 7 have no model figure to judge.
+CLAIM_METRICS: dict[int, tuple[str, ...]] = {
+    1: ("peak_force_N", "break_force_N"), 2: ("elastic_stiffness_N_per_m",),
+    3: ("plastic_stiffness_N_per_m",), 4: ("peak_force_N",), 5: ("peak_force_N",),
+    8: ("peak_force_N",), 9: ("loop_energy_J",)}
+
+
+def state_verdicts(preset: str, cmp: Comparison, l_s0: float) -> dict[int, Verdict]:
+    """The verdicts of the claims about ``preset`` in :data:`CLAIM_METRICS`, judged on ``cmp``
+    alone (one explored state; ``l_s0`` its spring's length [m], for claim 8), by the same
+    rules as :func:`validate_claims`. Claims 2 and 5, which that judges over both bending
+    cases or on the straight one, are judged here on this case; no model is run."""
+    m, r = cmp.jammed.metrics, cmp.ratios
+    work = m.peak_force_N * m.peak_displacement_m
+    judged: dict[int, Verdict] = {
+        1: _combine(_rel_verdict(m.peak_force_N, 0.6), "not" if m.break_force_N is None
+                    else _rel_verdict(m.break_force_N, 0.6)),
+        2: _increase_verdict(r.elastic_stiffness, 0.40),
+        3: small_change_verdict(r.plastic_stiffness),
+        4: _increase_verdict(r.peak_force, 0.40), 5: _increase_verdict(r.peak_force, 0.40),
+        8: _rel_verdict(m.peak_force_N / l_s0, 28.6),
+        9: hysteresis_verdict(m.loop_energy_J / work if work > 0.0 else None)}
+    return {n: v for n, v in judged.items() if preset in _CLAIM_PRESETS[n]}

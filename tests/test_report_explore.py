@@ -40,6 +40,31 @@ def _simulate(capsys, *sets: str) -> dict:
     return json.loads(out[out.index("{"):])
 
 
+# The paper's figures for bending-bent (claims 1, 2 and 5 of MODEL.md s. 10), typed from the
+# paper, and their verdicts recomputed from simulate's numbers by the validation's rules.
+PAPER = [[1, ["peak force", "break force"], "0.6 N", "section 4, Fig. 6"],
+         [2, ["elastic stiffness"], "up to +40%", "section 4, Figs. 5-6"],
+         [5, ["peak force"], "+40%", "section 4, Fig. 5"]]
+
+
+def _rel(model: float, paper: float) -> str:
+    rel = abs(model - paper) / paper
+    return "reproduced" if rel <= 0.15 else "partly" if rel <= 0.50 else "not"
+
+
+def _verdicts(ref: dict) -> list[str]:
+    """Claims 1, 2, 5 judged on one state's simulate output."""
+    jam, brk = ref["jammed"], ref["jammed"]["break_force_N"]
+    both = [_rel(jam["peak_force_N"], 0.6), "not" if brk is None else _rel(brk, 0.6)]
+    one = both[0] if both[0] == both[1] else "partly"
+
+    def increase(r: float | None) -> str:
+        return "not" if r is None or r <= 1.0 else _rel(r - 1.0, 0.40)
+
+    return [one, increase(ref["ratios"]["elastic_stiffness"]),
+            increase(ref["ratios"]["peak_force"])]
+
+
 @pytest.fixture(scope="module")
 def explored(tmp_path_factory):
     """A 3 x 2 grid over f_t and alpha, with two pins named to break an unescaped file."""
@@ -59,6 +84,8 @@ def test_every_state_holds_what_simulate_prints(explored, capsys):
     assert [a["name"] for a in data["axes"]] == ["f_t", "alpha"]
     assert [a["values"] for a in data["axes"]] == [[0.5, 1.0, 1.5], [40.0, 60.0]]
     assert len(data["states"]) == 6
+    assert data["paper"] == PAPER  # the paper's values, once: a wrong or missing one fails
+    seen = set()
     for i in range(6):  # the last axis fastest
         st = data["states"][i]
         f_t, alpha = st["values"]
@@ -69,6 +96,8 @@ def test_every_state_holds_what_simulate_prints(explored, capsys):
         assert rows["peak force"][2] == pytest.approx(ref["jammed"]["peak_force_N"] * 1e3,
                                                       rel=1e-12)
         assert rows["peak force"][4] == pytest.approx(ref["ratios"]["peak_force"], rel=1e-12)
+        assert st["verdicts"] == _verdicts(ref)  # judged on this state, not the preset
+        seen.add(tuple(st["verdicts"]))
         brk = ref["jammed"]["break_force_N"]
         assert rows["break force"][2] == (None if brk is None else pytest.approx(brk * 1e3,
                                                                                 rel=1e-12))
@@ -78,6 +107,7 @@ def test_every_state_holds_what_simulate_prints(explored, capsys):
         assert core_main([*cmd[1:], "--json"]) == 0
         out = capsys.readouterr().out
         assert json.loads(out[out.index("{"):]) == ref
+    assert len(seen) > 1  # the verdicts follow the slider (a preset's verdict copied fails)
 
 
 def test_the_pose_track_is_the_cores_pose(explored):
@@ -186,6 +216,12 @@ def test_the_sliders_move_plots_metrics_and_3d_together_offline(explored, capsys
                 # the metrics text: simulate's numbers at 4 significant digits
                 peak = float(f"{ref['jammed']['peak_force_N'] * 1e3:.4g}")
                 assert re.search(rf"peak force \[mN\]\t{peak:g}\t", got["metrics"]), got
+                # beside it the paper's figures, and the verdicts at this state
+                v = _verdicts(ref)
+                assert (f"\t#1 0.6 N (section 4, Fig. 6): {v[0]}; #5 +40% (section 4, Fig. 5): "
+                        f"{v[2]}\n") in got["metrics"], got["metrics"]
+                assert (f"\t#2 up to +40% (section 4, Figs. 5-6): {v[1]}\n"
+                        in got["metrics"]), got["metrics"]
                 assert got["command"] == st["command"]
                 # the plot: the plots' own curve for this state
                 want = plots.hysteresis_traces(cmp, 0)[0]
@@ -222,3 +258,25 @@ def test_the_sliders_move_plots_metrics_and_3d_together_offline(explored, capsys
         assert page.evaluate("() => document.scripts.length") == len(re.findall(
             r"<script[ >]", explored.read_text(encoding="utf-8")))
     assert not problems, problems
+
+
+def test_a_states_verdicts_follow_the_validations_rules():
+    """At each preset the per-state verdicts equal the validation's, for every claim judged on
+    that one case (2 and 5 are judged over both bending cases there)."""
+    from dataclasses import replace
+
+    from scalejam_core.loadcases import compare
+    from scalejam_core.presets import get_preset
+    from scalejam_core.validate import CLAIM_METRICS, state_verdicts, validate_claims
+
+    claims = {c.number: c.verdict for c in validate_claims()}
+    checked = set()
+    for preset in ("tension", "bending-straight", "bending-bent"):
+        p = get_preset(preset)  # run as the validation runs it
+        cmp = compare(p.design, replace(p.protocol, steps_per_cycle=2000))
+        got = state_verdicts(preset, cmp, p.design.spring.l_s0)
+        for n, v in got.items():
+            if n not in (2, 5):
+                assert v == claims[n], (preset, n)
+                checked.add(n)
+    assert checked == set(CLAIM_METRICS) - {2, 5}  # 1, 3, 4, 8, 9

@@ -1,7 +1,8 @@
 // The explorable review's page script (app/explore.py writes its data): sliders over the grid
-// of precomputed states swap the plots' curves, the metrics table, the reproduce line and the
-// 3D pose track. The 3D is drawn here with WebGL from the shared meshes: each scale posed by its
-// track, the module bent along its axis (the core's constant-curvature axis frame), offline.
+// of precomputed states swap the plots' curves, the metrics table (with the paper's values and
+// each claim's verdict at that state), the reproduce line and the 3D pose track. The 3D is drawn
+// here with WebGL from the shared meshes: each scale posed by its track, the module bent along
+// its axis (the core's constant-curvature axis frame), offline.
 (function () {
   "use strict";
   const D = JSON.parse(document.getElementById("scalejam-explore").textContent);
@@ -229,8 +230,11 @@
     const body = document.getElementById("explore-metrics");
     for (const [label, unit, jam, unj, ratio, hasRatio] of st.metrics) {
       const tr = document.createElement("tr");
+      // the paper's figure for this metric, its source and the claim's verdict at this state
+      const paper = D.paper.flatMap(([n, rows, value, source], k) => (rows.includes(label)
+        ? ["#" + n + " " + value + " (" + source + "): " + st.verdicts[k]] : [])).join("; ");
       for (const text of [label + (unit ? " [" + unit + "]" : ""), fmt(jam), fmt(unj),
-        hasRatio ? fmt(ratio) : ""]) {
+        hasRatio ? fmt(ratio) : "", paper]) {
         const td = document.createElement("td");
         td.textContent = text;
         tr.appendChild(td);
