@@ -36,6 +36,10 @@ SMALL_CHANGE = 0.10
 # "Very low hysteresis" is read as a loop under 5% of peak force x stroke (partly: under twice
 # that); a loop of half the work is plainly not low.
 HYSTERESIS_LOW = 0.05
+# The paper's figures the claims are judged against, each once (section 4, Figs. 4-6; section 5).
+PAPER_BLOCKING_N = 0.6  # [N] the bent module blocks up to this (claim 1)
+PAPER_INCREASE = 0.40  # the stiffness and blocking-force increases, +40% (claims 2, 4, 5)
+PAPER_LOAD_CAPACITY = 28.6  # load capacity to initial length, no unit given (claim 8)
 
 
 @dataclass(frozen=True)
@@ -148,13 +152,14 @@ def validate_claims(steps_per_cycle: int = 2000,
 
     bent = bb.jammed.metrics
     f_peak, f_break = bent.peak_force_N, bent.break_force_N
-    v_peak = _rel_verdict(f_peak, 0.6)
-    v_break = "not" if f_break is None else _rel_verdict(f_break, 0.6)
-    break_text = "no break" if f_break is None else f"break {f_break:.3f} N ({_off(f_break, 0.6)})"
+    v_peak = _rel_verdict(f_peak, PAPER_BLOCKING_N)
+    v_break = "not" if f_break is None else _rel_verdict(f_break, PAPER_BLOCKING_N)
+    break_text = ("no break" if f_break is None
+                  else f"break {f_break:.3f} N ({_off(f_break, PAPER_BLOCKING_N)})")
     claims.append(Claim(
         1, "the scales fix the module bent to r_0 = 30 mm and block up to 0.6 N",
         "section 4, Fig. 6", "0.6 N",
-        f"peak {f_peak:.3f} N ({_off(f_peak, 0.6)}) at the imposed stroke "
+        f"peak {f_peak:.3f} N ({_off(f_peak, PAPER_BLOCKING_N)}) at the imposed stroke "
         f"{2e3 * presets['bending-bent'].protocol.amplitude:g} mm; {break_text} (jammed, "
         "bending-bent)",
         _combine(v_peak, v_break),
@@ -173,8 +178,9 @@ def validate_claims(steps_per_cycle: int = 2000,
         2, "bending stiffness increases up to 40% when jammed", "section 4, Figs. 5-6",
         "up to +40%",
         f"elastic branch {_pct(el[0])} straight, {_pct(el[1])} bent",
-        _increase_verdict(best, 0.40),
-        f"on the elastic (pre-break) branch, the larger of the two cases: {_against(best, 0.40)}; "
+        _increase_verdict(best, PAPER_INCREASE),
+        "on the elastic (pre-break) branch, the larger of the two cases: "
+        f"{_against(best, PAPER_INCREASE)}; "
         f"the plastic branch {plastic} ({_pct(pl[0])} straight, {_pct(pl[1])} bent); "
         f"for the straight module {_fig(4)}"))
 
@@ -196,14 +202,15 @@ def validate_claims(steps_per_cycle: int = 2000,
     spring_peak = ten.unjammed.metrics.peak_force_N
     scales_part = ten.jammed.metrics.peak_force_N - spring_peak
     f_t = presets["tension"].design.load.f_t
-    v = _increase_verdict(r_t, 0.40)
+    v = _increase_verdict(r_t, PAPER_INCREASE)
     share = "" if spring_peak == 0.0 else f", {scales_part / spring_peak:.2g} times"
     source = ("so the figure cannot be reproduced from the text" if v != "reproduced" else
               "so the agreement may be by chance")
     claims.append(Claim(
         4, "40% increase in blocking force in tension", "section 4, Fig. 4", "+40%",
         f"{_pct(r_t)} (peak force, {f_t:g} N wire tension)", v,
-        f"{_against(r_t, 0.40)}: with {f_t:g} N wire tension the scales add {scales_part:.2f} N "
+        f"{_against(r_t, PAPER_INCREASE)}: with {f_t:g} N wire tension the scales add "
+        f"{scales_part:.2f} N "
         f"at the peak{share} the spring's {spring_peak:.2f} N; the paper says its parameters "
         f"were 'modified' per experiment, {source}; {_fig(3)}"))
 
@@ -219,9 +226,9 @@ def validate_claims(steps_per_cycle: int = 2000,
     claims.append(Claim(
         5, "40% increase in blocking force in bending", "section 4, Fig. 5", "+40%",
         f"{_pct(r_b)} straight, {_pct(bb.ratios.peak_force)} bent (peak force)",
-        _increase_verdict(r_b, 0.40),
+        _increase_verdict(r_b, PAPER_INCREASE),
         "judged on the straight module, the case the text cites; the increase is compared "
-        f"with 40%, so {_against(r_b, 0.40)}: {why}; {_fig(4)}"))
+        f"with 40%, so {_against(r_b, PAPER_INCREASE)}: {why}; {_fig(4)}"))
 
     claims.append(Claim(
         6, "up to 350% increase in stiffness and blocking force, antagonistic",
@@ -245,7 +252,8 @@ def validate_claims(steps_per_cycle: int = 2000,
         8, "load capacity to initial length 28.6 in the linear region", "section 5",
         "28.6 (no unit given)",
         f"{cap:.1f} N/m (jammed peak force / l_s0, straight bending)",
-        _rel_verdict(cap, 28.6), "the paper gives neither the unit nor which force it divides; "
+        _rel_verdict(cap, PAPER_LOAD_CAPACITY),
+        "the paper gives neither the unit nor which force it divides; "
         "reading it as the jammed straight case's peak force in N over l_s0 in m (N/m) is ours"))
 
     jm = ten.jammed.metrics
@@ -305,11 +313,12 @@ def state_verdicts(preset: str, cmp: Comparison, l_s0: float) -> dict[int, Verdi
     m, r = cmp.jammed.metrics, cmp.ratios
     work = m.peak_force_N * m.peak_displacement_m
     judged: dict[int, Verdict] = {
-        1: _combine(_rel_verdict(m.peak_force_N, 0.6), "not" if m.break_force_N is None
-                    else _rel_verdict(m.break_force_N, 0.6)),
-        2: _increase_verdict(r.elastic_stiffness, 0.40),
+        1: _combine(_rel_verdict(m.peak_force_N, PAPER_BLOCKING_N), "not" if m.break_force_N is None
+                    else _rel_verdict(m.break_force_N, PAPER_BLOCKING_N)),
+        2: _increase_verdict(r.elastic_stiffness, PAPER_INCREASE),
         3: small_change_verdict(r.plastic_stiffness),
-        4: _increase_verdict(r.peak_force, 0.40), 5: _increase_verdict(r.peak_force, 0.40),
-        8: _rel_verdict(m.peak_force_N / l_s0, 28.6),
+        4: _increase_verdict(r.peak_force, PAPER_INCREASE),
+        5: _increase_verdict(r.peak_force, PAPER_INCREASE),
+        8: _rel_verdict(m.peak_force_N / l_s0, PAPER_LOAD_CAPACITY),
         9: hysteresis_verdict(m.loop_energy_J / work if work > 0.0 else None)}
     return {n: v for n, v in judged.items() if preset in _CLAIM_PRESETS[n]}
