@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from .results import Comparison
 
 __all__ = ["MAX_JSON_DEPTH", "atomic_write", "check_output_path", "comparison_csv",
-           "csv_text_cell", "loads_strict"]
+           "csv_text_cell", "loads_strict", "read_capped"]
 
 # Parameter files nest 3 deep, sweep specs 4; anything past this is not one of ours.
 MAX_JSON_DEPTH = 32
@@ -125,6 +125,22 @@ def _walk(node: Any, path: str, depth: int, what: str) -> None:
     elif isinstance(node, list):
         for i, v in enumerate(node):
             _walk(v, f"{path}[{i}]", depth + 1, what)
+
+
+def read_capped(path: str | os.PathLike, max_bytes: int, what: str) -> bytes:
+    """A user's file, read whole only when it holds at most ``max_bytes``.
+
+    A regular file over the limit is refused from its size alone; anything else (a pipe, a
+    device, a file still growing) is read to ``max_bytes + 1`` bytes at most. The ``ValueError``
+    names ``what``, the size and the limit; an ``OSError`` passes through.
+    """
+    with open(path, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        data = b"" if size > max_bytes else fh.read(max_bytes + 1)
+    if size > max_bytes or len(data) > max_bytes:
+        shown = f"{size:,} bytes" if size > max_bytes else f"over {max_bytes:,} bytes"
+        raise ValueError(f"{what} is {shown}; the limit is {max_bytes:,} bytes")
+    return data
 
 
 def loads_strict(data: bytes | str, what: str, max_bytes: int) -> Any:

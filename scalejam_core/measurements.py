@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .fileio import read_capped
 from .loadcases import wire_tensions
 from .protocols import MAX_SAMPLES, SampledProtocol
 
@@ -180,18 +181,14 @@ class Measurement:
 
 def read_measurements(path: str | Path, columns: Mapping[str, str] | None = None
                       ) -> Measurement:
-    """Read a measurement file; the size limit is checked before a byte is parsed.
+    """Read a measurement file; no more than the size limit plus one byte is read.
 
     ``columns`` maps a base (displacement or position, force, t or time, wire_tension, curve)
     to the file's column that holds it; see :func:`parse_measurements`.
     """
     p = Path(path)
     try:
-        size = p.stat().st_size
-        if size > MAX_MEASUREMENT_BYTES:
-            raise ValueError(f"{p}: {_WHAT} is {size:,} bytes; the limit is "
-                             f"{MAX_MEASUREMENT_BYTES:,} bytes")
-        data = p.read_bytes()
+        data = read_capped(p, MAX_MEASUREMENT_BYTES, f"{p}: {_WHAT}")
     except IsADirectoryError:
         raise ValueError(f"{p}: is a directory; give a {_WHAT} (CSV)") from None
     except OSError as e:

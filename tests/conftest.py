@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import builtins
 import dataclasses
+import io
 import os
 
 import numpy as np
@@ -51,3 +53,50 @@ def explorer():
     ex = Explorer(host="127.0.0.1", port=0, fast_render=True)
     yield ex
     ex.stop()
+
+
+class _CappedFile:
+    """A binary file that fails the test when asked for more than ``limit`` bytes in all."""
+
+    def __init__(self, fh, limit: int):
+        self._fh, self.limit, self.asked = fh, limit, 0
+
+    def read(self, n: int = -1) -> bytes:
+        if n is None or n < 0 or self.asked + n > self.limit:
+            raise AssertionError(f"asked for {n} bytes after {self.asked}; the limit is "
+                                 f"{self.limit}")
+        self.asked += n
+        return self._fh.read(n)
+
+    def fileno(self) -> int:
+        return self._fh.fileno()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._fh.close()
+
+
+@pytest.fixture
+def reads_at_most(monkeypatch):
+    """``reads_at_most(path, n)``: from then on, ``open(path)`` (and ``Path(path).read_bytes()``)
+    gives a file that fails the test when asked for more than ``n`` bytes; returns the list of
+    those files opened, for the test to check that the reader went through one."""
+    real_open = builtins.open
+
+    def install(path, limit: int) -> list[_CappedFile]:
+        opened: list[_CappedFile] = []
+
+        def opener(file, mode="r", *args, **kwargs):
+            fh = real_open(file, mode, *args, **kwargs)
+            if isinstance(file, (str, os.PathLike)) and os.fspath(file) == os.fspath(path):
+                opened.append(_CappedFile(fh, limit))
+                return opened[-1]
+            return fh
+
+        monkeypatch.setattr(builtins, "open", opener)
+        monkeypatch.setattr(io, "open", opener)
+        return opened
+
+    return install

@@ -6,6 +6,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -160,6 +161,23 @@ def test_serve_with_a_token_prints_only_the_url_that_answers():
     assert lines[-1].startswith("scalejam explorer: http://127.0.0.1:"), lines
     assert "/t/a-test-token/" in lines[-1]
     assert not any("http" in ln or "viser" in ln for ln in lines[:-1]), lines
+
+
+@pytest.mark.parametrize("kind", ["sparse file", "device"])
+def test_a_parameter_file_over_the_limit_is_refused_after_at_most_the_limit_plus_one_byte(
+        capsys, tmp_path, reads_at_most, kind):
+    # catches Path.read_bytes() before the size check: a 1 GB file was read whole first
+    from scalejam_core.paramfile import MAX_PARAMETER_FILE_BYTES as cap
+
+    path = tmp_path / "big.json" if kind == "sparse file" else Path("/dev/zero")
+    if kind == "sparse file":
+        with path.open("wb") as fh:  # a sparse file: nothing written to disk
+            fh.truncate(cap + 2**20)
+    opened = reads_at_most(path, cap + 1)
+    code, _, err = run(capsys, "simulate", "--params", str(path))
+    size = f"{cap + 2**20:,} bytes" if kind == "sparse file" else f"over {cap:,} bytes"
+    assert code == 2 and len(opened) == 1
+    assert f"--params {path}: parameter file is {size}; the limit is {cap:,} bytes" in err
 
 
 def test_export_mesh_takes_set_and_params(tmp_path, capsys):

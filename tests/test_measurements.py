@@ -160,6 +160,16 @@ def test_a_file_over_the_size_limit_is_refused_before_it_is_parsed(tmp_path, mon
         M.parse_measurements(b"\xff" * (M.MAX_MEASUREMENT_BYTES + 1))
 
 
+def test_a_file_whose_size_stat_does_not_know_is_read_to_the_limit_plus_one_byte(
+        reads_at_most):
+    # catches a stat-then-read_bytes() reader: a pipe or device (size 0) was read whole
+    opened = reads_at_most("/dev/zero", M.MAX_MEASUREMENT_BYTES + 1)
+    with pytest.raises(ValueError, match=r"^/dev/zero: measurement file is over 20,971,520 "
+                                         r"bytes; the limit is 20,971,520 bytes$"):
+        M.read_measurements("/dev/zero")
+    assert len(opened) == 1
+
+
 def test_a_missing_file_and_a_directory_are_named(tmp_path):
     with pytest.raises(ValueError, match="No such file"):
         M.read_measurements(tmp_path / "nope.csv")

@@ -7,12 +7,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..fileio import atomic_write, check_output_path
+from ..fileio import atomic_write, check_output_path, read_capped
 from ..formatting import PLAIN
 from ..formatting import format_value as _format_value
 from ..options import READINGS, ModelOptions
 from ..parameters import parameter_index
-from ..paramfile import ParameterFile, Pin
+from ..paramfile import MAX_PARAMETER_FILE_BYTES, ParameterFile, Pin
 from ..paramfile import loads as load_parameter_file
 from ..presets import PRESET_NAMES
 from ..protocols import PROTOCOL_QUANTITIES
@@ -75,11 +75,13 @@ def _split(item: str, flag: str) -> tuple[str, str]:
 
 def read_parameter_file(flag: str, path: str) -> ParameterFile:
     try:
-        data = Path(path).read_bytes()
+        data = read_capped(path, MAX_PARAMETER_FILE_BYTES, "parameter file")
     except IsADirectoryError:
         raise CliError(f"{flag} {path}: is a directory; give a parameter file (JSON)") from None
     except OSError as e:
         raise CliError(f"{flag} {path}: {e.strerror or e}") from None
+    except ValueError as e:
+        raise CliError(f"{flag} {path}: {e}") from None
     try:
         return load_parameter_file(data)
     except ValueError as e:

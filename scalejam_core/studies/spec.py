@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ..fileio import loads_strict
+from ..fileio import loads_strict, read_capped
 from ..options import READINGS
 from ..paramfile import MAX_PARAMETER_FILE_BYTES
 from ..presets import PRESET_NAMES
@@ -106,7 +106,7 @@ def load_spec(path: str | Path) -> SweepSpec:
     """Read and check a sweep file (``.toml`` as TOML, anything else as JSON)."""
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        raw = read_capped(p, MAX_SPEC_BYTES, f"sweep file {p.name}")
     except IsADirectoryError:
         raise ValueError(f"{str(p)!r} is a directory; give a sweep file (JSON)") from None
     except OSError as e:
@@ -121,9 +121,6 @@ def _loads_toml(raw: bytes, name: str) -> Any:
         import tomllib  # noqa: PLC0415  (Python 3.11+)
     except ImportError:  # pragma: no cover - Python 3.10
         raise ValueError(f"sweep file {name}: TOML needs Python 3.11 or newer; use JSON") from None
-    if len(raw) > MAX_SPEC_BYTES:
-        raise ValueError(f"sweep file {name} is {len(raw):,} bytes; the limit is "
-                         f"{MAX_SPEC_BYTES:,} bytes")
     try:
         return tomllib.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
