@@ -11,13 +11,16 @@ cycles jammed and one unjammed, because friction carries a fifth of the bending 
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import threading
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -390,23 +393,37 @@ def test_cli_refuses_steps_and_a_bad_bound(capsys, bench_file):
     assert "expected NAME=LO:HI" in capsys.readouterr().err
 
 
-def test_progress_printer_is_quiet_at_first_then_prints_lines():
-    import io
+_SHOWN = re.compile(r"fit: ([\d,]+) model evaluations, best cost \S+ N\^2, \d\d:\d\d "
+                    r"\(Ctrl-C stops with the best so far\)")
 
-    from scalejam_core.cli.fit import Progress
-    now = {"t": 0.0}
-    stream = io.StringIO()
-    p = Progress(stream, delay=1.0, every=5.0, clock=lambda: now["t"])
-    p(10, 1.0)
-    now["t"] = 2.0
-    p(20, 0.5)
-    now["t"] = 3.0
-    p(30, 0.4)  # within 5 s of the last line: nothing
-    now["t"] = 8.0
-    p(40, 0.3)
-    lines = stream.getvalue().splitlines()
-    assert len(lines) == 2 and lines[0].startswith("fit: 20 model evaluations")
-    assert "best cost 0.3 N^2" in lines[1]
+
+def test_the_cli_shows_progress_after_its_delay_and_not_with_quiet(capsys, bench_file,
+                                                                   monkeypatch):
+    # catches a bar shown before its one-second delay, one that ignores --quiet, and one that
+    # loses the evaluations or the best cost. The fit's and tqdm's clocks are replaced by one
+    # that moves a second a reading (or not at all): no sleeps.
+    import tqdm.std
+
+    from scalejam_core.fit import problem
+
+    def use_clock(clock):
+        monkeypatch.setattr(tqdm.std, "time", clock)
+        monkeypatch.setattr(problem, "time", SimpleNamespace(monotonic=clock))
+
+    argv = ["fit", str(bench_file), "tension", "--free", "mu_s", "--json"]
+    use_clock(lambda: 0.0)  # a fit that takes no time: silent
+    assert main(argv) == 0
+    assert capsys.readouterr().err == ""
+    ticks = itertools.count()
+    use_clock(lambda: float(next(ticks)))
+    assert main([*argv, "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    shown = [line for line in err.replace("\r", "\n").splitlines() if line]
+    assert len(shown) >= 2 and all(_SHOWN.fullmatch(line) for line in shown), err
+    counts = [int(_SHOWN.fullmatch(line)[1].replace(",", "")) for line in shown]
+    assert counts == sorted(counts) and counts[0] > 1
 
 
 # The child sends itself SIGINT from its first progress call (the first model evaluation), so

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-import time
-from collections.abc import Callable
 from typing import IO, Any
 
 from ..fit import DEFAULT_BOOTSTRAP, DEFAULT_STARTS, FitResult, IntervalMethod, Loss, fit
@@ -93,37 +90,26 @@ def _add_fit(sub: Any) -> None:
 
 
 class Progress:
-    """Progress of a long fit on a stream (stderr): silent for the first ``delay`` seconds.
+    """Progress of a long fit on a stream (stderr, a tqdm bar with no known total): silent for
+    the first ``delay`` seconds, then the model evaluations, the best cost and the time so far.
+    A terminal redraws one line in place; a log gets a line at most every 5 s."""
 
-    On a terminal one line is rewritten in place; otherwise a line every ``every`` seconds.
-    """
+    FORMAT = "{desc}: {n:,} model evaluations{postfix}, {elapsed} " \
+             "(Ctrl-C stops with the best so far)"
 
-    def __init__(self, stream: IO[str], delay: float = 1.0, every: float = 5.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        self.stream, self.delay, self.every, self.clock = stream, delay, every, clock
-        self.start = clock()
-        self.last = -math.inf
-        self.tty = bool(getattr(stream, "isatty", lambda: False)())
-        self.shown = False
+    def __init__(self, stream: IO[str], delay: float = 1.0) -> None:
+        from tqdm import tqdm  # noqa: PLC0415
+
+        tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._bar = tqdm(total=None, file=stream, desc="fit", delay=delay, miniters=1,
+                         mininterval=0.2 if tty else 5.0, bar_format=self.FORMAT)
 
     def __call__(self, evaluations: int, best_cost: float) -> None:
-        now = self.clock()
-        if now - self.start < self.delay or (not self.tty and now - self.last < self.every):
-            return
-        self.last = now
-        text = (f"fit: {evaluations:,} model evaluations, best cost {best_cost:.6g} N^2, "
-                f"{now - self.start:.0f} s (Ctrl-C stops with the best so far)")
-        if self.tty:
-            self.stream.write("\r" + text + "\x1b[K")
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-        self.shown = True
+        self._bar.postfix = f"best cost {best_cost:.6g} N^2"
+        self._bar.update(evaluations - self._bar.n)
 
     def close(self) -> None:
-        if self.shown and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        self._bar.close()
 
 
 def _columns(text: str | None) -> dict[str, str] | None:
