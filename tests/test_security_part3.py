@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import json
 import re
+import socket
 
 import numpy as np
 import pytest
+import viser
 from harness import hysteresis, open_tab, send_upload, settle, upload, widget
 from scalejam_app.compute import MapSpec, Request, RobustSpec, Stopped, compute
 from scalejam_app.page import Hello, RecordingPage, SharedPage
@@ -208,3 +210,50 @@ def test_studies_hold_a_slot_while_they_run_and_runs_need_none():
                         robust=RobustSpec(0.1)), study_slots=slots)
     assert c.map is not None and c.robust is not None
     assert slots.entered == 1 and slots.held == 0  # held for the studies, then given back
+
+
+# --- 18.9: with a token, clients without it never take a session's place --------------------
+def _upgrade(port: int, path: str) -> tuple[socket.socket, int]:
+    """A websocket upgrade request on a socket left open: the socket and the reply's status."""
+    s = socket.create_connection(("127.0.0.1", port), timeout=30)
+    s.sendall(f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+              "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+              f"Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: viser-v{viser.__version__}"
+              "\r\n\r\n".encode())
+    head = b""
+    while b"\r\n" not in head:
+        chunk = s.recv(4096)
+        if not chunk:
+            break
+        head += chunk
+    return s, int(head.split(b" ", 2)[1])
+
+
+def test_a_tokenless_flood_does_not_lock_a_token_holder_out():
+    # catches a connection counted against --max-sessions before its token is checked (and a
+    # full server that answers a tokenless client 503, telling it how busy it is, not 403)
+    token = Explorer.new_token()
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, token=token, max_sessions=1)
+    held: list[socket.socket] = []
+    holder = None
+    try:
+        for _ in range(24):  # more than the default cap of 16, held open
+            held.append(socket.create_connection(("127.0.0.1", ex.port), timeout=30))  # silent
+            s, code = _upgrade(ex.port, "/")
+            held.append(s)
+            assert code == 403
+        assert ex.policy.counts["refused: token"] == 24 and ex.policy.live_connections() == 0
+        holder = ViserTestClient(ex.port, token=token)
+        holder.wait_ready()
+        s, code = _upgrade(ex.port, "/t/wrong-token")
+        held.append(s)
+        assert code == 403  # still refused for its token, not for the full server
+        s, code = _upgrade(ex.port, f"/t/{token}")
+        held.append(s)
+        assert code == 503  # the one session is the token holder's
+    finally:
+        for s in held:
+            s.close()
+        if holder is not None:
+            holder.close()
+        ex.stop()
