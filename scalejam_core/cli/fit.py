@@ -105,7 +105,7 @@ class Progress:
                          mininterval=0.2 if tty else 5.0, bar_format=self.FORMAT)
 
     def __call__(self, evaluations: int, best_cost: float) -> None:
-        self._bar.postfix = f"best cost {best_cost:.6g} N^2"
+        self._bar.set_postfix_str(f"best cost {best_cost:.6g} N^2", refresh=False)
         self._bar.update(evaluations - self._bar.n)
 
     def close(self) -> None:
