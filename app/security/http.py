@@ -3,8 +3,8 @@
 The ``Host`` must be one the server serves (DNS rebinding), the token must be presented (in the
 path ``/t/<token>/``, as ``?token=``, which redirects there, or as ``Authorization: Bearer``;
 never a cookie, which every port of the host would receive), a websocket's ``Origin`` must be
-the page's own, the number of connections is capped (one slot kept for a token holder when a
-token is set), viser's client overrides of its server address (``?websocket=``,
+the page's own, the number of connections is capped (with a token set, a connection without it
+is refused before it is counted, so tokenless clients cannot fill the cap), viser's client overrides of its server address (``?websocket=``,
 ``?playbackPath=``) are stripped by a redirect, and every response carries a
 Content-Security-Policy that lets the page talk to its own origin only (:mod:`app.webpage`).
 
