@@ -39,7 +39,7 @@ from .options import (
     SlipSpeed,
     StribeckVelocityUnit,
 )
-from .parameters import Design
+from .parameters import Design, initial_bend
 from .presets import get_preset
 from .protocols import (
     MAX_SAMPLES,
@@ -119,7 +119,7 @@ class ArmModule:
                                                 allow_inf=True, unit="m"))
         object.__setattr__(self, "length", _number("length", self.length, 0.0, 1.0,
                                                    lo_open=True, unit="m"))
-        theta_0 = self.length / self.r_0
+        theta_0 = initial_bend(self.length, self.r_0)
         if abs(theta_0) >= 0.5 * math.pi:
             raise ValueError(
                 f"r_0 = {self.r_0:g} m gives theta_0 = length/r_0 = {theta_0:.4g} rad; an arm "

@@ -31,7 +31,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import types
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -51,29 +51,26 @@ from ._layout import (
     M_PEAK_F,
     N_METRICS,
 )
-from .parameters import Design, parameter_index
+from .parameters import RELATIONS, Design, parameter_index
 from .protocols import MAX_SAMPLES, SinusoidProtocol, check_sample_budget
 from .results import METRIC_KEYS, RATIO_KEYS, BatchMetrics
 from .scenario import PROTOCOL_SETTINGS, Scenario, parse_steps, quantity, setting_names
-from .spring import derive, initial_bend
+from .spring import derive
 
 __all__ = ["INVALID_REASONS", "ColumnResult", "Packed", "column_names", "design_scenario",
            "pack_columns", "run_columns", "run_packed", "shared_kinematics", "stroke_ok"]
 
 # Codes of ColumnResult.reason (0: valid). CF-style flag meanings in a dataset's attributes.
+# Code 2 + j is parameters.RELATIONS[j], the check a Design makes on the same values.
 INVALID_REASONS: tuple[str, ...] = (
     "valid",
     "a parameter is outside its range",
-    "r_i >= r_o",
-    "mu_c > mu_s",
-    "r_o >= d_s/2",
-    "theta_0 = l_s0/r_0 >= pi",
-    "pressure in the tension case",
-    "pressure > p_max",
+    *(rel.reason for rel in RELATIONS),
     "stroke outside the kinematics' domain",
     "more samples than the budget",
 )
-_RANGE, _RI_RO, _MU, _RO_DS, _THETA0, _P_TENSION, _P_MAX, _STROKE, _BUDGET = range(1, 10)
+_RANGE, _FIRST_RELATION = 1, 2
+_STROKE, _BUDGET = len(INVALID_REASONS) - 2, len(INVALID_REASONS) - 1
 
 # Inputs of spring.derive: a column among these changes the derived constants.
 _DERIVE_INPUTS = ("E_s", "G_s", "w", "h", "d_s", "n_c", "l_s0", "E_sc", "G_sc", "r_o", "r_i",
@@ -203,15 +200,10 @@ def _out_of_range(name: str, a: np.ndarray) -> np.ndarray:
     """Mask of the values that Quantity.check (and whole-number fields) would refuse."""
     q = quantity(name)
     with np.errstate(invalid="ignore"):
-        finite = np.isfinite(a) | ((a == math.inf) if q.allow_inf else False)
-        bad = ~finite | (a < q.lo) | (a > q.hi)
-        if q.lo_open:
-            bad |= a == q.lo
-        if q.hi_open:
-            bad |= a == q.hi
-        if name == "cycles":
+        bad = q.not_finite(a) | q.outside(a)
+        if name == "cycles":  # SinusoidProtocol's whole-number check
             bad |= np.floor(a) != a
-    return bad
+    return np.asarray(bad)
 
 
 def _derived(design: Design, cols: Mapping[str, np.ndarray]) -> dict[str, Any]:
@@ -250,21 +242,13 @@ def _validity(base: Scenario, cols: Mapping[str, np.ndarray], n: int) -> np.ndar
     def v(name: str) -> Any:
         return cols[name] if name in cols else base.si(name)
 
-    def mark(names: tuple[str, ...], code: int, bad: Callable[[], Any]) -> None:
-        if any(k in cols for k in names):
+    kind = base.design.load.kind
+    for code, rel in enumerate(RELATIONS, start=_FIRST_RELATION):
+        # the base design passed every check: only a relation that reads a column can fail
+        if rel.kind in (None, kind) and any(k in cols for k in rel.names):
             with np.errstate(invalid="ignore", divide="ignore"):
-                m = np.broadcast_to(bad(), (n,))
-            reason[(reason == 0) & m] = code
-
-    bending = base.design.load.kind == "bending"
-    mark(("r_i", "r_o"), _RI_RO, lambda: v("r_i") >= v("r_o"))
-    mark(("mu_c", "mu_s"), _MU, lambda: v("mu_c") > v("mu_s"))
-    mark(("r_o", "d_s"), _RO_DS, lambda: v("r_o") >= v("d_s") / 2.0)
-    if bending:
-        mark(("l_s0", "r_0"), _THETA0, lambda: initial_bend(v("l_s0"), v("r_0")) >= math.pi)
-    else:
-        mark(("pressure",), _P_TENSION, lambda: v("pressure") > 0.0)
-    mark(("pressure", "p_max"), _P_MAX, lambda: v("pressure") > v("p_max"))
+                bad = np.broadcast_to(rel.bad(*(v(k) for k in rel.names)), (n,))
+            reason[(reason == 0) & bad] = code
     return reason
 
 

@@ -5,6 +5,11 @@ shown in (and the factor to get there), the valid range and its provenance (a Ta
 paper, or "assumption" with the reason). Building a group with an invalid value raises
 ``ValueError`` naming the field, the value and the valid range. The app builds its controls and
 the CLI its ``--set`` names from the same metadata.
+
+Every check is written once, over floats or arrays alike: a field's range is
+:meth:`Quantity.not_finite` and :meth:`Quantity.outside`, and each check across fields is a
+:class:`Relation` in :data:`RELATIONS`. A group or a Design applies them to its values and
+raises; :mod:`scalejam_core.batch` applies the same predicates to columns for its reason codes.
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ import dataclasses
 import functools
 import math
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Literal
@@ -30,8 +35,11 @@ __all__ = [
     "LoadCaseKind",
     "ModuleParams",
     "Quantity",
+    "RELATIONS",
+    "Relation",
     "ScaleParams",
     "SpringParams",
+    "initial_bend",
     "iter_quantities",
     "warn_if_radians",
 ]
@@ -91,11 +99,9 @@ class Quantity:
                 f"valid range {self.range_text()}"
             )
         v = float(value)
-        if math.isnan(v) or (math.isinf(v) and not (self.allow_inf and v > 0)):
+        if self.not_finite(v):
             raise ValueError(f"{where} = {v} is not finite; valid range {self.range_text()}")
-        below = v < self.lo or (self.lo_open and v == self.lo)
-        above = v > self.hi or (self.hi_open and v == self.hi)
-        if below or above:
+        if self.outside(v):
             shown = f"{v:g} {self.unit}".rstrip()
             allowed = self.range_text()
             if self.display_unit != self.unit:
@@ -106,6 +112,17 @@ class Quantity:
                 f"{self.symbol} ({self.description}) must be in {allowed}"
             )
         return v
+
+    def not_finite(self, a: Any) -> Any:
+        """True where ``a`` (a float or an array) is NaN or infinite; +inf passes if
+        ``allow_inf``."""
+        return ~(np.isfinite(a) | (self.allow_inf & (a == math.inf)))
+
+    def outside(self, a: Any) -> Any:
+        """True where ``a`` (a float or an array) is beyond ``lo``/``hi`` (open bounds
+        exclusive)."""
+        return ((a < self.lo) | (self.lo_open & (a == self.lo))
+                | (a > self.hi) | (self.hi_open & (a == self.hi)))
 
     def looks_like_radians(self, display: float) -> bool:
         """An angle in degrees no larger than the range's top in radians (pi/2 for alpha):
@@ -142,8 +159,65 @@ DEG = {"display_unit": "deg", "scale": math.pi / 180.0}
 KPA = {"display_unit": "kPa", "scale": 1e3}
 
 
+def initial_bend(l_s0: Any, r_0: Any) -> Any:
+    """theta_0 [rad], the module's initial bend, of floats or arrays (0 when r_0 = inf)."""
+    return l_s0 / r_0  # Table 1: theta_0 = l_s0/r_0
+
+
+@dataclass(frozen=True)
+class Relation:
+    """A check across parameters: one predicate for a Design's floats and for batch's columns.
+
+    ``bad`` takes the values of ``names`` (flat parameter names, SI), floats or arrays that
+    broadcast, and is True where they break the relation; ``message`` is the ``ValueError`` text
+    for floats. ``owner`` is the group whose construction checks it, or "design".
+    """
+
+    owner: str
+    names: tuple[str, ...]
+    kind: LoadCaseKind | None  # the only load case it applies to (None: both)
+    reason: str  # the code's text in batch.INVALID_REASONS
+    bad: Callable[..., Any]
+    message: Callable[..., str]
+
+    def enforce(self, *values: float) -> None:
+        """Raise ``ValueError`` when the values break the relation."""
+        if self.bad(*values):
+            raise ValueError(self.message(*values))
+
+
+# In the order a Design is checked: its groups first, then the Design.
+RELATIONS: tuple[Relation, ...] = (
+    Relation("scales", ("r_i", "r_o"), None, "r_i >= r_o", lambda r_i, r_o: r_i >= r_o,
+             lambda r_i, r_o: f"scales.r_i = {r_i:g} m must be smaller than scales.r_o = "
+                              f"{r_o:g} m (valid range [0, {r_o:g}) m)"),
+    Relation("friction", ("mu_c", "mu_s"), None, "mu_c > mu_s",
+             lambda mu_c, mu_s: mu_c > mu_s,
+             lambda mu_c, mu_s: f"friction.mu_c = {mu_c:g} must not exceed friction.mu_s = "
+                                f"{mu_s:g} (valid range [0, {mu_s:g}])"),
+    Relation("design", ("r_o", "d_s"), None, "r_o >= d_s/2", lambda r_o, d_s: r_o >= d_s / 2.0,
+             lambda r_o, d_s: f"scales.r_o = {r_o:g} m must be smaller than the coil radius "
+                              f"spring.d_s/2 = {d_s / 2.0:g} m (valid range (0, {d_s / 2:g}) m)"),
+    Relation("design", ("l_s0", "r_0"), "bending", "theta_0 = l_s0/r_0 >= pi",
+             lambda l_s0, r_0: initial_bend(l_s0, r_0) >= math.pi,
+             lambda l_s0, r_0: f"module.r_0 = {r_0:g} m bends the spring past pi: "
+                               f"theta_0 = l_s0/r_0 = {initial_bend(l_s0, r_0):.4g} rad; r_0 "
+                               f"must exceed l_s0/pi = {l_s0 / math.pi:.4g} m"),
+    Relation("design", ("pressure",), "tension", "pressure in the tension case",
+             lambda p: p > 0.0,
+             lambda p: f"load.pressure = {p:g} Pa applies only to the bending case (it "
+                       "pressurises the STIFF-FLOP module, which the tension case has not); "
+                       "valid range [0, 0] Pa in tension"),
+    Relation("design", ("pressure", "p_max"), None, "pressure > p_max",
+             lambda p, p_max: p > p_max,
+             lambda p, p_max: f"load.pressure = {p:g} Pa exceeds module.p_max = {p_max:g} Pa "
+                              f"(valid range [0, {p_max:g}] Pa)"),
+)
+
+
 class _Group:
-    """Validation shared by the parameter groups: every field against its Quantity."""
+    """Validation shared by the parameter groups: every field against its Quantity, then the
+    group's :data:`RELATIONS`."""
 
     def __post_init__(self) -> None:
         prefix = type(self).GROUP  # type: ignore[attr-defined]
@@ -153,10 +227,14 @@ class _Group:
                 continue
             v = q.check(f"{prefix}.{f.name}", getattr(self, f.name))
             object.__setattr__(self, f.name, v)
+        for rel in RELATIONS:
+            if rel.owner == prefix:
+                rel.enforce(*(getattr(self, name) for name in rel.names))
         self._check_relations()
 
     def _check_relations(self) -> None:
-        """Cross-field checks; overridden where a group has them."""
+        """Checks that are not a :class:`Relation` of values; overridden where a group has
+        them."""
 
 
 @dataclass(frozen=True)
@@ -229,13 +307,6 @@ class ScaleParams(_Group):
         source=f"{T1}: 'alpha: Jagged surface slope angle, 50 [deg]'",
         lo=0.1 * math.pi / 180.0, hi=math.pi / 2.0, step=0.5, **DEG, ui=(10.0, 90.0))
 
-    def _check_relations(self) -> None:
-        if self.r_i >= self.r_o:
-            raise ValueError(
-                f"scales.r_i = {self.r_i:g} m must be smaller than scales.r_o = {self.r_o:g} m "
-                f"(valid range [0, {self.r_o:g}) m)"
-            )
-
 
 @dataclass(frozen=True)
 class FrictionParams(_Group):
@@ -260,13 +331,6 @@ class FrictionParams(_Group):
         short="viscous friction",
         source=f"{T1}: 'sigma_s: Viscosity coefficient, -2e-3'",
         lo=-100.0, hi=100.0, step=1e-4, ui=(-0.01, 0.01))
-
-    def _check_relations(self) -> None:
-        if self.mu_c > self.mu_s:
-            raise ValueError(
-                f"friction.mu_c = {self.mu_c:g} must not exceed friction.mu_s = {self.mu_s:g} "
-                f"(valid range [0, {self.mu_s:g}])"
-            )
 
 
 @dataclass(frozen=True)
@@ -355,31 +419,11 @@ class Design:
     options: ModelOptions = field(default_factory=ModelOptions)
 
     def __post_init__(self) -> None:
-        if self.scales.r_o >= self.spring.d_s / 2.0:
-            raise ValueError(
-                f"scales.r_o = {self.scales.r_o:g} m must be smaller than the coil radius "
-                f"spring.d_s/2 = {self.spring.d_s / 2.0:g} m "
-                f"(valid range (0, {self.spring.d_s / 2:g}) m)"
-            )
-        if self.load.kind == "bending":
-            theta_0 = self.spring.l_s0 / self.module.r_0
-            if theta_0 >= math.pi:
-                raise ValueError(
-                    f"module.r_0 = {self.module.r_0:g} m bends the spring past pi: "
-                    f"theta_0 = l_s0/r_0 = {theta_0:.4g} rad; r_0 must exceed l_s0/pi = "
-                    f"{self.spring.l_s0 / math.pi:.4g} m"
-                )
-        elif self.load.pressure > 0.0:
-            raise ValueError(
-                f"load.pressure = {self.load.pressure:g} Pa applies only to the bending case "
-                "(it pressurises the STIFF-FLOP module, which the tension case has not); "
-                "valid range [0, 0] Pa in tension"
-            )
-        if self.load.pressure > self.module.p_max:
-            raise ValueError(
-                f"load.pressure = {self.load.pressure:g} Pa exceeds module.p_max = "
-                f"{self.module.p_max:g} Pa (valid range [0, {self.module.p_max:g}] Pa)"
-            )
+        index = parameter_index()
+        for rel in RELATIONS:
+            if rel.owner == "design" and rel.kind in (None, self.load.kind):
+                rel.enforce(*(getattr(getattr(self, index[name][0]), name)
+                              for name in rel.names))
 
     def replace(self, **changes: Any) -> Design:
         """A copy with flat parameter names changed (``d_s=0.04``, ``f_t=5``), in SI."""

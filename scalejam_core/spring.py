@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 from .options import EffectiveRadius, ScaleSection, SpringBendingRate, WireTorsion
-from .parameters import Design, ScaleParams, SpringParams
+from .parameters import Design, ScaleParams, SpringParams, initial_bend
 
 __all__ = [
     "Derived",
@@ -20,7 +19,6 @@ __all__ = [
     "bending_rate",
     "derive",
     "effective_radius",
-    "initial_bend",
     "saint_venant_torsion_constant",
     "scale_section_moments",
     "torsion_rate",
@@ -135,11 +133,6 @@ def spring_bending_stiffness(
     if reading is SpringBendingRate.SERIES:
         return 1.0 / (1.0 / k_t_s + 1.0 / k_b_s)  # Eqs. (12)-(13): u = u_t + u_b, compliances add
     return k_t_s + k_b_s + k_b_s + k_b_sc
-
-
-def initial_bend(l_s0: Any, r_0: Any) -> Any:
-    """theta_0 [rad], the module's initial bend, of floats or arrays (0 when r_0 = inf)."""
-    return l_s0 / r_0  # Table 1: theta_0 = l_s0/r_0
 
 
 def derive(design: Design) -> Derived:

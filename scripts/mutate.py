@@ -105,7 +105,7 @@ MUTANTS: tuple[Mutant, ...] = (
            "series coil compliance computed as parallel"),
     Mutant("eq12-constant", "bending", S, "return 2.0 * G * j / (spring.n_c",
            "return 2.2 * G * j / (spring.n_c", "Eq. 12 constant 2 -> 2.2"),
-    Mutant("theta0-half", "bending", S, "return l_s0 / r_0  # Table 1",
+    Mutant("theta0-half", "bending", "parameters.py", "return l_s0 / r_0  # Table 1",
            "return l_s0 / (2.0 * r_0)  # Table 1", "initial bend l_s0/(2 r_0)"),
     Mutant("module-damping-arm", "bending", K,
            "f_module = k_b * xn + sigma_b * qd * arm_inv",

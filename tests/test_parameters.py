@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from scalejam_core import ModelOptions, SinusoidProtocol, get_preset, list_presets
@@ -110,3 +111,58 @@ def test_table1_values_in_si():
     assert b.scales.G_sc == pytest.approx(0.15 * 1.33e9)
     assert b.module.r_0 == pytest.approx(1.0)
     assert get_preset("bending-bent").protocol.amplitude == pytest.approx(5e-3)
+
+
+def test_invalid_reason_codes_are_pinned():
+    """Codes are stored in datasets: reordering or renaming parameters.RELATIONS (from which
+    batch builds its codes) must fail here."""
+    from scalejam_core import batch
+    assert batch.INVALID_REASONS == (
+        "valid", "a parameter is outside its range", "r_i >= r_o", "mu_c > mu_s",
+        "r_o >= d_s/2", "theta_0 = l_s0/r_0 >= pi", "pressure in the tension case",
+        "pressure > p_max", "stroke outside the kinematics' domain",
+        "more samples than the budget")
+
+
+def test_range_predicates_over_arrays_match_check_on_floats():
+    """Quantity.not_finite/outside are batch's column masks and check's tests: an open bound,
+    +inf where allowed, -inf and NaN. Catches a dropped lo_open, hi_open or allow_inf term."""
+    index = parameter_index()
+    cases = {"r_0": [0.0, 1e-3, math.inf, -math.inf, math.nan],  # (0, inf]
+             "r_i": [0.0, 0.01, 0.05, 0.06, math.inf],  # [0, 0.05)
+             "d_s": [1e-4, 1.0, 1.1, 5e-5, math.inf]}  # [1e-4, 1]
+    expected = {"r_0": [True, False, False, True, True],
+                "r_i": [False, False, True, True, True],
+                "d_s": [False, False, True, True, True]}
+    for name, values in cases.items():
+        q = index[name][1]
+        a = np.array(values)
+        mask = q.not_finite(a) | q.outside(a)
+        assert mask.tolist() == expected[name], name
+        for v, bad in zip(values, expected[name], strict=True):
+            if bad:
+                with pytest.raises(ValueError, match=name):
+                    q.check(name, v)
+            else:
+                assert q.check(name, v) == v
+
+
+def test_each_relation_refuses_a_design_and_masks_a_column_alike():
+    """One predicate per relation: the value that makes a Design raise its message is the
+    value batch masks with that relation's code (catches a relation applied by one path only,
+    or to the wrong load case)."""
+    from scalejam_core import Scenario, batch
+    from scalejam_core.parameters import RELATIONS
+    bad_value = {"r_i >= r_o": ("r_i", 2.5e-3, "tension"),
+                 "mu_c > mu_s": ("mu_c", 0.05, "tension"),
+                 "r_o >= d_s/2": ("d_s", 4e-3, "tension"),
+                 "theta_0 = l_s0/r_0 >= pi": ("r_0", 0.01, "bending-straight"),
+                 "pressure in the tension case": ("pressure", 1e3, "tension"),
+                 "pressure > p_max": ("pressure", 2e5, "bending-straight")}
+    assert set(bad_value) == {rel.reason for rel in RELATIONS}
+    for reason, (name, value, preset) in bad_value.items():
+        base = Scenario.from_preset(preset)
+        with pytest.raises(ValueError, match=name):
+            base.design.replace(**{name: value})
+        res = batch.run_columns(base, {name: [base.si(name), value]}, steps=50, invalid="mask")
+        assert [batch.INVALID_REASONS[r] for r in res.reason] == ["valid", reason]

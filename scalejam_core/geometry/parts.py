@@ -14,8 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from ..parameters import Design
-from ..spring import initial_bend
+from ..parameters import Design, initial_bend
 from .frames import axis_frame, helix
 from .sweep import Complex, extrude_faces, polar_complex
 

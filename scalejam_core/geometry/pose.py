@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..parameters import initial_bend
 from ..results import ScaleState, SimulationResult
-from ..spring import initial_bend
 from .frames import axis_frame, matrix_to_wxyz, rotate_about_x
 from .parts import Geometry, module_vertices, scale_frames, spring_vertices
 
