@@ -28,6 +28,7 @@ import numpy as np
 from .options import ModelOptions
 
 __all__ = [
+    "RELATIONS",
     "AngleUnitWarning",
     "Design",
     "FrictionParams",
@@ -35,7 +36,6 @@ __all__ = [
     "LoadCaseKind",
     "ModuleParams",
     "Quantity",
-    "RELATIONS",
     "Relation",
     "ScaleParams",
     "SpringParams",
