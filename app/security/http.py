@@ -6,7 +6,8 @@ never a cookie, which every port of the host would receive), a websocket's ``Ori
 the page's own, the number of connections is capped (with a token set, a connection without it
 is refused before it is counted, so tokenless clients cannot fill the cap), viser's client
 overrides of its server address (``?websocket=``, ``?playbackPath=``) are stripped by a
-redirect, and every response carries a Content-Security-Policy that lets the page talk to its own origin only (:mod:`app.webpage`).
+redirect, and every response carries a Content-Security-Policy that lets the page talk to its
+own origin only (:mod:`app.webpage`).
 
 :func:`bind` creates a ``ViserServer`` whose one ``websockets.asyncio.server.serve(...,
 process_request=...)`` call goes through the policy: viser's module is swapped only while the
