@@ -111,9 +111,16 @@ def greet(host: StartHost, hello: Hello) -> None:
         except ValueError:
             pins = []
     link = parse_shared(scenario_query(hello.query), host.state.preset)
-    pins = list(link.pins) or pins  # a link's pins win over the tab's stored ones
+    errors = list(link.errors)
+    linked: list[Pin] = []
+    for pin in link.pins:  # a link's pin may not hand a tab more than the per-run budget either
+        try:
+            check_budget(pin.scenario, host.max_samples)
+            linked.append(pin)
+        except ValueError as e:
+            errors.append(f"pin {pin.name}: {e}")
+    pins = linked or pins  # a link's pins win over the tab's stored ones
     if link.camera is not None:
         host.page.aim(link.camera)
-    state = (_link_state(host, link.query, list(link.errors)) if link.query or link.errors
-             else host.state)
+    state = _link_state(host, link.query, errors) if link.query or errors else host.state
     host.restart(state, pins)

@@ -13,6 +13,9 @@ from scalejam_app.links import MAX_LINK_CHARS, parse_shared, shared_query
 from scalejam_app.page import Hello, RecordingPage, TabPage
 from scalejam_app.session import Session
 
+from scalejam_core.paramfile import Pin
+from scalejam_core.scenario import Scenario
+
 
 @pytest.fixture
 def server(viser_server):
@@ -185,6 +188,23 @@ def test_a_copied_link_carries_the_pins_and_the_camera(server):
         assert not [n for n in again.notes if "refused" in n[1]]
     finally:
         t.close()
+
+
+def test_a_links_pin_over_the_run_budget_is_refused_by_name(server):
+    """Issue 18.1 through 16.3: a link's pins are checked like its scenario (a victim's link
+    with a pin of 39 cycles x 5,000 steps), the rest of the link stands."""
+    heavy = Scenario.from_preset("tension").with_text({"cycles": "39", "steps": "5000"})
+    query = shared_query(Scenario.from_preset("tension").with_text({"f_t": "7"}),
+                         (Pin("A", heavy),))
+    page = RecordingPage(hello_reply=Hello(query="?" + query))
+    s = Session(server.gui, server.scene, server.atomic, page, preset="tension")
+    try:
+        assert s.wait_ready(60)
+        assert s.pins == [] and s.state.design.load.f_t == 7.0
+        refused = [body for _, title, body in page.notes if title == "Some of the link was refused"]
+        assert refused and "pin A" in refused[0] and "195,001" in refused[0], page.notes
+    finally:
+        s.close()
 
 
 def test_four_pins_of_eight_changes_fit_in_a_link_and_read_back():
