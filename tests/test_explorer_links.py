@@ -192,8 +192,8 @@ def test_a_copied_link_carries_the_pins_and_the_camera(server):
 
 def test_a_links_pin_over_the_run_budget_is_refused_by_name(server):
     """Issue 18.1 through 16.3: a link's pins are checked like its scenario (a victim's link
-    with a pin of 39 cycles x 5,000 steps), the rest of the link stands."""
-    heavy = Scenario.from_preset("tension").with_text({"cycles": "39", "steps": "5000"})
+    with a pin of 40 cycles x 5,000 steps, one sample over), the rest of the link stands."""
+    heavy = Scenario.from_preset("tension").with_text({"cycles": "40", "steps": "5000"})
     query = shared_query(Scenario.from_preset("tension").with_text({"f_t": "7"}),
                          (Pin("A", heavy),))
     page = RecordingPage(hello_reply=Hello(query="?" + query))
@@ -202,7 +202,7 @@ def test_a_links_pin_over_the_run_budget_is_refused_by_name(server):
         assert s.wait_ready(60)
         assert s.pins == [] and s.state.design.load.f_t == 7.0
         refused = [body for _, title, body in page.notes if title == "Some of the link was refused"]
-        assert refused and "pin A" in refused[0] and "195,001" in refused[0], page.notes
+        assert refused and "pin A" in refused[0] and "200,001" in refused[0], page.notes
     finally:
         s.close()
 
