@@ -187,6 +187,7 @@ def test_no_private_names_across_modules():
 
 
 def test_only_the_engine_imports_the_kernel():
-    users = sorted({name for name in _modules() for mod, what, _ in _imports(name)
-                    if "scalejam_core._kernel" in _targets(mod, what)})
-    assert users == ["scalejam_core._engine"], users
+    for kernel in ("scalejam_core._kernel", "scalejam_core._arm_kernel"):
+        users = sorted({name for name in _modules() for mod, what, _ in _imports(name)
+                        if kernel in _targets(mod, what)})
+        assert users == ["scalejam_core._engine"], (kernel, users)
