@@ -27,7 +27,6 @@ from typing import Any
 import numba
 import numpy as np
 
-from . import _arm_kernel as arm_kernel  # an arm of modules (scalejam_core.arm packs its rows)
 from . import _kernel as K
 from ._layout import (
     M_BREAK_F,
