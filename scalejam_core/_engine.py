@@ -27,6 +27,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from . import _arm_kernel
 from . import _kernel as K
 from ._layout import (
     M_BREAK_F,
@@ -53,6 +54,10 @@ from .options import (
 from .parameters import Design, parameter_index
 from .protocols import PROTOCOL_QUANTITIES, Protocol
 from .spring import Derived, derive
+
+# The arm of modules' compiled step (scalejam_core.arm packs its rows): compiled code is
+# reached through this module only, the arm's too.
+arm_kernel = _arm_kernel
 
 _KIN = {Kinematics.PAPER: K.KIN_PAPER, Kinematics.ARC_TIP: K.KIN_ARC_TIP,
         Kinematics.LEVER: K.KIN_LEVER, Kinematics.ARC_TIP_PATH: K.KIN_ARC_PATH}
