@@ -57,7 +57,7 @@ from .spring import Derived, derive
 
 # The arm of modules' compiled step (scalejam_core.arm packs its rows): compiled code is
 # reached through this module only, the arm's too.
-arm_kernel = _arm_kernel
+compiled_arm = _arm_kernel
 
 _KIN = {Kinematics.PAPER: K.KIN_PAPER, Kinematics.ARC_TIP: K.KIN_ARC_TIP,
         Kinematics.LEVER: K.KIN_LEVER, Kinematics.ARC_TIP_PATH: K.KIN_ARC_PATH}

@@ -115,8 +115,7 @@ _PATH_COEF = np.array(
 # (entire, positive) speed above: 24 nodes integrate it over |theta| <= pi to round-off.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(24)
 
-# Taylor coefficients of the sine integral Si(t) = sum (-1)^n t^(2n+1) / ((2n+1) (2n+1)!),
-# enough terms for |t| <= pi to round-off (the first term left out is 1e-18 at t = pi).
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def arc_tip_speed(theta: float) -> float:
     """|dP/dtheta| / l of the arc's tip (see ``_PATH_COEF``): 1/2 at theta = 0."""

@@ -14,6 +14,8 @@ from numba import njit
 
 __all__ = ["sine_integral"]
 
+# Taylor coefficients of the sine integral Si(t) = sum (-1)^n t^(2n+1) / ((2n+1) (2n+1)!),
+# enough terms for |t| <= pi to round-off (the first term left out is 1e-18 at t = pi).
 _SI_COEF = np.array(
     [(-1.0) ** n / ((2 * n + 1) * math.factorial(2 * n + 1)) for n in range(14)]
 )

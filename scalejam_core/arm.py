@@ -27,7 +27,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ._engine import arm_kernel as AK  # the compiled code, through the one engine
+from ._engine import compiled_arm as AK  # the compiled code, through the one engine
 from ._special import sine_integral
 from .loadcases import AUTO_TOLERANCE
 from .options import (
