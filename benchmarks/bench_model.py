@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from scalejam_core import _engine, compare, get_preset, simulate_batch
+from scalejam_core import arm as arm_module
 from scalejam_core import loadcases as sim_module
 from scalejam_core.arm import Arm, default_protocol, run_arm
 
@@ -139,13 +140,26 @@ def bench_cold(repeats: int) -> dict[str, float]:
 
 
 def bench_arm(repeats: int) -> dict[str, float]:
-    """A 3-module cycle at 2,000 steps against the single-module bending pair, interleaved."""
+    """A 3-module cycle at 2,000 steps against the single-module bending pair, and the arm's
+    compiled kernel alone on the same inputs (the rest is run_arm's Python: packing,
+    checks, energies, metrics)."""
     arm = Arm.stack(3, jam="all")
     proto = default_protocol(arm, steps_per_cycle=2000)
     single = get_preset("bending-straight")
+    AK = _engine.compiled_arm
+    rows, n = arm_module._rows(arm), proto.n_samples
+    out = (np.empty(n), np.empty((3, n)), np.empty((3, n)), np.empty((3, n), dtype=np.int8),
+           np.zeros(3, dtype=np.int64), np.zeros(1))
+
+    def kernel() -> None:
+        AK.run_arm_kernel(rows, AK.JAC_CONFIGURATION, AK.KIN_CHORD, AK.RETURN_CONE, proto.t,
+                          proto.x, *out)
+
     arm_s = median_time(lambda: run_arm(arm, proto), repeats)
+    kernel_s = median_time(kernel, repeats)
     pair_s = median_time(lambda: compare(single.design, single.protocol), repeats)
-    return {"arm_3_modules_s": arm_s, "single_pair_s": pair_s, "ratio": arm_s / pair_s}
+    return {"arm_3_modules_s": arm_s, "kernel_s": kernel_s, "single_pair_s": pair_s,
+            "ratio": arm_s / pair_s, "load_average_1min": os.getloadavg()[0]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -176,9 +190,11 @@ def main(argv: list[str] | None = None) -> int:
 
     arm = bench_arm(reps)
     print("\narm of 3 modules, all jammed, one cycle at 2,000 steps (median)")
-    print(f"  3-module cycle     : {arm['arm_3_modules_s'] * 1e3:.3f} ms")
+    rest = arm["arm_3_modules_s"] - arm["kernel_s"]
+    print(f"  3-module cycle     : {arm['arm_3_modules_s'] * 1e3:.3f} ms (kernel alone "
+          f"{arm['kernel_s'] * 1e3:.3f} ms, the rest {rest * 1e3:.3f} ms)")
     print(f"  single-module pair : {arm['single_pair_s'] * 1e3:.3f} ms "
-          f"(the arm costs {arm['ratio']:.1f}x)")
+          f"(the arm costs {arm['ratio']:.1f}x; load average {arm['load_average_1min']:.2f})")
 
     cold = bench_cold(3 if args.quick else 5)
     print("\ncold start: new interpreter, import + first bending pair (median)")

@@ -49,7 +49,7 @@ from .protocols import (
     SinusoidProtocol,
     check_sample_budget,
 )
-from .results import Metrics, Ratios, Resolution, ScaleState
+from .results import Metrics, Ratios, Resolution
 from .spring import derive
 
 __all__ = ["ARM_OVERRIDES", "MAX_MODULES", "PATTERN_NAMES", "Arm", "ArmJacobian",
@@ -147,23 +147,22 @@ class ArmModule:
             other.f_t, other.r_0, other.length, dict(other.overrides))
 
 
-def _rho(design: Design, lever: float, v_scale: float, f_t: float, c: float) -> float:
-    """rho_i = a_i / c_i of MODEL.md section 12: a_i = K f_j'(mu_s) v_scale max|dC/dv|.
+def _rho(row: np.ndarray) -> float:
+    """rho_i = a_i / c_i of MODEL.md section 12, from module i's kernel row (:func:`_row`):
+    a_i = K f_j'(mu_s) v_scale max|dC/dv|.
 
     f_j(C) = f_t (cos a + C sin a)/(sin a - C cos a) has f_j' = f_t / (sin a - C cos a)^2;
     dC/dv = sigma_s - h(v) with h = 2 (mu_s - mu_c) (v/v_0^2) exp(-(v/v_0)^2) in [0, h_max],
-    h_max = sqrt(2) exp(-1/2) (mu_s - mu_c) / v_0 at v = v_0/sqrt(2).
+    h_max = sqrt(2) exp(-1/2) (mu_s - mu_c) / v_0 at v = v_0/sqrt(2) (v_0 in m/s).
     """
-    fr, a = design.friction, design.scales.alpha
-    den = math.sin(a) - fr.mu_s * math.cos(a)
+    r = row.tolist()
+    den = r[AK.A_SIN_A] - r[AK.A_MU_S] * r[AK.A_COS_A]
     if den <= 0.0:
         return 0.0  # self-locking: the element never slips, the friction law never acts
-    v_0 = fr.v_0 * (1e-3 if design.options.stribeck_velocity_unit
-                    is StribeckVelocityUnit.MM_PER_S else 1.0)
-    h_max = math.sqrt(2.0) * math.exp(-0.5) * (fr.mu_s - fr.mu_c) / v_0
-    dc_max = max(abs(fr.sigma_s), abs(fr.sigma_s - h_max))
-    a_i = lever * f_t / den**2 * v_scale * dc_max
-    return math.inf if c == 0.0 else a_i / c
+    h_max = math.sqrt(2.0) * math.exp(-0.5) * (r[AK.A_MU_S] - r[AK.A_MU_C]) / r[AK.A_V0]
+    dc_max = max(abs(r[AK.A_SIGMA_S]), abs(r[AK.A_SIGMA_S] - h_max))
+    a_i = r[AK.A_LEVER] * r[AK.A_F_T] / den**2 * r[AK.A_V_SCALE] * dc_max
+    return math.inf if r[AK.A_C] == 0.0 else a_i / r[AK.A_C]
 
 
 @dataclass(frozen=True)
@@ -230,8 +229,7 @@ class Arm:
                 "valid |sigma_B| in (0, 10] N m s/rad")
         f_t = self.modules[i].f_t
         if f_t > 0.0:
-            d = derive(design)
-            rho = _rho(design, d.lever, _v_scale(design, d.r_eff), f_t, c)
+            rho = _rho(_row(self.modules[i], self.options))
             if rho >= 1.0:
                 raise ValueError(
                     f"modules[{i}]: rho = a/c = {rho:.4g} >= 1 (friction weakening with rate "
@@ -271,6 +269,24 @@ class Arm:
     def total_length(self) -> float:
         return float(sum(m.length for m in self.modules))
 
+    @functools.cached_property
+    def _coefficients(self) -> np.ndarray:
+        """The modules' kernel rows (:func:`_row`), stacked once per arm (an arm is a value)."""
+        return np.stack([_row(m, self.options) for m in self.modules])
+
+    @functools.cached_property
+    def _tip_stiffness(self) -> float:
+        """1 / sum(J_i^2 / k_i) at theta_0 (MODEL.md section 12), once per arm."""
+        rows = self._coefficients
+        th0 = rows[:, AK.A_THETA0].copy()
+        j, work_y, work_e = np.empty(th0.size), np.empty(th0.size), np.empty(th0.size)
+        kin = AK.KIN_OWN_ARC if self.kinematics is ArmKinematics.OWN_ARC else AK.KIN_CHORD
+        AK.jacobian(th0, rows[:, AK.A_L].copy(), kin, j, work_y, work_e)
+        xp = rows[:, AK.A_L] * np.array([AK._sinc(t) for t in th0])
+        k = rows[:, AK.A_K_SPRING] + rows[:, AK.A_K_B] * xp**2
+        k = k + np.where(rows[:, AK.A_F_T] > 0.0, rows[:, AK.A_K_E], 0.0)
+        return float(1.0 / np.sum(j**2 / k))
+
 
 @functools.lru_cache(maxsize=256)
 def _design(m: ArmModule, options: ModelOptions) -> Design:
@@ -286,7 +302,8 @@ def _v_scale(design: Design, r_eff: float) -> float:
 
 
 def _rows(arm: Arm) -> np.ndarray:
-    return np.stack([_row(m, arm.options) for m in arm.modules])
+    """The kernel's rows of ``arm``'s modules, (n_mod, N_ACOEF): not to be written to."""
+    return arm._coefficients
 
 
 @functools.lru_cache(maxsize=256)
@@ -499,43 +516,41 @@ def run_arm(arm: Arm, protocol: Protocol | None = None) -> ArmResult:
         raise _run_error(arm, protocol, err, float(err_value[0]))
     if not (np.isfinite(force).all() and np.isfinite(theta).all()):
         raise FloatingPointError("the arm kernel produced a non-finite value; please report this")
-    slip = (state == ScaleState.RIDE_UP) | (state == ScaleState.SLIDE_DOWN)
-    dt = np.diff(protocol.t)
-    modules = []
-    for i in range(n_mod):
-        r = rows[i]
-        q = theta[i] - r[AK.A_THETA0]
-        x_end = r[AK.A_L] * (sine_integral(theta[i, -1]) - sine_integral(r[AK.A_THETA0]))
-        stored = 0.5 * r[AK.A_K_SPRING] * q[-1] ** 2 + 0.5 * r[AK.A_K_B] * x_end**2
-        if r[AK.A_F_T] > 0.0:
-            stored += 0.5 * torque[i, -1] ** 2 / r[AK.A_K_E]
-        modules.append(ArmModuleResult(
-            f_t_N=float(r[AK.A_F_T]), angle=_readonly(theta[i]),
-            scale_torque=_readonly(torque[i]), state=_readonly(state[i]),
-            slipped=bool(slip[i].any()),
-            self_locking=bool(r[AK.A_SIN_A] - r[AK.A_MU_S] * r[AK.A_COS_A] <= 0.0),
-            friction_energy_J=float(np.sum(0.5 * (torque[i, 1:] + torque[i, :-1]) * np.diff(q))),
-            damping_energy_J=float(r[AK.A_C] * np.sum(np.diff(theta[i]) ** 2 / dt)),
-            stored_energy_J=float(stored)))
+    slip = (state == AK.RIDE_UP) | (state == AK.SLIDE_DOWN)
+    modules = _module_results(rows, theta, torque, state, slip, protocol.t)
     metrics = _metrics(protocol.x, force, slip.any(axis=0), protocol.turn_index,
                        float(rows[:, AK.A_F_T].max()), any(m.self_locking for m in modules))
     steps = protocol.steps_per_cycle if isinstance(protocol, SinusoidProtocol) else None
     return ArmResult(t=protocol.t, displacement=protocol.x, force=_readonly(force),
                      metrics=metrics, modules=tuple(modules),
-                     tip_stiffness_N_per_m=_tip_stiffness(arm, rows),
+                     tip_stiffness_N_per_m=arm._tip_stiffness,
                      resolution=Resolution(steps_per_cycle=steps))
 
 
-def _tip_stiffness(arm: Arm, rows: np.ndarray) -> float:
-    """1 / sum(J_i^2 / k_i) at theta_0 (MODEL.md section 12)."""
-    th0 = rows[:, AK.A_THETA0].copy()
-    j, work_y, work_e = np.empty(th0.size), np.empty(th0.size), np.empty(th0.size)
-    kin = AK.KIN_OWN_ARC if arm.kinematics is ArmKinematics.OWN_ARC else AK.KIN_CHORD
-    AK.jacobian(th0, rows[:, AK.A_L].copy(), kin, j, work_y, work_e)
-    xp = rows[:, AK.A_L] * np.array([AK._sinc(t) for t in th0])
-    k = rows[:, AK.A_K_SPRING] + rows[:, AK.A_K_B] * xp**2
-    k = k + np.where(rows[:, AK.A_F_T] > 0.0, rows[:, AK.A_K_E], 0.0)
-    return float(1.0 / np.sum(j**2 / k))
+def _module_results(rows: np.ndarray, theta: np.ndarray, torque: np.ndarray, state: np.ndarray,
+                    slip: np.ndarray, t: np.ndarray) -> list[ArmModuleResult]:
+    """Each module's result from the kernel's (n_mod, n) outputs, the sums over all modules
+    at once (row by row, numpy's sums are those of each row alone: the same figures)."""
+    th0, c = rows[:, AK.A_THETA0], rows[:, AK.A_C]
+    q = theta - th0[:, None]
+    friction = np.sum(0.5 * (torque[:, 1:] + torque[:, :-1]) * np.diff(q, axis=1), axis=1)
+    damping = c * np.sum(np.diff(theta, axis=1) ** 2 / np.diff(t), axis=1)
+    slipped = np.asarray(slip.any(axis=1))
+    for a in (theta, torque, state):
+        a.setflags(write=False)  # each module's row below is a read-only view
+    out = []
+    for i, r in enumerate(rows.tolist()):
+        x_end = r[AK.A_L] * (sine_integral(theta[i, -1]) - sine_integral(r[AK.A_THETA0]))
+        stored = 0.5 * r[AK.A_K_SPRING] * q[i, -1] ** 2 + 0.5 * r[AK.A_K_B] * x_end**2
+        if r[AK.A_F_T] > 0.0:
+            stored += 0.5 * torque[i, -1] ** 2 / r[AK.A_K_E]
+        out.append(ArmModuleResult(
+            f_t_N=r[AK.A_F_T], angle=theta[i], scale_torque=torque[i], state=state[i],
+            slipped=bool(slipped[i]),
+            self_locking=r[AK.A_SIN_A] - r[AK.A_MU_S] * r[AK.A_COS_A] <= 0.0,
+            friction_energy_J=float(friction[i]), damping_energy_J=float(damping[i]),
+            stored_energy_J=float(stored)))
+    return out
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
