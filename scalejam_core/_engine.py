@@ -6,9 +6,10 @@ run (:mod:`scalejam_core.loadcases`), a batch of columns (:mod:`scalejam_core.ba
 robustness band (:mod:`scalejam_core.studies.maps`) go through the same code:
 
 values -> :func:`pack` (coefficient rows, effective wire tensions, self-locking) ->
-:func:`check_stroke` / :func:`stroke_bad` -> :func:`run_series` (time series) or
-:func:`run_metrics` (metrics only, over the cores) -> :func:`snap` (round-off to 0) ->
-:func:`change` between two resolutions, and :func:`refine` (automatic steps).
+:func:`check_stroke` / :func:`stroke_bad` -> :func:`run_series` (time series),
+:func:`run_metrics` (metrics only, over the cores) or :func:`run_band` (metrics and the
+force's percentiles over the rows, a window of samples at a time) -> :func:`snap`
+(round-off to 0) -> :func:`change` between two resolutions, and :func:`refine` (automatic steps).
 
 Exactness: :func:`pack` is the same arithmetic in the same order on Python floats (one Design)
 and on numpy arrays (columns), whose +, -, *, / are correctly rounded alike; sin and cos are
@@ -336,6 +337,60 @@ def run_series(coef: np.ndarray, tensions: np.ndarray, protocol: Protocol) -> Se
                  True, sc, st, ind, off, spring, module, metrics)
     return Series(scales=sc, state=st, indicator=ind, offset=off, spring=spring, module=module,
                   theta=theta, metrics=metrics)
+
+
+# run_band holds at most this many run-samples (a design's jammed and unjammed runs at one
+# sample are two) of per-step outputs at once, about 45 bytes each with the force and its
+# percentiles: 12 MB, whatever the runs' count and the protocol's length.
+BAND_CELLS = 1 << 18
+
+
+def run_band(coef: np.ndarray, tensions: np.ndarray, protocol: Protocol,
+             percentiles: tuple[float, ...], *, cells: int | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The metrics (m, r, N_METRICS, not snapped) of the rows and, at each protocol sample, the
+    ``percentiles`` of their total force over the rows, (r, len(percentiles), n_samples).
+
+    What :func:`run_series` followed by ``np.percentile(force[:, j], percentiles, axis=0)``
+    gives, the same figures, without the m time series: the rows advance through the
+    protocol together a window of samples at a time (their states carried between windows),
+    each window's outputs at most ``cells`` (default :data:`BAND_CELLS`) run-samples.
+    """
+    coef = np.ascontiguousarray(coef, dtype=np.float64)
+    tensions = np.ascontiguousarray(tensions, dtype=np.float64)
+    (m, r), n = tensions.shape, protocol.n_samples
+    width = max(1, (BAND_CELLS if cells is None else cells) // max(1, m * r))
+    metrics = np.empty((m, r, N_METRICS))
+    carry = np.empty((m, r, K.N_CARRY))
+    K.start_rows(carry, metrics)
+    band = np.empty((r, len(percentiles), n))
+    bend = np.flatnonzero(coef[:, K.C_CASE] == K.BENDING)
+    # each distinct bending geometry's kinematics, once per window (inv: a row's geometry)
+    _keys, first, inv = np.unique(coef[np.ix_(bend, _KIN_COLS)], axis=0, return_index=True,
+                                  return_inverse=True)
+    geo_rows = np.ascontiguousarray(coef[bend[first]])
+    inv = inv.reshape(-1)
+    kin_carry = np.repeat(geo_rows[:, K.C_THETA0:K.C_THETA0 + 1], K.N_KIN_CARRY, axis=1)
+    for n0 in range(0, n, width):
+        w = min(width, n - n0)
+        theta = np.zeros((m, w if bend.size else 0))
+        rate = np.ones_like(theta)
+        if bend.size:
+            table_t, table_r = np.empty((first.size, w)), np.empty((first.size, w))
+            K.kinematics_window(geo_rows, protocol.x, n0, kin_carry, table_t, table_r)
+            theta[bend], rate[bend] = table_t[inv], table_r[inv]
+        sc, ind, off = (np.empty((m, r, w)) for _ in range(3))
+        st = np.empty((m, r, w), dtype=np.int8)
+        spring, module = np.empty((m, w)), np.empty((m, w))
+        K.run_window(coef, tensions, protocol.x, protocol.xdot, theta, rate, protocol.turn_index,
+                     sc, st, ind, off, spring, module, metrics, carry, n0, n0 + w)
+        del ind, off, st
+        force = np.add(sc, spring[:, None, :], out=sc)  # Series.force, in place
+        force += module[:, None, :]
+        for j in range(r):
+            band[j, :, n0:n0 + w] = np.percentile(force[:, j, :], percentiles, axis=0)
+    K.finish_rows(carry, protocol.x, metrics)
+    return metrics, band
 
 
 def run_metrics(coef: np.ndarray, tensions: np.ndarray, protocol: Protocol, *,

@@ -2,9 +2,10 @@
 
 Private: :mod:`scalejam_core._engine` is its only importer. It packs designs into coefficient
 rows (the ``C_*`` indices below), checks every input, and calls :func:`run_serial`,
-:func:`run_parallel` or :func:`run_rows`; state codes and metric slots are in
-:mod:`scalejam_core._layout`. The plain-Python baseline of the benchmark is ``run_design.py_func``:
-the same per-step loop, interpreted.
+:func:`run_parallel`, :func:`run_rows` or, a window of samples at a time, :func:`run_window`
+(each run's state carried between windows in an ``N_CARRY`` row); state codes and metric
+slots are in :mod:`scalejam_core._layout`. The plain-Python baseline of the benchmark is
+``run_design.py_func``: the same per-step loop, interpreted.
 
 The scale element (MODEL.md section 5) is a Jenkins element in the generalized coordinate q
 (tension: q = dl [m], force Q [N]; bending: q = dtheta [rad], Q [N m]): an elastic rate k_e in
@@ -235,6 +236,10 @@ def seated_step(q: float, s: float, m: float, k_e: float, l_kin: float, l_static
     return q_tr, s, 0.0, STICK, d
 
 
+# The bending kinematics' state between windows of samples: theta at the last four samples.
+N_KIN_CARRY = 4
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def bending_kinematics(c, x, theta, rate):
     """theta(x_e) [rad] and dx_e/dtheta [m/rad] over the protocol (Eq. 10, exact inverse).
@@ -243,23 +248,39 @@ def bending_kinematics(c, x, theta, rate):
     depends only on the geometry and the protocol, so callers can cache it across wire
     tensions, friction and stiffness changes.
     """
+    carry = np.full(N_KIN_CARRY, c[C_THETA0])
+    kinematics_steps(c, x, 0, carry, theta, rate)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def kinematics_steps(c, x, n0, carry, theta, rate):
+    """:func:`bending_kinematics` over samples n0 .. n0 + theta.size - 1 of the protocol ``x``,
+    written from index 0 of ``theta`` and ``rate``; ``carry`` (theta at the four samples
+    before n0, all theta_0 at the start) is updated, so windows in turn give the whole pass."""
     kin, length, r_e = int(c[C_KIN]), c[C_L], c[C_R_E]
     theta_0, theta_max = c[C_THETA0], c[C_THETA_MAX]
     x0_path = tip_path(theta_0, kin, length, r_e)
-    th = theta_0
-    th_1 = theta_0  # theta one to three steps back, for the Newton starting guess
-    th_2 = theta_0
-    th_3 = theta_0
-    for n in range(x.size):
+    th, th_1, th_2, th_3 = carry[0], carry[1], carry[2], carry[3]  # theta 0 to 3 steps back
+    for k in range(theta.size):
+        n = n0 + k
         # Cubic extrapolation of theta: on a smooth protocol Newton then needs one step.
         guess = 4.0 * (th + th_2) - 6.0 * th_1 - th_3 if n >= 4 else th
         th_3 = th_2
         th_2 = th_1
         th_1 = th
         th = solve_angle(x0_path + x[n], guess, kin, length, r_e, theta_max)
-        theta[n] = th
-    for n in range(x.size):
-        rate[n] = tip_rate(theta[n], kin, length, r_e)
+        theta[k] = th
+    for k in range(theta.size):
+        rate[k] = tip_rate(theta[k], kin, length, r_e)
+    carry[0], carry[1], carry[2], carry[3] = th, th_1, th_2, th_3
+
+
+# A run's state between windows of samples (:func:`run_steps`): the slider's offset s and its
+# last slip m, the previous sample's state, whether the loading branch broke, the forces one and
+# two samples back, the largest |force| so far, and the loading branch's least-squares sums.
+R_S, R_M, R_STATE, R_BROKE, R_F_PREV, R_F_PREV2, R_PEAK = 0, 1, 2, 3, 4, 5, 6
+R_SUMS = 7
+N_CARRY = R_SUMS + N_SUMS
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -275,7 +296,31 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
     [N] shared);
     ``metrics[r, :]`` is always written.
     """
-    n_steps = x.size
+    carry = np.empty((tensions.size, N_CARRY))
+    start_runs(carry, metrics)
+    run_steps(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, out_state,
+              out_ind, out_offset, out_spring, out_module, metrics, carry, 0, x.size)
+    finish_runs(carry, x, metrics)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def start_runs(carry, metrics):
+    """The state and metrics (one row per run) before the protocol's first sample."""
+    for r in range(carry.shape[0]):
+        for j in range(N_CARRY):
+            carry[r, j] = 0.0
+        carry[r, R_PEAK] = -1.0
+        for j in range(N_METRICS):
+            metrics[r, j] = math.nan
+        metrics[r, M_LOOP] = 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_steps(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, out_state,
+              out_ind, out_offset, out_spring, out_module, metrics, carry, n0, n1):
+    """:func:`run_design`'s samples n0 .. n1 - 1 of the protocol ``x``, ``xdot``, from the state
+    ``carry`` (updated); the kinematics and the stored outputs are the window's, from index 0.
+    """
     n_runs = tensions.size
     case = int(c[C_CASE])
     lever, k_e, k_spring = c[C_LEVER], c[C_K_E], c[C_K_SPRING]
@@ -288,28 +333,15 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
 
     g_static = flank_ratio(mu_s, sin_a, cos_a)  # Eq. (7) at C = mu_s
 
-    s = np.zeros(n_runs)
-    m = np.zeros(n_runs)
-    prev_state = np.zeros(n_runs)
-    broke = np.zeros(n_runs, dtype=np.bool_)
-    # running sums per run: loading-branch least squares before (e) and after (p) the break
-    sums = np.zeros((n_runs, N_SUMS))
-    for r in range(n_runs):
-        for j in range(N_METRICS):
-            metrics[r, j] = math.nan
-        metrics[r, M_LOOP] = 0.0
-    f_prev = np.zeros(n_runs)
-    f_prev2 = np.zeros(n_runs)  # the force two samples back
-    peak_abs = np.full(n_runs, -1.0)
-
-    for n in range(n_steps):
+    for n in range(n0, n1):
+        k = n - n0  # the window's index
         xn, vn = x[n], xdot[n]
         # --- kinematics -------------------------------------------------------------------------
         if case == TENSION:
             q, qd, arm_inv = xn, vn, 1.0
         else:
-            theta = theta_arr[n]
-            rate = rate_arr[n]  # dx_e/dtheta
+            theta = theta_arr[k]
+            rate = rate_arr[k]  # dx_e/dtheta
             qd = vn / rate  # Eq. (10): dtheta/dt = (dx_e/dt) / (r sin theta)
             q = theta - theta_0
             if arm_mode == ARM_WORK:
@@ -333,15 +365,15 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
             f_module = k_b * xn + sigma_b * qd * arm_inv
             tau_module = f_module / arm_inv if arm_inv != 0.0 else 0.0
         if store:
-            out_spring[n] = f_spring
-            out_module[n] = f_module
+            out_spring[k] = f_spring
+            out_module[k] = f_module
         loading = n <= turn
         for r in range(n_runs):
             f_t = tensions[r]
             if f_t <= 0.0:  # unjammed: the element carries nothing, s follows q
                 big_q, state, ind = 0.0, FREE, 0.0
-                s[r] = q
-                m[r] = 0.0
+                carry[r, R_S] = q
+                carry[r, R_M] = 0.0
             elif law == LAW_SEATED:
                 # an infinite ratio (a face locked at that coefficient) is an infinite limit
                 # even when K f_t underflows to 0 (0 x inf would be NaN)
@@ -354,14 +386,14 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                     l_return = min(l_kin, l_static) - 2.0 * cb * f_t
                 else:
                     l_return = lever * f_t * g_cone
-                q_tr = k_e * (q - s[r])  # trial force before the step, for Eq. (4)
+                q_tr = k_e * (q - carry[r, R_S])  # trial force before the step, for Eq. (4)
                 big_q, s_new, m_new, state, _flank = seated_step(
-                    q, s[r], m[r], k_e, l_kin, l_static, l_return)
-                s[r] = s_new
-                m[r] = m_new
+                    q, carry[r, R_S], carry[r, R_M], k_e, l_kin, l_static, l_return)
+                carry[r, R_S] = s_new
+                carry[r, R_M] = m_new
                 ind = slip_indicator(abs(q_tr) / lever, f_t, 1.0, mu_s, sin_a, cos_a)
             else:  # LAW_LITERAL: Eqs. (4), (5), (8)/(14), (16) as printed
-                q_tr = k_e * (q - s[r])
+                q_tr = k_e * (q - carry[r, R_S])
                 d = _sign(qd)
                 ind = slip_indicator(q_tr / lever, f_t, d, mu_s, sin_a, cos_a)  # Eq. (4)
                 f_e_trial = q_tr + tau_spring + tau_module
@@ -373,51 +405,58 @@ def run_design(c, tensions, x, xdot, theta_arr, rate_arr, turn, store, out_sc, o
                     big_q, state = q_tr, STICK
                 else:
                     big_q = lever * f_t * g  # Eq. (8): f_sc = 2 f_j r_eff / d_s
-                    s[r] = q - big_q / k_e  # Eq. (5): l_c0 = l_s - f_sc / k
+                    carry[r, R_S] = q - big_q / k_e  # Eq. (5): l_c0 = l_s - f_sc / k
                     state = RIDE_UP if d * big_q > 0.0 else SLIDE_DOWN
             f_sc = big_q * arm_inv
             f_total = f_sc + f_spring + f_module
             if store:
-                out_sc[r, n] = f_sc
-                out_state[r, n] = state
-                out_ind[r, n] = ind
-                out_offset[r, n] = s[r]
+                out_sc[r, k] = f_sc
+                out_state[r, k] = state
+                out_ind[r, k] = ind
+                out_offset[r, k] = carry[r, R_S]
             # --- metrics (MODEL.md section 8) --------------------------------------------------
             a = abs(f_total)
-            if a > peak_abs[r]:
-                peak_abs[r] = a
+            if a > carry[r, R_PEAK]:
+                carry[r, R_PEAK] = a
                 metrics[r, M_PEAK_F] = f_total
                 metrics[r, M_PEAK_X] = xn
             if n == 0:
                 metrics[r, M_START_F] = f_total
             else:
-                metrics[r, M_LOOP] += 0.5 * (f_total + f_prev[r]) * (xn - x[n - 1])
+                metrics[r, M_LOOP] += 0.5 * (f_total + carry[r, R_F_PREV]) * (xn - x[n - 1])
                 if metrics[r, M_BREAK_INDEX] == n - 1:  # (False while NaN: no break yet)
-                    metrics[r, M_BREAK_NEXT_STEP] = f_total - f_prev[r]
+                    metrics[r, M_BREAK_NEXT_STEP] = f_total - carry[r, R_F_PREV]
             if loading:
                 slipping = state not in (STICK, FREE)
-                was_slipping = prev_state[r] not in (STICK, FREE)
-                if slipping and not was_slipping and not broke[r] and n > 0:
-                    broke[r] = True
+                was_slipping = carry[r, R_STATE] not in (STICK, FREE)
+                if slipping and not was_slipping and carry[r, R_BROKE] == 0.0 and n > 0:
+                    carry[r, R_BROKE] = 1.0
                     metrics[r, M_BREAK_F] = f_total
                     metrics[r, M_BREAK_X] = xn
                     metrics[r, M_BREAK_INDEX] = n
-                    metrics[r, M_BREAK_STEP] = f_prev[r] - f_prev2[r] if n > 1 else 0.0
-                off = PLASTIC_SUMS if broke[r] else ELASTIC_SUMS
+                    metrics[r, M_BREAK_STEP] = (carry[r, R_F_PREV] - carry[r, R_F_PREV2]
+                                                if n > 1 else 0.0)
+                off = R_SUMS + (PLASTIC_SUMS if carry[r, R_BROKE] != 0.0 else ELASTIC_SUMS)
                 dx = xn - x[0]
                 df = f_total - metrics[r, M_START_F]
-                sums[r, off + S_COUNT] += 1.0
-                sums[r, off + S_X] += dx
-                sums[r, off + S_F] += df
-                sums[r, off + S_XX] += dx * dx
-                sums[r, off + S_XF] += dx * df
-            prev_state[r] = state
-            f_prev2[r] = f_prev[r]
-            f_prev[r] = f_total
-    for r in range(n_runs):
-        metrics[r, M_END_F] = f_prev[r]
-        metrics[r, M_K_EL] = _branch_slope(sums[r], ELASTIC_SUMS)
-        metrics[r, M_K_PL] = _branch_slope(sums[r], PLASTIC_SUMS)
+                carry[r, off + S_COUNT] += 1.0
+                carry[r, off + S_X] += dx
+                carry[r, off + S_F] += df
+                carry[r, off + S_XX] += dx * dx
+                carry[r, off + S_XF] += dx * df
+            carry[r, R_STATE] = state
+            carry[r, R_F_PREV2] = carry[r, R_F_PREV]
+            carry[r, R_F_PREV] = f_total
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def finish_runs(carry, x, metrics):
+    """The metrics that need the whole protocol (end force, slopes, secant), once it has run."""
+    for r in range(carry.shape[0]):
+        metrics[r, M_END_F] = carry[r, R_F_PREV]
+        sums = carry[r, R_SUMS:]
+        metrics[r, M_K_EL] = _branch_slope(sums, ELASTIC_SUMS)
+        metrics[r, M_K_PL] = _branch_slope(sums, PLASTIC_SUMS)
         dx_peak = metrics[r, M_PEAK_X] - x[0]
         if dx_peak != 0.0:
             k_sec = (metrics[r, M_PEAK_F] - metrics[r, M_START_F]) / dx_peak
@@ -452,6 +491,43 @@ def run_serial(coef, tensions, x, xdot, theta, rate, turn, store, out_sc, out_st
         run_design(coef[i], tensions[i], x, xdot, theta[i], rate[i], turn, store, out_sc[i],
                    out_state[i], out_ind[i], out_offset[i], out_spring[i], out_module[i],
                    metrics[i])
+
+
+# Windows of samples (scalejam_core._engine.run_band): every design advances through the
+# protocol a window at a time, its state carried between windows, so that what one window
+# stores is bounded by the window, not by the protocol.
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def start_rows(carry, metrics):
+    """:func:`start_runs` of each design: ``carry`` (m, r, N_CARRY), ``metrics`` (m, r, ...)."""
+    for i in range(carry.shape[0]):
+        start_runs(carry[i], metrics[i])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_window(coef, tensions, x, xdot, theta, rate, turn, out_sc, out_state, out_ind,
+               out_offset, out_spring, out_module, metrics, carry, n0, n1):
+    """:func:`run_serial` over samples n0 .. n1 - 1 alone, from each design's state in ``carry``;
+    ``theta``/``rate`` rows and the outputs are the window's."""
+    for i in range(coef.shape[0]):
+        run_steps(coef[i], tensions[i], x, xdot, theta[i], rate[i], turn, True, out_sc[i],
+                  out_state[i], out_ind[i], out_offset[i], out_spring[i], out_module[i],
+                  metrics[i], carry[i], n0, n1)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def finish_rows(carry, x, metrics):
+    """:func:`finish_runs` of each design, after the last window."""
+    for i in range(carry.shape[0]):
+        finish_runs(carry[i], x, metrics[i])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def kinematics_window(coef, x, n0, carry, theta, rate):
+    """:func:`kinematics_steps` of each coefficient row over the window starting at n0."""
+    for j in range(coef.shape[0]):
+        kinematics_steps(coef[j], x, n0, carry[j], theta[j], rate[j])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

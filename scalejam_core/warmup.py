@@ -34,16 +34,18 @@ def kernels_cached() -> bool:
 
 def _entry_points() -> list[Any]:
     # the functions Python calls directly; the helpers they call are compiled into them
-    names = {"run_serial", "run_parallel", "run_rows", "kinematics_table", "stroke_limits"}
+    names = {"run_serial", "run_parallel", "run_rows", "kinematics_table", "stroke_limits",
+             "start_rows", "run_window", "finish_rows", "kinematics_window"}
     return [d for d in _dispatchers() if d.__name__ in names]
 
 
 def compile_kernels() -> None:
-    """Run each load case once at a few steps, and a two-design array run: every kernel the
-    commands and the explorer use is then compiled and cached."""
+    """Run each load case once at a few steps, a two-design array run and a two-design band:
+    every kernel the commands and the explorer use is then compiled and cached."""
     import numpy as np  # noqa: PLC0415
 
-    from .batch import run_columns  # noqa: PLC0415
+    from ._engine import run_band  # noqa: PLC0415
+    from .batch import pack_columns, run_columns  # noqa: PLC0415
     from .scenario import Scenario  # noqa: PLC0415
 
     for preset in ("tension", "bending-bent"):
@@ -52,6 +54,8 @@ def compile_kernels() -> None:
         f_t = np.array([s.design.load.f_t, 0.5 * s.design.load.f_t])
         for threads in (None, 1):  # numba's threads, and the calling thread alone
             run_columns(s, {"f_t": f_t}, threads=threads)
+        packed = pack_columns(s, {"f_t": f_t})  # the robustness band's windows
+        run_band(packed.coef, packed.tensions, s.protocol, (5.0, 95.0))
 
 
 def announce_and_compile(stream: TextIO | None = sys.stderr) -> float | None:

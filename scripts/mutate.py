@@ -148,7 +148,8 @@ MUTANTS: tuple[Mutant, ...] = (
            "(1.0 if halve else 1.0)", "coulomb_base=as-printed not halved"),
     Mutant("per-contact-speed", "options", E, 'v_scale / (2.0 * math.pi / v("phi_sc"))',
            'v_scale / (math.pi / v("phi_sc"))', "per-contact slip speed: scales per turn halved"),
-    Mutant("unjammed-slider-static", "tension", K, "s[r] = q\n", "s[r] = 0.0\n",
+    Mutant("unjammed-slider-static", "tension", K, "carry[r, R_S] = q\n",
+           "carry[r, R_S] = 0.0\n",
            "unjammed: the slider does not follow q"),
     # --- kinematics --------------------------------------------------------------------------
     Mutant("paper-rate-no-theta", "kinematics", K,
@@ -166,14 +167,14 @@ MUTANTS: tuple[Mutant, ...] = (
            "self.amplitude * (np.pi / self.period)", "Eq. 19 rate halved"),
     # --- metrics -----------------------------------------------------------------------------
     Mutant("loop-rectangle-rule", "metrics", K,
-           "0.5 * (f_total + f_prev[r]) * (xn - x[n - 1])", "f_total * (xn - x[n - 1])",
+           "0.5 * (f_total + carry[r, R_F_PREV]) * (xn - x[n - 1])", "f_total * (xn - x[n - 1])",
            "loop energy by the rectangle rule"),
     Mutant("loading-excludes-turn", "metrics", K, "loading = n <= turn", "loading = n < turn",
            "the loading branch stops one sample before the turn"),
     Mutant("slope-denominator", "metrics", K, "den = n * sxx - sx * sx",
            "den = n * sxx - 0.9 * sx * sx", "least-squares slope denominator"),
-    Mutant("elastic-after-break", "metrics", K, "off = PLASTIC_SUMS if broke[r] else",
-           "off = PLASTIC_SUMS if broke[r] and n > metrics[r, M_BREAK_INDEX] else",
+    Mutant("elastic-after-break", "metrics", K, "PLASTIC_SUMS if carry[r, R_BROKE] != 0.0 else",
+           "PLASTIC_SUMS if carry[r, R_BROKE] != 0.0 and n > metrics[r, M_BREAK_INDEX] else",
            "the break sample counted in the elastic branch"),
     # --- pressure (section 7 extension) -----------------------------------------------------
     Mutant("pressure-gain-swap", "pressure", E, '* (1.0 + v("a_k") * p_hat)',

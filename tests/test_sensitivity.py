@@ -146,6 +146,55 @@ def test_robustness_masks_samples_where_mu_c_exceeds_mu_s():
     assert (r.sample[bad, 1] > r.sample[bad, 0]).all()
 
 
+@pytest.mark.parametrize(("preset", "names"), [("bending-bent", ("mu_s", "l_s0")),
+                                              ("tension", ("mu_s", "v_0"))])
+def test_the_band_in_windows_is_the_band_of_each_run(monkeypatch, preset, names):
+    """The band advances all runs together a window of samples at a time (issue 18.1); its
+    metrics and percentiles are those of each sample's own run, computed here one by one.
+    Windows of 13 samples (not a divisor of the 401) and, in bending, several geometries."""
+    from scalejam_core import _engine
+
+    monkeypatch.setattr(_engine, "BAND_CELLS", 13 * 16 * 2, raising=False)  # 16 runs x 2 x 13
+    s = Scenario.from_preset(preset).with_steps(200).with_values({"cycles": 2})
+    pcts = (0.0, 5.0, 50.0, 95.0, 100.0)
+    r = robustness(s, band=0.3, names=names, n=16, seed=3, percentiles=pcts)
+    assert r.valid.all()
+    runs = [s.with_values(dict(zip(names, row.tolist(), strict=True))).run()
+            for row in r.sample]
+    for tag in ("jammed", "unjammed"):
+        forces = np.stack([getattr(c, tag).force for c in runs])
+        np.testing.assert_allclose(r.force_band[tag], np.percentile(forces, pcts, axis=0),
+                                   rtol=1e-13, atol=1e-16)
+    for key in ("jammed_peak_force_N", "jammed_loop_energy_J", "jammed_break_force_N",
+                "jammed_elastic_stiffness_N_per_m", "unjammed_end_force_N"):
+        ref = np.array([flat_metrics(c)[key] for c in runs], dtype=float)
+        np.testing.assert_allclose(r.metrics[key], ref, rtol=1e-13, atol=1e-16)
+
+
+def test_the_band_holds_a_window_of_samples_not_every_run():
+    """Peak memory of the explorer's band (256 runs) is bounded by one window of the engine's,
+    not by the runs x samples: 256 x 2 x 4,001 time series are about 100 MB (issue 18.1)."""
+    import tracemalloc
+
+    from scalejam_core import _engine
+
+    s = Scenario.from_preset("bending-bent").with_steps(2000).with_values({"cycles": 2})
+    robustness(s.with_steps(50), n=16)  # imports and compiled code, outside the measure
+    ns = s.protocol.n_samples
+    # a window's outputs (<= 64 bytes a run-sample), the band and its copy (2 x 2 x 5 rows),
+    # the nominal run's series (<= 100 bytes a sample), and 4 MB for the rest
+    bound = _engine.BAND_CELLS * 64 + 2 * 2 * 5 * ns * 8 + 100 * ns + 4 * 2**20
+    assert 256 * 2 * ns * 64 > 4 * bound  # the runs' own series would not fit
+    tracemalloc.start()
+    try:
+        r = robustness(s, n=256)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert r.valid.all() and r.force_band["jammed"].shape == (5, ns)
+    assert peak < bound, f"{peak / 2**20:.1f} MB"
+
+
 @pytest.mark.parametrize(("kw", "match"), [
     ({"n": 100}, r"n = 100 must be a power of 2"),
     ({"band": 1.5}, r"band of mu_s = 1.5 is out of range"),

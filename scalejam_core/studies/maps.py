@@ -206,13 +206,13 @@ def robustness(scenario: Scenario, band: float | Mapping[str, float] = 0.2, *,
     ns = protocol.n_samples
     metrics = np.full((n, 2, N_METRICS), np.nan)
     band_out = {t: np.full((len(pcts), ns), np.nan) for t in ("jammed", "unjammed")}
-    if m:
-        series = E.run_series(packed.coef[rows], packed.tensions[rows], protocol)
-        E.snap(series.metrics, float(np.ptp(protocol.x)))
-        metrics[rows] = series.metrics
-        force = series.force  # (m, 2, n_samples)
+    if m:  # the metrics and the force's percentiles, not the m time series (issue 18.1)
+        run_metrics, envelope = E.run_band(packed.coef[rows], packed.tensions[rows], protocol,
+                                           pcts)
+        E.snap(run_metrics, float(np.ptp(protocol.x)))
+        metrics[rows] = run_metrics
         for j, tag in enumerate(("jammed", "unjammed")):
-            band_out[tag] = np.percentile(force[:, j, :], pcts, axis=0)
+            band_out[tag] = envelope[j]
     steps_used = np.where(reason == 0, protocol.steps_per_cycle, 0)
     flat = ColumnResult(metrics=metrics, tensions=packed.tensions,
                         self_locking=packed.self_locking, reason=reason,
