@@ -16,10 +16,14 @@ Reports medians (the machines are shared and noisy), and ratios to the baseline:
 * cold start: a fresh interpreter importing the library and running its first pair, with the
   compiled-kernel cache warm, and with an empty cache (the first run after installing);
 * arm: one cycle of a 3-module arm (``run_arm``, MODEL.md section 12) at 2,000 steps, all
-  modules jammed, against the single-module bending pair timed alongside it.
+  modules jammed, against the single-module bending pair timed alongside it;
+* band memory: the peak memory (tracemalloc) of the explorer's robustness band (256 designs)
+  at the most samples the explorer's per-tab budget admits for it, against the same rows run
+  as whole time series (``run_series``, what the band did before issue 18.1).
 
 Targets (issue 2): pair <= 0.2 ms and >= 100x the plain loop; batch >= 5e7 element-steps/s;
-cold start <= 2 s; arm (issue 22) well under 10 ms.
+cold start <= 2 s; arm (issue 22) well under 10 ms; band memory (issue 18.1) bounded by one
+window of the engine's (``_engine.BAND_CELLS``), not by designs x samples.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ import sys
 import tempfile
 import textwrap
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +46,9 @@ from scalejam_core import _engine, compare, get_preset, simulate_batch
 from scalejam_core import arm as arm_module
 from scalejam_core import loadcases as sim_module
 from scalejam_core.arm import Arm, default_protocol, run_arm
+from scalejam_core.batch import pack_columns
+from scalejam_core.scenario import Scenario
+from scalejam_core.studies import robustness
 
 PRESETS = ("tension", "bending-straight", "bending-bent", "antagonistic")
 
@@ -162,6 +170,33 @@ def bench_arm(repeats: int) -> dict[str, float]:
             "ratio": arm_s / pair_s, "load_average_1min": os.getloadavg()[0]}
 
 
+def bench_band(steps: int) -> dict[str, float]:
+    """Peak traced memory [MB] of a 256-design band at ``steps`` per cycle, windows against
+    whole series (the same rows, the same percentiles)."""
+    s = Scenario.from_preset("bending-bent").with_steps(steps)
+    robustness(s.with_steps(64), n=16)  # imports and compiled code first
+    rows = pack_columns(s, {"mu_s": np.linspace(0.02, 0.04, 256)})
+    pcts = (0.0, 5.0, 50.0, 95.0, 100.0)
+
+    def whole() -> None:
+        series = _engine.run_series(rows.coef, rows.tensions, s.protocol)
+        for j in range(2):
+            np.percentile(series.force[:, j, :], pcts, axis=0)
+
+    out = {"samples": float(s.protocol.n_samples)}
+    for key, fn in (("band_MB", lambda: robustness(s, n=256)),
+                    ("windows_MB", lambda: _engine.run_band(rows.coef, rows.tensions,
+                                                            s.protocol, pcts)),
+                    ("whole_series_MB", whole)):
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        fn()
+        out[key.replace("_MB", "_s")] = time.perf_counter() - t0
+        out[key] = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and designs")
@@ -196,6 +231,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  single-module pair : {arm['single_pair_s'] * 1e3:.3f} ms "
           f"(the arm costs {arm['ratio']:.1f}x; load average {arm['load_average_1min']:.2f})")
 
+    # 15,500 steps: the band's 256 x 15,501 samples and the run's own fill the default per-tab
+    # budget (app/limits.py, 4,000,000 samples x designs)
+    band = bench_band(3000 if args.quick else 15500)
+    print(f"\nrobustness band, 256 designs x {band['samples']:,.0f} samples (peak traced memory)")
+    print(f"  robustness()          : {band['band_MB']:7.1f} MB ({band['band_s']:.2f} s)")
+    print(f"  run_band (windows)    : {band['windows_MB']:7.1f} MB ({band['windows_s']:.2f} s)")
+    print(f"  run_series (whole)    : {band['whole_series_MB']:7.1f} MB "
+          f"({band['whole_series_s']:.2f} s, the band before issue 18.1)")
+
     cold = bench_cold(3 if args.quick else 5)
     print("\ncold start: new interpreter, import + first bending pair (median)")
     print(f"  compiled-kernel cache warm : {cold['warm_cache_s']:.2f} s")
@@ -203,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.json is not None:
         args.json.write_text(json.dumps({"pairs": pairs, "baseline": base, "batch": batch,
-                                         "cold": cold, "arm": arm}, indent=2))
+                                         "cold": cold, "arm": arm, "band": band}, indent=2))
     return 0
 
 
