@@ -149,9 +149,10 @@ def compute(request: Request, *, max_samples: int = DEFAULT_MAX_SAMPLES,
     """Run the model for a request (pure, apart from the caches).
 
     ValueError if the run itself is refused (its samples, or the run and pins over ``budget``);
-    :class:`Stopped` if ``stopped()`` turns true between the parts. ``study_slots`` (a
-    semaphore shared by a server's tabs) is held while the map and the band run, so studies
-    cannot take every core from other tabs' runs.
+    :class:`Stopped` if ``stopped()`` turns true between the parts. ``study_slots`` (the
+    tab's :class:`~app.security.work.TabWork`: its core, one of the server's study slots, and
+    the count against its client) is held while the map and the band run, so studies cannot
+    take every core from other tabs' runs.
     """
     state = request.scenario
     d = state.design

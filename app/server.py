@@ -24,7 +24,7 @@ from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS, DEFAULT_TAB_BUDGE
 from .page import SharedPage, TabPage
 from .presenter import Presenter
 from .scene import GeometryCache
-from .security import install
+from .security import TabWork, gate_of, install
 from .security.gui import guard_gui
 from .security.http import PING_INTERVAL, PING_TIMEOUT, STALL_SECONDS, TOKEN_PATH, AccessPolicy
 from .session import Session
@@ -129,7 +129,7 @@ class Explorer:
                 SharedPage(self.server), flush=self.server.flush, preset=preset,
                 fast_render=fast_render,
                 max_samples=max_samples, budget=tab_budget, geometry=self.geometry,
-                allowed=self._may_change, study_slots=self.study_slots)
+                allowed=self._may_change, study_slots=TabWork(self.study_slots))
             self.guard.free.update(self.shared_session.controls.slider_uuids())
             shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
                                if hasattr(h, "_impl")}
@@ -171,7 +171,8 @@ class Explorer:
             client.gui, client.scene, client.atomic, TabPage(client), flush=client.flush,
             preset=self._preset,
             fast_render=self._fast, max_samples=self.max_samples, budget=self.tab_budget,
-            geometry=self.geometry, study_slots=self.study_slots)
+            geometry=self.geometry,
+            study_slots=TabWork(self.study_slots, gate_of(self.server, client.client_id)))
         self.guard.free.update(session.controls.slider_uuids())
         with self._lock:
             gone = client.client_id in self._gone

@@ -67,7 +67,7 @@ class Session:
         self.max_samples = max_samples
         self.budget = budget
         self._allowed = allowed
-        self.study_slots = study_slots  # shared by a server's tabs: studies and fits hold one
+        self.study_slots = study_slots  # the tab's TabWork: its studies and fits hold it
         self._geometry = geometry if geometry is not None else GeometryCache()
         self._pin_cache: dict[str, Comparison] = {}
         self._state_lock = threading.RLock()  # viser runs callbacks concurrently

@@ -6,7 +6,9 @@ priced against the tab's budget, the map on one core), when their tab asks for t
 does the work (:mod:`scalejam_core.studies`). A fit runs in a thread of the tab's own (never
 viser's shared pool), one at a time, capped in curves, rows and evaluations, with a progress bar
 and a cancel; its result sets the sliders and shows each fitted value's standard error. The
-panel talks to its tab through :class:`Host`.
+studies and the fit hold the tab's ``study_slots`` while they run (one core of the server's,
+counted against the tab's client: :mod:`app.security.work`). The panel talks to its tab through
+:class:`Host`.
 """
 
 from __future__ import annotations

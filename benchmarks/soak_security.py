@@ -1,5 +1,5 @@
 """Memory and honest-client latency under the attacks of hardening parts 2 and 3 (issue 15's
-items 2, 3, 5, 6 and 10; issue 18's items 1, 3 and 7 as b1, b3, b7), against ``scalejam
+items 2, 3, 5, 6 and 10; issue 18's items 1, 3, 7 and 8 as b1, b3, b7, b8), against ``scalejam
 serve`` in its own process on 127.0.0.1.
 
     python benchmarks/soak_security.py               # every attack
@@ -29,6 +29,8 @@ issue measured them before this hardening, where it gave some):
      peak, 4.7 GB after the tab closed)
   b3 pin, change a value, unpin, 30 times (345 -> 830 MB, about 16 MB a cycle)
   b7 the design map on, then wire-tension changes at 20 a second (an honest p95 34 -> 700 ms)
+  b8 as b7, with a fit of the largest measurement the explorer takes running meanwhile (16
+     curves, 20,000 points, every free parameter; two such fits: an honest p95 47 -> 779 ms)
 """
 
 from __future__ import annotations
@@ -54,6 +56,8 @@ import websockets
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from scalejam_app.controls import label_of  # noqa: E402
+from scalejam_app.studies_panel import FIT_CANDIDATES  # noqa: E402
 from serverproc import read_url, rss_mb, status  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
 
@@ -341,6 +345,47 @@ def attack_b7(port: int, seconds: float) -> str:
         c.close()
 
 
+def _measurement(curves: int = 16, rows: int = 1250) -> bytes:
+    """A measurement CSV of the tension preset's own curve, ``curves`` x ``rows`` points (the
+    explorer's caps: 16 curves, 20,000 points)."""
+    r = Scenario.from_preset("tension").with_steps(400).run().jammed
+    idx = np.linspace(0, r.t.size - 1, rows).astype(int)
+    lines = ["curve,displacement_m,force_N"]
+    for k in range(curves):
+        lines += [f"c{k},{r.displacement[i]:.6g},{r.force[i] * (1 + 0.01 * k):.6g}" for i in idx]
+    return ("\n".join(lines) + "\n").encode()
+
+
+def attack_b8(port: int, seconds: float) -> str:
+    data = _measurement()
+    c = client(port)
+    try:
+        c.wait_ready()
+        up = c.find("Upload measurement (CSV)")
+        c.send(vm.FileTransferStartUpload(source_component_uuid=up, transfer_uuid="m1",
+                                          filename="m.csv", mime_type="text/csv", part_count=1,
+                                          size_bytes=len(data)))
+        c.send(vm.FileTransferPart(source_component_uuid=up, transfer_uuid="m1", part_index=0,
+                                   content=data))
+        if _notified(c, "Measurement loaded", 60) is None:
+            return "the measurement was not loaded"
+        for name in FIT_CANDIDATES:  # every free parameter
+            c.set_value(c.find(label_of(name), "GuiCheckboxMessage"), True)
+        c.set_value(c.find("show the design map"), True)
+        c.set_value(c.find("Fit"), True)
+        f_t = c.find("wire tension f_t [N]")
+        sent, end = 0, time.monotonic() + seconds
+        while time.monotonic() < end:
+            c.set_value(f_t, round(3.0 + 0.01 * (sent % 500), 2))
+            sent += 1
+            time.sleep(0.05)
+        done = _notified(c, "Fit done", 0) or _notified(c, "Fit stopped", 0)
+        return (f"fit of 16 curves x 1,250 points, 10 free, design map on, {sent} wire-tension "
+                f"changes at 20 a second; fit {'ended' if done else 'still running'} by then")
+    finally:
+        c.close()
+
+
 def _raw(port: int, request: bytes) -> bytes:
     with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
         s.sendall(request)
@@ -409,7 +454,7 @@ def attack_9(port: int, seconds: float) -> str:
 ATTACKS: dict[str, Callable[[int, float], str]] = {
     "1": attack_1, "2": attack_2, "3": attack_3, "4": attack_4, "5": attack_5, "6": attack_6,
     "8": attack_8, "9": attack_9, "10": attack_10, "b1": attack_b1, "b3": attack_b3,
-    "b7": attack_b7}
+    "b7": attack_b7, "b8": attack_b8}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -55,6 +55,21 @@ def explorer():
     ex.stop()
 
 
+@pytest.fixture
+def pair(explorer):
+    """An attacker's connection to ``explorer`` and an honest one (with its hysteresis plot's
+    uuid); the attacker connects first."""
+    from viser_client import ViserTestClient
+
+    attacker, honest = ViserTestClient(explorer.port), ViserTestClient(explorer.port)
+    try:
+        attacker.wait_ready()
+        yield attacker, honest, honest.wait_ready()
+    finally:
+        attacker.close()
+        honest.close()
+
+
 class _CappedFile:
     """A binary file that fails the test when asked for more than ``limit`` bytes in all."""
 

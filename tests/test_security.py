@@ -81,18 +81,6 @@ def _ws_status(port: int, path: str = "/", headers: dict[str, str] | None = None
         conn.close()
 
 
-@pytest.fixture
-def pair(explorer):
-    """An attacker's connection and an honest one (with its hysteresis plot's uuid)."""
-    attacker, honest = ViserTestClient(explorer.port), ViserTestClient(explorer.port)
-    try:
-        attacker.wait_ready()
-        yield attacker, honest, honest.wait_ready()
-    finally:
-        attacker.close()
-        honest.close()
-
-
 # --- 1. script injection through a link --------------------------------------------------------
 def test_every_page_response_carries_the_content_policy(explorer):
     st, h, body = _get(explorer.port, "/")

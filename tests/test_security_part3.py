@@ -1,22 +1,33 @@
 """Hardening part 3 (issue 18): every computation a tab asks for priced against one budget,
 uploads under the presenter lock, the pin cache bounded, user strings escaped, embedded JSON
-safe, shared-mode scripts not replayed, fits capped. Each test fails on the code before it."""
+safe, shared-mode scripts not replayed, fits capped, studies and fits counted per client. Each
+test fails on the code before it."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 import re
 import socket
+import threading
+from collections import Counter
+from types import SimpleNamespace
 
+import msgspec
 import numpy as np
 import pytest
 import viser
+import viser._messages as vm
 from harness import hysteresis, open_tab, send_upload, settle, upload, widget
+from scalejam_app import compute as compute_module
 from scalejam_app.compute import MapSpec, Request, RobustSpec, Stopped, compute
 from scalejam_app.page import Hello, RecordingPage, SharedPage
 from scalejam_app.report import Review, build_review
+from scalejam_app.security import TabWork
+from scalejam_app.security.gate import ConnectionGate
 from scalejam_app.server import Explorer
 from scalejam_app.tables import plain
+from serverproc import wait_until
 from viser_client import ViserTestClient
 
 from scalejam_core import simulate
@@ -257,3 +268,137 @@ def test_a_tokenless_flood_does_not_lock_a_token_holder_out():
         if holder is not None:
             holder.close()
         ex.stop()
+
+
+# --- 18.7 and 18.8: studies and fits count against their client's share ---------------------
+def _update(uuid: str) -> bytes:
+    return msgspec.msgpack.encode(vm.GuiUpdateMessage(uuid, {"value": 1.0})
+                                  .as_serializable_dict())
+
+
+def test_a_client_with_a_study_in_flight_has_one_callback_at_a_time():
+    # catches work that is not counted in the gate: four controls would all be dispatched
+    loop = asyncio.new_event_loop()
+    policy = SimpleNamespace(counts=Counter(), allowed_messages=frozenset({"GuiUpdateMessage"}),
+                             max_in_flight=4, stall_seconds=10.0)
+    g = ConnectionGate(policy)
+    dispatched: list[str] = []
+
+    def handle(m: vm.GuiUpdateMessage) -> None:  # each update's pool callback stays in flight
+        dispatched.append(m.uuid)
+        g.submitted(("gui", m.uuid))
+
+    try:
+        g.start(handle, vm.Message, loop)
+        g.registered = True
+        g.begin_work()  # from the tab's runner thread: posted to the loop
+        loop.run_until_complete(asyncio.sleep(0))
+        for k in range(4):
+            g.admit(_update(f"u{k}"))
+        loop.run_until_complete(asyncio.sleep(0))
+        assert dispatched == ["u0"] and set(g.pending) == {("gui", f"u{k}") for k in (1, 2, 3)}
+        assert g.max_working_seen == 1
+        g.end_work()  # the study is done: the updates held back go on, none lost
+        loop.run_until_complete(asyncio.sleep(0))
+        assert dispatched == ["u0", "u1", "u2", "u3"] and not g.pending
+    finally:
+        loop.close()
+
+
+def _hold_all(slots: threading.BoundedSemaphore) -> int:
+    held = 0
+    while slots.acquire(blocking=False):
+        held += 1
+    return held
+
+
+def _attacker_session(explorer: Explorer):
+    return explorer.sessions[min(explorer.sessions)]  # the pair's attacker connected first
+
+
+def test_studies_count_against_their_client_and_coalesce(explorer, pair, monkeypatch):
+    attacker, honest, h = pair
+    calls: list[float] = []
+    real = compute_module.design_map
+
+    def counted(state, *args, **kwargs):
+        calls.append(state.design.load.f_t)
+        return real(state, *args, **kwargs)
+
+    monkeypatch.setattr(compute_module, "design_map", counted)
+    s = _attacker_session(explorer)
+    work = s.study_slots
+    assert isinstance(work, TabWork) and work.gate is not None
+    held = _hold_all(explorer.study_slots)  # every study waits for a slot
+    try:
+        attacker.set_value(attacker.find("show the design map"), True)
+        assert wait_until(lambda: work.gate.working == 1 and work.waiting == 1)
+        for k in range(5):  # the honest tab's runs need no slot
+            assert _round_trip_ft(honest, h, 2.0 + k)
+        f_t = attacker.find("wire tension f_t [N]")
+        values = [round(3.0 + 0.01 * i, 2) for i in range(30)]
+        for v in values:
+            attacker.set_value(f_t, v)
+        assert wait_until(lambda: s.state.design.load.f_t == pytest.approx(values[-1]))
+        assert calls == []
+    finally:
+        for _ in range(held):
+            explorer.study_slots.release()
+    assert wait_until(lambda: s.latest is not None and s.latest.map is not None
+                      and s.latest.map.current[1] == pytest.approx(values[-1]))
+    assert len(calls) == 2 and calls[1] == pytest.approx(values[-1])  # the waiting one, the last
+    assert wait_until(lambda: work.gate.working == 0)
+    assert work.gate.max_working_seen <= 1
+
+
+def test_a_fit_counts_against_its_client(explorer, pair):
+    attacker, honest, h = pair
+    s = _attacker_session(explorer)
+    send_upload(attacker, _measured_csv(s.state, 1), name="m.csv",
+                button="Upload measurement (CSV)")
+    fit = attacker.find("Fit")
+    assert attacker.wait_for(lambda: attacker.gui[fit]["props"].get("disabled") is False, 60)
+    held = _hold_all(explorer.study_slots)
+    try:
+        attacker.set_value(fit, True)
+        assert wait_until(lambda: s.studies.fitting and s.study_slots.gate.working == 1)
+        assert _round_trip_ft(honest, h, 4.0)
+    finally:
+        for _ in range(held):
+            explorer.study_slots.release()
+    assert attacker.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
+                                         and m["props"]["title"] == "Fit done"
+                                         for _, m in attacker.received), 120)
+    assert wait_until(lambda: s.study_slots.gate.working == 0)
+
+
+def test_a_tabs_studies_and_fit_never_hold_two_cores():
+    slots = threading.BoundedSemaphore(4)
+    work = TabWork(slots)
+    a_in, a_go, b_in = threading.Event(), threading.Event(), threading.Event()
+
+    def hold(entered: threading.Event, go: threading.Event | None) -> None:
+        with work:
+            entered.set()
+            if go is not None:
+                go.wait(60)
+
+    a = threading.Thread(target=hold, args=(a_in, a_go))
+    b = threading.Thread(target=hold, args=(b_in, None))
+    a.start()
+    try:
+        assert a_in.wait(60)
+        b.start()
+        assert wait_until(lambda: work.waiting == 1)  # the second waits for the tab's core
+        assert not b_in.is_set() and slots._value == 3  # and takes no server slot meanwhile
+    finally:
+        a_go.set()
+    assert b_in.wait(60)
+    a.join(60)
+    b.join(60)
+    assert slots._value == 4
+
+
+def _round_trip_ft(c: ViserTestClient, h: str, value: float) -> bool:
+    c.set_value(c.find("wire tension f_t [N]"), value)
+    return c.wait_for(lambda: f'"jammed ({value:g} N)"' in c.plot_json(h), 60)

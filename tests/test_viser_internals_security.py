@@ -38,6 +38,18 @@ def test_the_callback_pool_is_taken_from_the_server():
     assert "self._thread_executor.submit(" in gui_src
 
 
+def test_a_clients_connection_is_found_by_its_id():
+    """gate_of (a tab's studies and fits counted against its client) reads the websocket
+    server's ``_live_connections``, filled before the connect callbacks run."""
+    import viser.infra._infra as infra
+
+    worker = inspect.getsource(infra.WebsockServer._background_worker)
+    assert "self._live_connections[client_id] = connection" in worker
+    assert worker.index("self._live_connections[client_id] = connection") < worker.index(
+        "self._client_connect_cb")
+    assert "self._websock_server = server" in inspect.getsource(viser.ViserServer.__init__)
+
+
 def test_form_dirty_messages_are_rebroadcast_by_viser():
     """Why the gate drops every client message type the explorer does not use."""
     src = inspect.getsource(_gui_api.GuiApi._handle_gui_form_dirty)

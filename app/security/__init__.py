@@ -6,7 +6,8 @@ thread pool with an unbounded queue, accepts 50 MB frames and uploads of any siz
 its page to any ``Host`` and ``Origin``, with no content policy. This package puts checks in
 front of it, at three places: the HTTP handshake (:mod:`app.security.http`), each websocket's
 frames and messages (:mod:`app.security.gate`), and the GUI handler (:mod:`app.security.gui`).
-:func:`install` puts all three in place for one server; :mod:`app.server` calls it.
+:func:`install` puts all three in place for one server; :mod:`app.server` calls it, and gives
+each tab a :class:`~app.security.work.TabWork` for its studies and fits.
 
 All of it relies on viser internals (the handler registry, ``_message_consumer``, the
 ``serve`` call, ``_thread_executor``); ``tests/test_viser_internals.py`` fails if an upgrade
@@ -20,11 +21,12 @@ from typing import TypeVar
 
 import viser
 
-from .gate import install_gate, install_pool_accounting
+from .gate import gate_of, install_gate, install_pool_accounting
 from .gui import GuiGuard, guard_gui
 from .http import AccessPolicy, bind
+from .work import TabWork
 
-__all__ = ["install"]
+__all__ = ["TabWork", "gate_of", "install"]
 
 S = TypeVar("S", bound=viser.ViserServer)
 

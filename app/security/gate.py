@@ -8,7 +8,9 @@ dropped, never rebroadcast); upload bytes (parameter files and measurement CSVs)
 they arrive, one upload at a time; each client has at most ``max_in_flight`` callbacks in
 viser's pool, repeated updates of one control are coalesced (the latest wins and is never lost)
 and extra button clicks dropped; a client that stops reading is closed.
-:func:`install_pool_accounting` counts each pool submission against the client that caused it.
+:func:`install_pool_accounting` counts each pool submission against the client that caused it;
+the client's tab counts its studies and fits too (:meth:`ConnectionGate.begin_work`): while one
+is in flight the client has one callback at a time, the rest of its share being the work's.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from ..limits import MAX_UPLOAD_BYTES
 
 __all__ = ["ALLOWED_MESSAGES", "MAX_FRAME_BYTES", "MAX_IN_FLIGHT", "MAX_QUEUED_FRAMES",
            "REAL_CONSUMER", "SHARE_MESSAGES", "UPLOAD_PART_BYTES", "ConnectionGate",
-           "GatePolicy", "gated_consumer", "install_gate", "install_pool_accounting"]
+           "GatePolicy", "gate_of", "gated_consumer", "install_gate", "install_pool_accounting"]
 
 UPLOAD_PART_BYTES = 512 * 1024  # viser's client sends uploads in parts of this size
 # The largest honest client message is one upload part (tests/test_security.py measures the
@@ -103,14 +105,19 @@ class ConnectionGate:
         self.uploads: dict[str, _Upload] = {}
         self.registered = False  # has sent its first camera message (viser's "connected")
         self.closed = False
+        self.working = 0  # the tab's studies and fits in flight (waiting for a core or running)
         self.max_in_flight_seen = 0
+        self.max_working_seen = 0  # controls with updates in flight while work was in flight
         self._handle: Callable[[vm.Message], None] | None = None
         self._message_class: Any = vm.Message
         self.loop: asyncio.AbstractEventLoop | None = None
 
     @property
     def total(self) -> int:
-        return sum(self.in_flight.values())
+        """The client's share in use: its callbacks, and while it has a study or a fit in
+        flight all but one of ``max_in_flight``."""
+        work = self.policy.max_in_flight - 1 if self.working else 0
+        return sum(self.in_flight.values()) + work
 
     # called by gated_consumer
     def start(self, handle: Callable[[vm.Message], None], message_class: Any,
@@ -229,7 +236,29 @@ class ConnectionGate:
                 self._dispatch(self.pending.pop(key), key)
 
     def _note(self) -> None:
-        self.max_in_flight_seen = max(self.max_in_flight_seen, self.total)
+        self.max_in_flight_seen = max(self.max_in_flight_seen, sum(self.in_flight.values()))
+        if self.working:
+            controls = sum(1 for k in self.in_flight if isinstance(k, tuple) and k[0] == "gui")
+            self.max_working_seen = max(self.max_working_seen, controls)
+
+    # called from the tab's threads (its runner, its fit)
+    def begin_work(self) -> None:
+        """A study or a fit of this client's tab is in flight (until :meth:`end_work`)."""
+        self._on_loop(1)
+
+    def end_work(self) -> None:
+        self._on_loop(-1)
+
+    def _on_loop(self, delta: int) -> None:
+        loop = self.loop
+        if loop is not None:
+            with contextlib.suppress(RuntimeError):  # the loop is closed: server stopped
+                loop.call_soon_threadsafe(self._work, delta)
+
+    def _work(self, delta: int) -> None:
+        self.working += delta
+        if delta < 0:
+            self._pump()  # the updates held back meanwhile go on
 
     def close(self) -> None:
         self.closed = True
@@ -333,6 +362,13 @@ def install_pool_accounting(server: Any) -> None:
     server._thread_executor = ex
     server.gui._thread_executor = ex
     server.scene._thread_executor = ex
+
+
+def gate_of(server: Any, client_id: int) -> ConnectionGate | None:
+    """The gate of a ``ViserServer``'s client (None: a server without an access policy, or a
+    client already gone)."""
+    connection = server._websock_server._live_connections.get(client_id)
+    return getattr(connection, "_scalejam_gate", None)
 
 
 def install_gate() -> None:
