@@ -96,6 +96,16 @@ class StudyTabs:
     residuals: Any
 
 
+def metric_label(key: str) -> str:
+    """A metric's name in words (``jammed_peak_force_N``: "jammed: peak force")."""
+    return str(metric_attrs(key).get("long_name", key))
+
+
+def metric_menu() -> dict[str, str]:
+    """The map's metric menu: each metric's words -> its key."""
+    return {metric_label(k): k for k in metric_names()}
+
+
 def map_figure(m: DesignMap, metric: str, dark: bool = False) -> dict[str, Any]:
     """The design map as a plotly heat map, the current design marked."""
     unit, factor = metric_unit(metric)
@@ -110,7 +120,7 @@ def map_figure(m: DesignMap, metric: str, dark: bool = False) -> dict[str, Any]:
             "name": "current design", "marker": {"symbol": "x-thin-open", "size": 16,
                                                   "color": "#ffffff" if not dark else "#111111",
                                                   "line": {"width": 3}}}
-    label = metric_attrs(metric).get("long_name", metric)
+    label = metric_label(metric)
     fig = plots.figure_dict("hysteresis", [heat, here], dark=dark,
                             title=f"Design map: {label}")
     fig["layout"]["xaxis"] = {"title": {"text": label_of(m.x)}}
@@ -182,6 +192,7 @@ class StudiesPanel:
         self.fit_result: FitResult | None = None
         self._fit_thread: threading.Thread | None = None
         self._cancel = threading.Event()
+        self.metrics = metric_menu()  # the map's metric menu: words -> key
         self.controls: StudyControls
         self.tabs: StudyTabs
 
@@ -195,8 +206,8 @@ class StudiesPanel:
                                          "every change. Click a cell to go there.")
             map_x = g.add_dropdown("map across", names, initial_value="alpha")
             map_y = g.add_dropdown("map up", names, initial_value="f_t")
-            map_metric = g.add_dropdown("map of", metric_names(),
-                                        initial_value="ratio_elastic_stiffness")
+            map_metric = g.add_dropdown("map of", list(self.metrics),
+                                        initial_value=metric_label("ratio_elastic_stiffness"))
             map_go = g.add_text("go to map cell (x, y)", initial_value="",
                                 hint="Clicking a cell of the map fills this in; or type 'x, y' "
                                      "in the map's units and press Enter.")
@@ -256,7 +267,8 @@ class StudiesPanel:
     # --- what a request carries ----------------------------------------------------------------
     def specs(self) -> tuple[MapSpec | None, RobustSpec | None]:
         c = self.controls
-        m = MapSpec(c.map_x.value, c.map_y.value, c.map_metric.value) if c.map_on.value else None
+        m = (MapSpec(c.map_x.value, c.map_y.value, self.metrics[c.map_metric.value])
+             if c.map_on.value else None)
         r = RobustSpec(float(c.robust_band.value) / 100.0) if c.robust_on.value else None
         return m, r
 

@@ -13,6 +13,7 @@ from scalejam_app.page import RecordingPage
 from scalejam_core import simulate
 from scalejam_core.scenario import Scenario
 from scalejam_core.studies import design_map
+from scalejam_core.studies.dataset import metric_names
 
 
 @pytest.fixture
@@ -47,16 +48,21 @@ def test_the_design_map_is_the_cores_around_the_current_design(tab):
     s, _ = tab
     widget(s, "map_x").value = "alpha"
     widget(s, "map_y").value = "f_t"
-    widget(s, "map_metric").value = "ratio_peak_force"
+    menu = widget(s, "map_metric")  # 16.11: the menu is in words, as the map's title is
+    assert "jammed: peak force" in menu.options and "jammed_peak_force_N" not in menu.options
+    assert len(menu.options) == len(set(menu.options)) == len(metric_names())
+    assert not set(menu.options) & set(metric_names())
+    menu.value = "jammed / unjammed peak force"
     widget(s, "map_on").value = True
     _settle(s)
     c = s.latest
+    assert c.map_spec is not None and c.map_spec.metric == "ratio_peak_force"
     assert c.map is not None and c.map.values["ratio_peak_force"].shape == (25, 25)
     ref = design_map(s.state, "alpha", "f_t")
     np.testing.assert_array_equal(c.map.values["ratio_peak_force"],
                                   ref.values["ratio_peak_force"])
     fig = json.loads(widget(s, "plot:map")._plotly_json_str)
-    assert fig["layout"]["title"]["text"].startswith("Design map")
+    assert fig["layout"]["title"]["text"] == "Design map: jammed / unjammed peak force"
     assert fig["data"][1]["x"] == [pytest.approx(50.0)]  # the current design is marked
     # a click on a cell (the page script fills the box) sets the sliders there
     i, j = 3, 17
