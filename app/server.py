@@ -24,7 +24,7 @@ from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS, DEFAULT_TAB_BUDGE
 from .page import SharedPage, TabPage
 from .presenter import Presenter
 from .scene import GeometryCache
-from .security import TabWork, gate_of, install
+from .security import StudySlots, TabWork, gate_of, install
 from .security.gui import guard_gui
 from .security.http import PING_INTERVAL, PING_TIMEOUT, STALL_SECONDS, TOKEN_PATH, AccessPolicy
 from .session import Session
@@ -120,7 +120,7 @@ class Explorer:
         self._preset, self._fast = preset, fast_render
         self.geometry = GeometryCache()  # one mesh cache for every session of this server
         # studies (map, band) and fits of every tab share these: a core is always left for runs
-        self.study_slots = threading.BoundedSemaphore(max(1, (os.cpu_count() or 2) - 1))
+        self.study_slots = StudySlots(max(1, (os.cpu_count() or 2) - 1))
         self.shared_session: Session | None = None
         self.presenter: Presenter | None = None
         if shared:

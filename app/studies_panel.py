@@ -388,11 +388,13 @@ class StudiesPanel:
         c, t, page = self.controls, self.tabs, self.host.page
         assert self.measurement is not None
 
+        slot = self.host.study_slots
+
         def progress(evaluations: int, cost: float) -> None:
             # the evaluations a fit takes are not known in advance: fill towards 95%
             c.fit_progress.value = min(95.0, 100.0 * (1.0 - math.exp(-evaluations / 150.0)))
-
-        slot = self.host.study_slots
+            if slot is not None:
+                slot.pause()  # another tab's study waiting for a core goes first
         try:
             with slot if slot is not None else contextlib.nullcontext():
                 res = run_fit(self.measurement, start, free, progress=progress,

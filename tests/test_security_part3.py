@@ -23,7 +23,7 @@ from scalejam_app import compute as compute_module
 from scalejam_app.compute import MapSpec, Request, RobustSpec, Stopped, compute
 from scalejam_app.page import Hello, RecordingPage, SharedPage
 from scalejam_app.report import Review, build_review
-from scalejam_app.security import TabWork
+from scalejam_app.security import StudySlots, TabWork
 from scalejam_app.security.gate import ConnectionGate
 from scalejam_app.server import Explorer
 from scalejam_app.tables import plain
@@ -373,7 +373,7 @@ def test_a_fit_counts_against_its_client(explorer, pair):
 
 
 def test_a_tabs_studies_and_fit_never_hold_two_cores():
-    slots = threading.BoundedSemaphore(4)
+    slots = StudySlots(4)
     work = TabWork(slots)
     a_in, a_go, b_in = threading.Event(), threading.Event(), threading.Event()
 
@@ -390,13 +390,43 @@ def test_a_tabs_studies_and_fit_never_hold_two_cores():
         assert a_in.wait(60)
         b.start()
         assert wait_until(lambda: work.waiting == 1)  # the second waits for the tab's core
-        assert not b_in.is_set() and slots._value == 3  # and takes no server slot meanwhile
+        assert not b_in.is_set() and slots._free == 3  # and takes no server slot meanwhile
     finally:
         a_go.set()
     assert b_in.wait(60)
     a.join(60)
     b.join(60)
-    assert slots._value == 4
+    assert slots._free == 4
+
+
+def test_a_long_fit_lets_another_tabs_study_go_first():
+    # catches a fit that keeps its slot while another tab waits (or slots that let it barge)
+    slots = StudySlots(1)
+    fit, study = TabWork(slots), TabWork(slots)
+    order: list[str] = []
+    fit_in, paused = threading.Event(), threading.Event()
+
+    def fitting() -> None:
+        with fit:
+            fit_in.set()
+            paused.wait(60)
+            fit.pause()  # between two evaluations
+            order.append("fit resumed")
+
+    def studying() -> None:
+        with study:
+            order.append("study ran")
+
+    a = threading.Thread(target=fitting)
+    b = threading.Thread(target=studying)
+    a.start()
+    assert fit_in.wait(60)
+    b.start()
+    assert wait_until(lambda: slots.waiting == 1)  # the other tab's study waits for the slot
+    paused.set()
+    a.join(60)
+    b.join(60)
+    assert order == ["study ran", "fit resumed"] and slots._free == 1
 
 
 def _round_trip_ft(c: ViserTestClient, h: str, value: float) -> bool:

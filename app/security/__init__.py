@@ -24,9 +24,9 @@ import viser
 from .gate import gate_of, install_gate, install_pool_accounting
 from .gui import GuiGuard, guard_gui
 from .http import AccessPolicy, bind
-from .work import TabWork
+from .work import StudySlots, TabWork
 
-__all__ = ["TabWork", "gate_of", "install"]
+__all__ = ["StudySlots", "TabWork", "gate_of", "install"]
 
 S = TypeVar("S", bound=viser.ViserServer)
 
