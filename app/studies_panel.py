@@ -394,7 +394,7 @@ class StudiesPanel:
             # the evaluations a fit takes are not known in advance: fill towards 95%
             c.fit_progress.value = min(95.0, 100.0 * (1.0 - math.exp(-evaluations / 150.0)))
             if slot is not None:
-                slot.pause()  # another tab's study waiting for a core goes first
+                slot.pause()  # a study waiting for a core goes first
         try:
             with slot if slot is not None else contextlib.nullcontext():
                 res = run_fit(self.measurement, start, free, progress=progress,

@@ -1,5 +1,5 @@
 """Memory and honest-client latency under the attacks of hardening parts 2 and 3 (issue 15's
-items 2, 3, 5, 6 and 10; issue 18's items 1, 3, 7 and 8 as b1, b3, b7, b8), against ``scalejam
+items 2, 3, 5, 6 and 10; issue 18's items 1, 3, 7 and 8 as b1, b3, b7, b8, b9), against ``scalejam
 serve`` in its own process on 127.0.0.1.
 
     python benchmarks/soak_security.py               # every attack
@@ -31,6 +31,7 @@ issue measured them before this hardening, where it gave some):
   b7 the design map on, then wire-tension changes at 20 a second (an honest p95 34 -> 700 ms)
   b8 as b7, with a fit of the largest measurement the explorer takes running meanwhile (16
      curves, 20,000 points, every free parameter; two such fits: an honest p95 47 -> 779 ms)
+  b9 b8 against an honest client whose design map is on (its map needs a study core too)
 """
 
 from __future__ import annotations
@@ -118,11 +119,14 @@ def client(port: int) -> ViserTestClient:
 
 
 class Honest:
-    """A client changing its own wire tension at 5 Hz; round-trip times while running."""
+    """A client changing its own wire tension at 5 Hz (with its design map on, if asked: each
+    change then waits for its map too); round-trip times while running."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, design_map: bool = False) -> None:
         self.c = client(port)
         self.plot = self.c.wait_ready()
+        if design_map:
+            self.c.set_value(self.c.find("show the design map"), True)
         self.slider = next(u for u, e in self.c.gui.items()
                            if str(e["props"].get("label", "")).endswith("f_t [N]"))
         self.times: list[float] = []
@@ -454,7 +458,8 @@ def attack_9(port: int, seconds: float) -> str:
 ATTACKS: dict[str, Callable[[int, float], str]] = {
     "1": attack_1, "2": attack_2, "3": attack_3, "4": attack_4, "5": attack_5, "6": attack_6,
     "8": attack_8, "9": attack_9, "10": attack_10, "b1": attack_b1, "b3": attack_b3,
-    "b7": attack_b7, "b8": attack_b8}
+    "b7": attack_b7, "b8": attack_b8, "b9": attack_b8}
+HONEST_MAPS = {"b9"}  # attacks whose honest client has its design map on
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -470,7 +475,7 @@ def main(argv: list[str] | None = None) -> int:
             if server is not None:
                 server.close()
             server = Server(rss_cap_mb=args.rss_cap)
-        honest = Honest(server.port)
+        honest = Honest(server.port, design_map=key in HONEST_MAPS)
         with honest:
             time.sleep(2.0)  # warm-up round trips
             honest.times.clear()

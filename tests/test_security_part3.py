@@ -332,7 +332,7 @@ def test_studies_count_against_their_client_and_coalesce(explorer, pair, monkeyp
     held = _hold_all(explorer.study_slots)  # every study waits for a slot
     try:
         attacker.set_value(attacker.find("show the design map"), True)
-        assert wait_until(lambda: work.gate.working == 1 and work.waiting == 1)
+        assert wait_until(lambda: work.gate.working == 1 and explorer.study_slots.waiting == 1)
         for k in range(5):  # the honest tab's runs need no slot
             assert _round_trip_ft(honest, h, 2.0 + k)
         f_t = attacker.find("wire tension f_t [N]")
@@ -389,7 +389,7 @@ def test_a_tabs_studies_and_fit_never_hold_two_cores():
     try:
         assert a_in.wait(60)
         b.start()
-        assert wait_until(lambda: work.waiting == 1)  # the second waits for the tab's core
+        assert wait_until(lambda: work.core.waiting == 1)  # the second waits for the tab's core
         assert not b_in.is_set() and slots._free == 3  # and takes no server slot meanwhile
     finally:
         a_go.set()
@@ -399,10 +399,12 @@ def test_a_tabs_studies_and_fit_never_hold_two_cores():
     assert slots._free == 4
 
 
-def test_a_long_fit_lets_another_tabs_study_go_first():
-    # catches a fit that keeps its slot while another tab waits (or slots that let it barge)
+@pytest.mark.parametrize("same_tab", [False, True])
+def test_a_long_fit_lets_a_waiting_study_go_first(same_tab):
+    # catches a fit that keeps its core while a study waits (or slots that let it barge back)
     slots = StudySlots(1)
-    fit, study = TabWork(slots), TabWork(slots)
+    fit = TabWork(slots)
+    study = fit if same_tab else TabWork(slots)  # its own tab's map, or another tab's
     order: list[str] = []
     fit_in, paused = threading.Event(), threading.Event()
 
@@ -422,7 +424,8 @@ def test_a_long_fit_lets_another_tabs_study_go_first():
     a.start()
     assert fit_in.wait(60)
     b.start()
-    assert wait_until(lambda: slots.waiting == 1)  # the other tab's study waits for the slot
+    waits = fit.core if same_tab else slots  # the study waits for the tab's core, or a slot
+    assert wait_until(lambda: waits.waiting == 1)
     paused.set()
     a.join(60)
     b.join(60)

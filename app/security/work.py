@@ -6,9 +6,9 @@ tab's client in its gate (:meth:`~app.security.gate.ConnectionGate.begin_work`: 
 client has one callback at a time in viser's pool), then takes the tab's own study core (its
 studies and its fit never run at once) and then one of the server's study slots (a semaphore of
 cores - 1 shared by every tab, so a core is always left for runs, which need no slot). The
-slots serve their waiters first come, first served (:class:`StudySlots`), and a fit, which can
-run for minutes, gives its slot to a waiting tab between evaluations (:meth:`TabWork.pause`),
-so one tab's fit cannot keep another's studies waiting.
+slots and the tab's core serve their waiters first come, first served (:class:`StudySlots`),
+and a fit, which can run for minutes, lets waiting studies (its own tab's, or another tab's)
+go first between evaluations (:meth:`TabWork.pause`), so a fit keeps no study waiting long.
 """
 
 from __future__ import annotations
@@ -63,29 +63,25 @@ class TabWork:
     def __init__(self, slots: StudySlots, gate: ConnectionGate | None = None) -> None:
         self.slots = slots  # the server's study slots
         self.gate = gate  # the tab's client's gate (None: not counted, e.g. presenter mode)
-        self._core = threading.Lock()
-        self._lock = threading.Lock()
-        self.waiting = 0  # entered, not yet holding the tab's core and a server slot
+        self.core = StudySlots(1)  # the tab's own: its studies and its fit take turns
 
     def __enter__(self) -> None:
         if self.gate is not None:
             self.gate.begin_work()
-        with self._lock:
-            self.waiting += 1
-        self._core.acquire()
+        self.core.acquire()
         self.slots.acquire()
-        with self._lock:
-            self.waiting -= 1
 
     def pause(self) -> None:
-        """Held: give the server slot to the tab that has waited longest, if one waits, and
-        queue for it again (the tab keeps its own core meanwhile)."""
-        if self.slots.waiting:
+        """Held: if the tab's own studies or another tab wait, let the one that has waited
+        longest go first, and queue again."""
+        if self.core.waiting or self.slots.waiting:
             self.slots.release()
+            self.core.release()
+            self.core.acquire()
             self.slots.acquire()
 
     def __exit__(self, *exc: object) -> None:
         self.slots.release()
-        self._core.release()
+        self.core.release()
         if self.gate is not None:
             self.gate.end_work()
