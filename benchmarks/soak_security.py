@@ -384,8 +384,11 @@ def attack_b8(port: int, seconds: float) -> str:
             sent += 1
             time.sleep(0.05)
         done = _notified(c, "Fit done", 0) or _notified(c, "Fit stopped", 0)
+        bars = [e for e in c.gui.values() if e["type"] == "GuiProgressBarMessage"]
+        bar = bars[-1]  # the fit's (the busy indicator comes first)
         return (f"fit of 16 curves x 1,250 points, 10 free, design map on, {sent} wire-tension "
-                f"changes at 20 a second; fit {'ended' if done else 'still running'} by then")
+                f"changes at 20 a second; fit {'ended' if done else 'still running'} by then "
+                f"(its progress bar at {bar['value'] or 0:.0f}%)")
     finally:
         c.close()
 
