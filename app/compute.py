@@ -208,7 +208,8 @@ def compute(request: Request, *, max_samples: int = DEFAULT_MAX_SAMPLES,
 
 def _studies(request: Request, state: Scenario, stopped: Callable[[], bool]
              ) -> tuple[DesignMap | None, Robustness | None]:
-    """The map (on one core) and the band a request asks for; Stopped between them."""
+    """The map (on one core) and the band a request asks for; Stopped between them and
+    between the band's windows."""
     dmap = robust = None
     if request.map_spec is not None:
         if stopped():
@@ -218,5 +219,8 @@ def _studies(request: Request, state: Scenario, stopped: Callable[[], bool]
     if request.robust is not None:
         if stopped():
             raise Stopped
-        robust = robustness(state, request.robust.band, n=ROBUST_N)
+        try:
+            robust = robustness(state, request.robust.band, n=ROBUST_N, stopped=stopped)
+        except InterruptedError:  # the tab closed mid-band
+            raise Stopped from None
     return dmap, robust

@@ -21,7 +21,8 @@ DEFAULT_MAX_SESSIONS = 16  # websocket connections at once (``scalejam serve --m
 # What one tab's computations may take together, in samples x designs (each design is run jammed
 # and unjammed): the run (and its antagonistic baseline), its pins, the design map (625 designs)
 # and the robustness band (256). The tension preset's full set (run, four pins, map and band at
-# its automatic 8,000 steps) takes about 3.3 million; the band alone peaks near 70 bytes each.
+# its automatic 8,000 steps) takes about 3.3 million. The budget bounds their time: the band holds
+# one window of its runs at a time (``scalejam_core._engine.BAND_CELLS``, about 12 MB).
 DEFAULT_TAB_BUDGET = 4_000_000
 MAX_FIT_CURVES = 16  # curves of a measurement the explorer fits (the CLI takes more)
 MAX_FIT_ROWS = 20_000  # measured points the explorer fits

@@ -346,8 +346,8 @@ BAND_CELLS = 1 << 18
 
 
 def run_band(coef: np.ndarray, tensions: np.ndarray, protocol: Protocol,
-             percentiles: tuple[float, ...], *, cells: int | None = None
-             ) -> tuple[np.ndarray, np.ndarray]:
+             percentiles: tuple[float, ...], *, cells: int | None = None,
+             stopped: Callable[[], bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The metrics (m, r, N_METRICS, not snapped) of the rows and, at each protocol sample, the
     ``percentiles`` of their total force over the rows, (r, len(percentiles), n_samples).
 
@@ -355,6 +355,8 @@ def run_band(coef: np.ndarray, tensions: np.ndarray, protocol: Protocol,
     gives, the same figures, without the m time series: the rows advance through the
     protocol together a window of samples at a time (their states carried between windows),
     each window's outputs at most ``cells`` (default :data:`BAND_CELLS`) run-samples.
+    ``stopped``: asked before each window; True raises ``InterruptedError`` (the caller's
+    work is no longer wanted, e.g. its tab has closed).
     """
     coef = np.ascontiguousarray(coef, dtype=np.float64)
     tensions = np.ascontiguousarray(tensions, dtype=np.float64)
@@ -372,6 +374,8 @@ def run_band(coef: np.ndarray, tensions: np.ndarray, protocol: Protocol,
     inv = inv.reshape(-1)
     kin_carry = np.repeat(geo_rows[:, K.C_THETA0:K.C_THETA0 + 1], K.N_KIN_CARRY, axis=1)
     for n0 in range(0, n, width):
+        if stopped is not None and stopped():
+            raise InterruptedError(f"the band was stopped at sample {n0} of {n}")
         w = min(width, n - n0)
         theta = np.zeros((m, w if bend.size else 0))
         rate = np.ones_like(theta)

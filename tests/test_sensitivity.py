@@ -195,6 +195,25 @@ def test_the_band_holds_a_window_of_samples_not_every_run():
     assert peak < bound, f"{peak / 2**20:.1f} MB"
 
 
+def test_a_stopped_band_stops_between_windows(monkeypatch):
+    """A band whose caller stops wanting it (a closed tab) ends at the next window, not after
+    every run: ``stopped`` is asked before each window and True raises InterruptedError."""
+    from scalejam_core import _engine
+
+    monkeypatch.setattr(_engine, "BAND_CELLS", 16 * 2 * 50, raising=False)  # windows of 50
+    s = Scenario.from_preset("tension").with_steps(200).with_values({"cycles": 2})
+    asked: list[int] = []
+
+    def stopped() -> bool:
+        asked.append(1)
+        return len(asked) > 2  # the first two windows run, the third is refused
+
+    with pytest.raises(InterruptedError, match="stopped at sample 100 of 401"):
+        robustness(s, n=16, stopped=stopped)
+    assert len(asked) == 3
+    assert robustness(s, n=16, stopped=lambda: False).valid.all()  # never stopped: a band
+
+
 @pytest.mark.parametrize(("kw", "match"), [
     ({"n": 100}, r"n = 100 must be a power of 2"),
     ({"band": 1.5}, r"band of mu_s = 1.5 is out of range"),

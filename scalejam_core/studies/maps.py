@@ -9,7 +9,7 @@ their cost is known: a 25 x 25 map is 625 designs, a robustness band 256.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,10 +158,12 @@ class Robustness:
 def robustness(scenario: Scenario, band: float | Mapping[str, float] = 0.2, *,
                names: Sequence[str] = ROBUST_NAMES, n: int = 256, seed: int = 0,
                percentiles: Sequence[float] = (0.0, 5.0, 50.0, 95.0, 100.0),
-               steps: int | str | None = None) -> Robustness:
+               steps: int | str | None = None,
+               stopped: Callable[[], bool] | None = None) -> Robustness:
     """Metrics and force curves of ``scenario`` with each setting of ``names`` drawn (a
     scrambled Sobol sample of ``n``, seeded) from its value times (1 +- band), clipped to its
-    metadata range. ``band``: one relative half-width for all, or one per name."""
+    metadata range. ``band``: one relative half-width for all, or one per name. ``stopped``:
+    asked between windows of samples; True raises ``InterruptedError``."""
     from scipy.stats import qmc  # noqa: PLC0415  (scipy.stats is slow to import)
 
     names = tuple(names)
@@ -208,7 +210,7 @@ def robustness(scenario: Scenario, band: float | Mapping[str, float] = 0.2, *,
     band_out = {t: np.full((len(pcts), ns), np.nan) for t in ("jammed", "unjammed")}
     if m:  # the metrics and the force's percentiles, not the m time series (issue 18.1)
         run_metrics, envelope = E.run_band(packed.coef[rows], packed.tensions[rows], protocol,
-                                           pcts)
+                                           pcts, stopped=stopped)
         E.snap(run_metrics, float(np.ptp(protocol.x)))
         metrics[rows] = run_metrics
         for j, tag in enumerate(("jammed", "unjammed")):
