@@ -2,8 +2,10 @@
 
 The page's address carries the scenario (``Scenario.to_query``: the preset, the reading and
 what differs from it, in ``--set`` units), so a link reopens exactly that state and a reload
-restores it. "Copy link" adds the pins (``pin.A=<A's own query>``) and the camera
-(``camera=px,py,pz,lx,ly,lz``), up to :data:`MAX_LINK_CHARS`. The token is never part of it.
+restores it; in arm mode it carries the arm's keys too (``arm=3&jam=1``,
+:mod:`app.arm_model`), which :func:`parse_shared` keeps apart. "Copy link" adds the pins
+(``pin.A=<A's own query>``) and the camera (``camera=px,py,pz,lx,ly,lz``), up to
+:data:`MAX_LINK_CHARS`. The token is never part of it.
 """
 
 from __future__ import annotations
@@ -11,14 +13,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 from urllib.parse import parse_qsl, urlencode
 
 from scalejam_core.paramfile import MAX_PINS, Pin
 from scalejam_core.scenario import Scenario
 
+from .arm_model import is_arm_key
+
 __all__ = ["CAMERA_KEY", "HISTORY_LIMIT", "MAX_LINK_CHARS", "PIN_PREFIX", "VIEWER_KEYS",
-           "Camera", "History", "Shared", "camera_of", "copy_link", "link_for", "parse_shared",
-           "scenario_query", "shared_query"]
+           "ArmLink", "Camera", "History", "Shared", "camera_of", "copy_link", "link_for",
+           "parse_shared", "scenario_query", "shared_query"]
 
 HISTORY_LIMIT = 200  # undo steps kept per tab
 # Query keys viser's client reads for itself (client/src: App.tsx, DevSettingsStore.ts,
@@ -52,12 +57,21 @@ class Shared:
     pins: tuple[Pin, ...] = ()
     camera: Camera | None = None
     errors: tuple[str, ...] = ()  # pins or a camera the link could not give
+    arm: str = ""  # the arm mode's keys (``arm=3&jam=1``), for :meth:`ArmLink.open`
+
+
+class ArmLink(Protocol):
+    """A tab's arm mode, as a link opens it (:class:`app.arm_view.ArmView`)."""
+
+    def open(self, query: str) -> list[str]: ...
 
 
 def shared_query(scenario: Scenario, pins: tuple[Pin, ...] = (),
-                 camera: Camera | None = None) -> str:
-    """The query of a link that reopens the scenario, its pins and the camera."""
+                 camera: Camera | None = None, arm: str = "") -> str:
+    """The query of a link that reopens the scenario, its pins, the camera and the arm
+    (``arm``: its keys, "" outside arm mode)."""
     items = parse_qsl(scenario.to_query(), keep_blank_values=True)
+    items += parse_qsl(arm, keep_blank_values=True)
     items += [(PIN_PREFIX + p.name, p.scenario.to_query()) for p in pins]
     if camera is not None:
         items.append((CAMERA_KEY, ",".join(f"{v:.5g}" for v in (*camera[0], *camera[1]))))
@@ -84,6 +98,7 @@ def parse_shared(query: str, default_preset: str = "tension") -> Shared:
     """Split a page's query (viser's own keys already dropped) into the scenario's query, the
     pins and the camera; a pin or camera that cannot be read is an error, never a crash."""
     kept: list[tuple[str, str]] = []
+    arm: list[tuple[str, str]] = []
     pins: list[Pin] = []
     errors: list[str] = []
     camera: Camera | None = None
@@ -99,6 +114,8 @@ def parse_shared(query: str, default_preset: str = "tension") -> Shared:
                 errors.append(str(e))
                 continue
             errors += [f"pin {k[len(PIN_PREFIX):]}: {b}" for b in bad]
+        elif is_arm_key(k):
+            arm.append((k, v))
         elif k == CAMERA_KEY:
             try:
                 camera = _camera(v)
@@ -106,7 +123,7 @@ def parse_shared(query: str, default_preset: str = "tension") -> Shared:
                 errors.append(str(e))
         else:
             kept.append((k, v))
-    return Shared(urlencode(kept), tuple(pins), camera, tuple(errors))
+    return Shared(urlencode(kept), tuple(pins), camera, tuple(errors), urlencode(arm))
 
 
 def link_for(origin: str, query: str) -> str:
@@ -157,10 +174,11 @@ class History:
 
 
 def copy_link(origin: str, state: Scenario, pins: tuple[Pin, ...],
-              camera: Camera | None) -> tuple[str, bool]:
-    """What "Copy link" copies: the scenario, the pins and the camera (and True), or the
-    scenario alone (and False) when that link would be longer than :data:`MAX_LINK_CHARS`."""
-    link = link_for(origin, shared_query(state, pins, camera))
+              camera: Camera | None, arm: str = "") -> tuple[str, bool]:
+    """What "Copy link" copies: the scenario, the pins, the camera and the arm's keys (and
+    True), or the scenario and the arm alone (and False) when that link would be longer
+    than :data:`MAX_LINK_CHARS`."""
+    link = link_for(origin, shared_query(state, pins, camera, arm))
     if len(link) <= MAX_LINK_CHARS:
         return link, True
-    return link_for(origin, state.to_query()), False
+    return link_for(origin, shared_query(state, arm=arm)), False

@@ -154,6 +154,7 @@ class SceneView:
         self._geom: Geometry | None = None
         self.offset = 0.0
         self.fast = fast
+        self.visible = True  # False while the arm mode draws its own scene
         self.configure(fast=fast, dark=False)
         scene.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01, section_size=0.05,
                        plane="xy")
@@ -185,7 +186,8 @@ class SceneView:
         for side, sign, label in zip(SIDES, (-1.0, 1.0), labels, strict=True):
             root = f"/{side}"
             self._nodes[f"{side}/root"] = sc.add_frame(
-                root, position=(sign * self.offset / 2, 0.0, 0.0), show_axes=False)
+                root, position=(sign * self.offset / 2, 0.0, 0.0), show_axes=False,
+                visible=self.visible)
             add_base(sc, root, geom, side)
             n = geom.n_scales
             self._nodes[f"{side}/scales"] = sc.add_batched_meshes_simple(
@@ -213,6 +215,14 @@ class SceneView:
             top = geom.design.spring.l_s0 + 0.012
             self._nodes[f"{side}/label"] = sc.add_label(f"{root}/label", label,
                                                         position=(0.0, 0.0, top))
+
+    def set_visible(self, visible: bool) -> None:
+        """Show or hide both assemblies (kept across rebuilds)."""
+        self.visible = visible
+        for side in SIDES:
+            node = self._nodes.get(f"{side}/root")
+            if node is not None:
+                node.visible = visible
 
     def set_labels(self, labels: tuple[str, str]) -> None:
         for side, text in zip(SIDES, labels, strict=True):

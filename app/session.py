@@ -22,6 +22,7 @@ from scalejam_core.paramfile import dumps as dump_parameter_file
 from scalejam_core.scenario import Scenario
 
 from . import explore, layout
+from .arm_view import ArmView
 from .compute import Computed, Request, Stopped, check_budget, compute
 from .controls import Controls
 from .display import Display
@@ -81,6 +82,7 @@ class Session:
         self.origin = ""
         self.latest: Computed | None = None
         self.view = SceneView(scene, atomic, fast=fast_render)
+        self.arm = ArmView(self, scene, atomic, self._flush, self._geometry)  # the arm mode
         self._build(fast_render)
         self.runner: LatestWins[Request, Computed] = LatestWins(
             self._compute, self._publish, self._failed)
@@ -96,11 +98,13 @@ class Session:
         self.controls = Controls(g, Edits(self), self.state)
         self.studies = StudiesPanel(self)
         self.studies.build_controls(g)
+        self.arm.build_controls(g)
         self.w = build_panel(g, busy, undo, redo, samples=self.state.protocol.n_samples,
                              fast=fast)
         tabs = results_tabs(g)
         self.results: Results = build_results(g, tabs)
         self.studies.build_tabs(g, tabs)
+        self.arm.build_tab(g, tabs)
         self.display = Display(self.view, self.page, self._atomic, self._flush, self.w,
                                self.results, self.controls, self.studies, lambda: self.latest,
                                fast=fast)
@@ -112,6 +116,7 @@ class Session:
         yield from self.w.all()
         yield from self.results.all()
         yield from self.studies.handles()
+        yield from self.arm.handles()
 
     def ids(self) -> dict[str, Any]:
         """The widget ids the page script uses (:func:`app.page.page_ids`)."""
@@ -280,6 +285,7 @@ class Session:
         self.w.busy.visible = True
         map_spec, robust = self.studies.specs()
         self.runner.submit(Request(self.state, tuple(self.pins), self.fast, map_spec, robust))
+        self.arm.submit()  # the arm runs at the Protocol folder's steps and cycles
         self._started.set()
 
     def _failed(self, error: BaseException) -> None:
@@ -296,7 +302,7 @@ class Session:
         with self.display.lock:
             first = self.latest is None
             self.latest = c
-            query = c.state.to_query()
+            query = self.arm.query(c.state.to_query())
             # 1. The panel and the plots, as one GUI-only batch: viser's client applies such a
             # batch at once, without waiting for a 3D frame (which takes a second in software).
             with self._atomic():
@@ -352,7 +358,7 @@ class Session:
     def copy_link(self, client: Any) -> None:
         with self._state_lock:
             state, pins = self.state, tuple(self.pins)
-        copy_shared_link(self.page, self.origin, state, pins, client)
+        copy_shared_link(self.page, self.origin, state, pins, client, self.arm.link_query())
 
     # --- files -------------------------------------------------------------------------------
     def export(self, key: str, client: Any = None) -> None:
@@ -388,3 +394,4 @@ class Session:
         self.studies.close()
         self.display.close()
         self.runner.close()
+        self.arm.close()

@@ -14,12 +14,13 @@ __all__ = ["copy_shared_link"]
 
 
 def copy_shared_link(page: Page, origin: str, state: Scenario, pins: tuple[Pin, ...],
-                     client: Any) -> None:
-    """Copy the link of ``state``, its ``pins`` and ``client``'s camera to the clipboard, and
-    say what it carries (the scenario alone, and why, when the whole would be too long)."""
+                     client: Any, arm: str = "") -> None:
+    """Copy the link of ``state``, its ``pins``, ``client``'s camera and the arm's keys
+    (``arm``, in arm mode) to the clipboard, and say what it carries (the scenario alone,
+    and why, when the whole would be too long)."""
     cam = getattr(client, "camera", None)
     link, whole = copy_link(origin, state, pins,
-                            None if cam is None else camera_of(cam.position, cam.look_at))
+                            None if cam is None else camera_of(cam.position, cam.look_at), arm)
     if not whole:
         page.notify("Link too long", f"With its pins the link would be longer than "
                     f"{MAX_LINK_CHARS:,} characters, which mail and chat tools may cut; the "

@@ -16,7 +16,7 @@ from scalejam_core.paramfile import loads as load_parameter_file
 from scalejam_core.scenario import Scenario
 
 from .compute import check_budget
-from .links import parse_shared, scenario_query
+from .links import ArmLink, parse_shared, scenario_query
 from .page import Hello, Page
 
 __all__ = ["HELLO_FIRST_WAIT", "STORAGE_PINS", "StartHost", "greet", "start"]
@@ -32,6 +32,7 @@ class StartHost(Protocol):
     tab: str
     origin: str
     max_samples: int
+    arm: ArmLink
 
     @property
     def state(self) -> Scenario: ...
@@ -122,5 +123,6 @@ def greet(host: StartHost, hello: Hello) -> None:
     pins = linked or pins  # a link's pins win over the tab's stored ones
     if link.camera is not None:
         host.page.aim(link.camera)
+    errors += host.arm.open(link.arm)  # before the restart: its first address has the arm
     state = _link_state(host, link.query, errors) if link.query or errors else host.state
     host.restart(state, pins)

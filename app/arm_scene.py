@@ -1,0 +1,150 @@
+"""The arm mode's 3D: N modules stacked from a clamped base, each in its own spring with its
+own scales, posed by the run at one instant.
+
+Each module is the single module's geometry (:mod:`scalejam_core.geometry`, through the
+session's :class:`~app.scene.GeometryCache`) posed by :func:`~scalejam_core.geometry.pose_at`
+at its own angle theta_i, in a frame of its own at the tip of the module below it: the chord
+geometry of MODEL.md section 12 (module k turns the frame by theta_k and moves it by its
+chord). A jammed module's spring is in the jammed colour, an unjammed one's in the unjammed
+colour; the scales are coloured by their state, as for one module. Nodes are built once per
+arm, then only moved, inside ``atomic()``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
+from typing import Any
+
+import numpy as np
+
+from scalejam_core.arm import ArmResult
+from scalejam_core.geometry import Geometry, Pose, pose_at
+
+from .scene import ARROW_COLOR, ARROW_M_PER_N, ARROW_MAX, MODULE_COLOR, SPRING_COLORS, Bounds
+
+__all__ = ["ArmScene", "arm_bounds", "module_frames"]
+
+ROOT = "/arm"
+_BASE_COLOR = (120, 120, 120)  # the clamp every arm stands on
+
+
+def module_frames(angles: Sequence[float], lengths: Sequence[float]
+                  ) -> list[tuple[np.ndarray, float]]:
+    """Each module's base (position [m], turn about y [rad]): module k's arc of length l_k
+    turned by theta_k ends at l_k (f2, 0, f1)(theta_k) in its own frame (the chord)."""
+    out = []
+    pos, turn = np.zeros(3), 0.0
+    for th, length in zip(angles, lengths, strict=True):
+        out.append((pos.copy(), turn))
+        half = 0.5 * th
+        chord = length * (math.sin(half) / half if half != 0.0 else 1.0)
+        psi = turn + half  # the chord's direction from the base's axis (+z toward +x)
+        pos = pos + chord * np.array([math.sin(psi), 0.0, math.cos(psi)])
+        turn += th
+    out.append((pos, turn))  # the tip
+    return out
+
+
+def _wxyz(turn: float) -> tuple[float, float, float, float]:
+    """The rotation about +y by ``turn`` (it takes +z to (sin, 0, cos))."""
+    return (math.cos(0.5 * turn), 0.0, math.sin(0.5 * turn), 0.0)
+
+
+def arm_bounds(geoms: Sequence[Geometry]) -> Bounds:
+    """What the camera must show: the stacked arm and its sideways stroke."""
+    radius = max(0.5 * g.design.spring.d_s + g.design.scales.r_o for g in geoms)
+    height = sum(g.design.spring.l_s0 for g in geoms) + radius + 0.02
+    return 2.0 * (radius + 0.4 * height), height, 0.5 * height - 0.005
+
+
+class ArmScene:
+    """The nodes of one arm on a viser ``SceneApi``, hidden until the arm mode shows them."""
+
+    def __init__(self, scene: Any, atomic: Callable[[], AbstractContextManager[Any]]) -> None:
+        self._scene = scene
+        self._atomic = atomic
+        self._nodes: dict[str, Any] = {}
+        self._built: tuple[tuple[Geometry, ...], tuple[bool, ...]] | None = None
+        self.visible = False
+
+    def _build(self, geoms: tuple[Geometry, ...], jammed: tuple[bool, ...], fast: bool) -> None:
+        if "root" in self._nodes:
+            self._nodes["root"].remove()  # removing a frame removes its children
+        self._nodes.clear()
+        sc, kw = self._scene, {"cast_shadow": not fast, "receive_shadow": not fast}
+        self._nodes["root"] = sc.add_frame(ROOT, show_axes=False, visible=self.visible)
+        radius = 0.5 * geoms[0].design.spring.d_s + geoms[0].design.scales.r_o + 0.003
+        sc.add_cylinder(f"{ROOT}/base", radius=radius, height=0.001, color=_BASE_COLOR,
+                        radial_segments=48, position=(0.0, 0.0, -0.0007), cast_shadow=False,
+                        receive_shadow=False)
+        for i, (geom, jam) in enumerate(zip(geoms, jammed, strict=True)):
+            root = f"{ROOT}/m{i}"
+            self._nodes[f"{i}/frame"] = sc.add_frame(root, show_axes=False)
+            n = geom.n_scales
+            self._nodes[f"{i}/scales"] = sc.add_batched_meshes_simple(
+                f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),
+                geom.scale.faces.astype(np.uint32), batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
+                batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 128, np.uint8),
+                lod="off", **kw)
+            self._nodes[f"{i}/spring"] = sc.add_mesh_simple(
+                f"{root}/spring", geom.spring.rest_vertices.astype(np.float32),
+                geom.spring.faces.astype(np.uint32),
+                color=SPRING_COLORS["jammed" if jam else "unjammed"], **kw)
+            if geom.module is not None:
+                self._nodes[f"{i}/module"] = sc.add_mesh_simple(
+                    f"{root}/module", geom.module.rest_vertices.astype(np.float32),
+                    geom.module.faces.astype(np.uint32), color=MODULE_COLOR, opacity=0.55,
+                    side="double", **kw)
+            self._nodes[f"{i}/label"] = sc.add_label(
+                f"{root}/label", f"{i + 1}{' jammed' if jam else ''}",
+                position=(-radius - 0.004, 0.0, 0.5 * geom.design.spring.l_s0))
+        self._nodes["arrow"] = sc.add_arrows(
+            f"{ROOT}/arrow", np.zeros((1, 2, 3), np.float32), colors=ARROW_COLOR,
+            shaft_radius=0.0008, head_radius=0.002, head_length=0.004)
+        self._built = (geoms, jammed)
+
+    def show(self, geoms: Sequence[Geometry], r: ArmResult, index: int, *, fast: bool) -> bool:
+        """Pose the arm of ``geoms`` (one per module) at sample ``index`` of ``r``; True if
+        its nodes were (re)built (a new arm: the camera should frame it)."""
+        geoms = tuple(geoms)
+        jammed = tuple(m.f_t_N > 0.0 for m in r.modules)
+        i = min(max(int(index), 0), r.t.size - 1)
+        angles = [float(m.angle[i]) for m in r.modules]
+        poses = [pose_at(g, theta=th, state=int(m.state[i]))
+                 for g, th, m in zip(geoms, angles, r.modules, strict=True)]
+        frames = module_frames(angles, [g.design.spring.l_s0 for g in geoms])
+        with self._atomic():
+            built = self._built is None or self._built[0] != geoms or self._built[1] != jammed
+            if built:
+                self._build(geoms, jammed, fast)
+            for k, (pose, (pos, turn)) in enumerate(zip(poses, frames, strict=False)):
+                self._place(k, pose, pos, turn)
+            tip, force = frames[-1][0], float(r.force[i])
+            length = max(min(ARROW_MAX, ARROW_M_PER_N * abs(force)), 1e-4)
+            end = tip + np.array([math.copysign(length, force), 0.0, 0.0])
+            self._nodes["arrow"].points = np.array([[tip, end]], dtype=np.float32)
+        return built
+
+    def _place(self, k: int, pose: Pose, pos: np.ndarray, turn: float) -> None:
+        frame = self._nodes[f"{k}/frame"]
+        frame.position = tuple(float(v) for v in pos)
+        frame.wxyz = _wxyz(turn)
+        sc = self._nodes[f"{k}/scales"]
+        sc.batched_positions = pose.scale_positions.astype(np.float32)
+        sc.batched_wxyzs = pose.scale_wxyzs.astype(np.float32)
+        sc.batched_colors = pose.scale_colors
+        self._nodes[f"{k}/spring"].vertices = pose.spring_vertices.astype(np.float32)
+        if pose.module_vertices is not None and f"{k}/module" in self._nodes:
+            self._nodes[f"{k}/module"].vertices = pose.module_vertices.astype(np.float32)
+
+    def set_visible(self, visible: bool) -> None:
+        self.visible = visible
+        root = self._nodes.get("root")
+        if root is not None and root.visible != visible:
+            root.visible = visible
+
+    def scale_colors(self, k: int) -> np.ndarray:
+        """Module ``k``'s scale colours as sent (tests read them)."""
+        return np.asarray(self._nodes[f"{k}/scales"].batched_colors)

@@ -1,0 +1,103 @@
+"""What the arm mode shows of a run, without viser: the tip hysteresis of the pattern beside
+"none" (plotly traces in the plots' style), the tip metrics with their ratios, and the
+per-module table. Every number goes through the one formatter; nothing shown is NaN.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from scalejam_core.arm import ArmResult
+from scalejam_core.formatting import format_value
+from scalejam_core.results import METRIC_ROWS
+
+from .arm_model import ArmComputed
+from .plots import RUN_COLORS, figure_dict, pick_indices
+
+__all__ = ["EXTENSION_NOTE", "TITLE", "arm_figure", "arm_metrics_markdown",
+           "arm_modules_markdown", "arm_traces", "module_rows"]
+
+TITLE = "Arm: tip hysteresis (extension)"
+EXTENSION_NOTE = ("*An extension, not in the paper (MODEL.md section 12): N bending modules in "
+                  "series from a clamped base, proximal first, the tip pushed sideways. "
+                  "Steps and cycles are the Protocol folder's (fixed steps).*")
+
+
+def _curve(r: ArmResult) -> tuple[list[float], list[float]]:
+    idx = pick_indices(r.t.size)
+    return ((r.displacement[idx] * 1e3).tolist(), (r.force[idx] * 1e3).tolist())
+
+
+def _label(c: ArmComputed) -> str:
+    jam = ",".join(map(str, c.result.jammed))
+    return f"{c.state.pattern} (jammed {jam})" if jam else "none jammed"
+
+
+def arm_traces(c: ArmComputed, index: int) -> list[dict[str, Any]]:
+    """Tip force [mN] against tip displacement [mm]: the pattern (the jammed colour), "none"
+    (the unjammed colour), and the instant shown."""
+    out: list[dict[str, Any]] = []
+    runs = ((c.result, _label(c), "jammed"), (c.none, "none jammed", "unjammed"))
+    for r, name, side in runs[: 1 if c.result is c.none else 2]:
+        x, y = _curve(r)
+        out.append({"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
+                    "line": {"color": RUN_COLORS[side], "width": 2}})
+    i = min(max(index, 0), c.result.t.size - 1)
+    out.append({"type": "scatter", "mode": "markers", "name": "now", "showlegend": False,
+                "x": [float(c.result.displacement[i]) * 1e3],
+                "y": [float(c.result.force[i]) * 1e3],
+                "marker": {"color": RUN_COLORS["jammed"], "size": 11, "symbol": "circle"}})
+    return out
+
+
+def arm_figure(c: ArmComputed, index: int, *, dark: bool = False) -> dict[str, Any]:
+    return figure_dict("hysteresis", arm_traces(c, index), dark=dark, title=TITLE)
+
+
+def arm_metrics_markdown(c: ArmComputed) -> str:
+    """Section 8's metrics on the tip loop, the pattern beside "none", with their ratios."""
+    head = f"| tip | {_label(c)} | none | ratio |\n|---|---|---|---|"
+    rows = []
+    for key, label, unit, scale, ratio_key in METRIC_ROWS:
+        if key == "wire_tension_N":
+            continue
+        vals = []
+        for r in (c.result, c.none):
+            v = getattr(r.metrics, key)
+            vals.append(format_value(v if v is None or isinstance(v, bool) else v * scale,
+                                     ".4g", unit))
+        ratio = getattr(c.ratios, ratio_key) if ratio_key else None
+        rows.append(f"| {label} | {vals[0]} | {vals[1]} | "
+                    f"{'' if ratio is None else f'{ratio:.3g}×'} |")
+    k, k0 = c.result.tip_stiffness_N_per_m, c.none.tip_stiffness_N_per_m
+    rows.append(f"| small-deflection tip stiffness | {format_value(k, '.4g', 'N/m')} | "
+                f"{format_value(k0, '.4g', 'N/m')} | {k / k0:.3g}× |")
+    rows.append(f"| end force / peak | {format_value(c.result.end_drift, '.2g')} | "
+                f"{format_value(c.none.end_drift, '.2g')} | |")
+    res = c.protocol
+    return (f"**Tip of {c.state.modules} modules** ({res.steps_per_cycle} steps per cycle, "
+            f"{res.cycles} cycle{'s' if res.cycles != 1 else ''}; computed in "
+            f"{c.seconds * 1e3:.0f} ms)\n\n" + head + "\n" + "\n".join(rows))
+
+
+def module_rows(c: ArmComputed) -> list[tuple[str, ...]]:
+    """Per module (1 = proximal): jammed, tension [N], slipped, friction and damping [mJ],
+    peak angle [deg], as shown."""
+    rows: list[tuple[str, ...]] = []
+    for i, m in enumerate(c.result.modules):
+        peak = float(m.angle[int(np.argmax(np.abs(m.angle)))])
+        rows.append((str(i + 1), format_value(m.f_t_N > 0.0), format_value(m.f_t_N, ".3g"),
+                     format_value(m.slipped), format_value(m.friction_energy_J * 1e3, ".4g"),
+                     format_value(m.damping_energy_J * 1e3, ".4g"),
+                     format_value(float(np.degrees(peak)), ".4g")))
+    return rows
+
+
+def arm_modules_markdown(c: ArmComputed) -> str:
+    """The per-module table of the pattern's run."""
+    head = ("| module | jammed | f_t [N] | slipped | friction [mJ] | damping [mJ] | "
+            "peak θ [°] |\n|---|---|---|---|---|---|---|")
+    return ("**Modules** (1 = proximal)\n\n" + head + "\n"
+            + "\n".join("| " + " | ".join(r) + " |" for r in module_rows(c)))

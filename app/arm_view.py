@@ -1,0 +1,344 @@
+"""A tab's arm mode: its folder and results tab, its state, its runner and what it publishes.
+
+The "Arm of modules" folder switches the tab to an arm (MODEL.md section 12, an extension)
+and holds its controls: the number of modules, a pattern, and per module a jam checkbox and
+a wire tension. Each edit builds a new validated :class:`~app.arm_model.ArmState` (refused
+with the reason, the last good state kept) and goes to the arm's own latest-wins runner, off
+the GUI thread; the run is priced against the tab's budget. The "Arm" tab shows the tip
+hysteresis of the pattern beside "none", the tip metrics with their ratios and the per-module
+table; the 3D shows the arm (:mod:`app.arm_scene`) instead of the single module, posed at the
+instant of the View folder's time step. The tab's address carries the arm's keys
+(:meth:`ArmView.query`), and a link with them opens the arm (:meth:`ArmView.open`).
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from scalejam_core.arm import MAX_MODULES, PATTERN_NAMES
+from scalejam_core.geometry import Geometry
+from scalejam_core.scenario import Scenario, quantity
+
+from . import plots, theme
+from .arm_model import ArmComputed, ArmState, compute_arm, parse_arm_query
+from .arm_scene import ArmScene, arm_bounds
+from .arm_tables import EXTENSION_NOTE, arm_figure, arm_metrics_markdown, arm_modules_markdown
+from .controls import Controls, label_of
+from .display import Display
+from .links import link_for
+from .page import Page
+from .panels import Widgets
+from .runner import LatestWins
+from .scene import GeometryCache, SceneView
+
+__all__ = ["ArmControls", "ArmHost", "ArmShown", "ArmTab", "ArmView"]
+
+_CUSTOM = "(as ticked)"  # the pattern dropdown when the boxes are no named pattern
+
+
+class ArmHost(Protocol):
+    """What the arm mode needs of its tab."""
+
+    page: Page
+    origin: str
+    max_samples: int
+    budget: int
+    controls: Controls
+    view: SceneView
+    w: Widgets
+    display: Display
+
+    @property
+    def state(self) -> Scenario: ...
+
+    @property
+    def dark(self) -> bool: ...
+
+    @property
+    def fast(self) -> bool: ...
+
+    def allowed(self, client: Any) -> bool: ...
+
+
+@dataclass
+class ArmControls:
+    """The "Arm of modules" folder's widgets (module k's are ``jam[k - 1]``, ``tension[k - 1]``)."""
+
+    mode: Any
+    modules: Any
+    pattern: Any
+    jam: list[Any]
+    tension: list[Any]
+
+    def all(self) -> Iterator[Any]:
+        yield from (self.mode, self.modules, self.pattern, *self.jam, *self.tension)
+
+
+@dataclass
+class ArmTab:
+    """The "Arm" results tab."""
+
+    note: Any
+    plot: Any
+    metrics: Any
+    modules: Any
+
+    def all(self) -> Iterator[Any]:
+        yield from (self.note, self.plot, self.metrics, self.modules)
+
+
+@dataclass(frozen=True, eq=False)
+class ArmShown:
+    """A computed arm and the geometry of each module (one per module, proximal first)."""
+
+    computed: ArmComputed
+    geoms: tuple[Geometry, ...]
+
+
+@dataclass(frozen=True)
+class _Request:
+    arm: ArmState
+    scenario: Scenario
+    fast_mesh: bool
+
+
+class ArmView:
+    """The arm mode of one tab."""
+
+    def __init__(self, host: ArmHost, scene: Any, atomic: Callable[[], Any],
+                 flush: Callable[[], None], geometry: GeometryCache) -> None:
+        self.host, self._atomic, self._flush, self._geometry = host, atomic, flush, geometry
+        self._lock = threading.RLock()
+        self.on = False
+        self.state = ArmState()
+        self.latest: ArmShown | None = None
+        self.figure: dict[str, Any] = {}  # the Arm plot as last sent (the review takes it)
+        self.greeted = False  # the address bar follows the arm once the tab's link was read
+        self.scene = ArmScene(scene, atomic)
+        self.runner: LatestWins[_Request, ArmShown] = LatestWins(
+            self._compute, self._publish, self._failed)
+        self._poser: LatestWins[int, int] = LatestWins(int, self._pose, self._failed)
+
+    # --- building ----------------------------------------------------------------------------
+    def build_controls(self, g: Any) -> None:
+        s, q = self.state, quantity("f_t")
+        lo, hi = tuple(q.ui)
+        with g.add_folder("Arm of modules", expand_by_default=False):
+            g.add_markdown(EXTENSION_NOTE)
+            mode = g.add_checkbox("arm mode", initial_value=False,
+                                  hint="Show an arm of modules in series instead of one module.")
+            modules = g.add_slider("modules in series", min=1, max=MAX_MODULES, step=1,
+                                   initial_value=s.modules, hint="1 = proximal (at the base).")
+            pattern = g.add_dropdown("pattern", (*PATTERN_NAMES, _CUSTOM),
+                                     initial_value=s.pattern if s.pattern in PATTERN_NAMES
+                                     else _CUSTOM, hint="Jam none, the proximal module, the "
+                                     "distal one or all of them (or tick them below).")
+            jam, tension = [], []
+            for k in range(1, MAX_MODULES + 1):
+                jam.append(g.add_checkbox(f"jam module {k}", initial_value=k in s.jam,
+                                          visible=k <= s.modules))
+                tension.append(g.add_slider(
+                    f"module {k}: {label_of('f_t')}", min=lo, max=hi, step=q.step,
+                    initial_value=s.tensions[k - 1], visible=k <= s.modules,
+                    hint=f"Module {k}'s wire tension when jammed (0 N when not). Valid "
+                         f"{q.range_text(display=True)}."))
+        self.controls = ArmControls(mode, modules, pattern, jam, tension)
+        self._wire()
+
+    def _wire(self) -> None:
+        c, guard = self.controls, self._guarded
+        c.mode.on_update(guard(lambda v, cl: self.set_mode(bool(v), cl)))
+        c.modules.on_update(guard(self._on_modules))
+        c.pattern.on_update(guard(self._on_pattern))
+        for k in range(1, MAX_MODULES + 1):
+            c.jam[k - 1].on_update(guard(functools.partial(self._on_jam, k)))
+            c.tension[k - 1].on_update(guard(functools.partial(self._on_tension, k)))
+
+    def _on_modules(self, value: Any, client: Any) -> None:
+        self.change(lambda s: s.with_modules(int(value)), client)
+
+    def _on_pattern(self, value: Any, client: Any) -> None:
+        if value != _CUSTOM:  # "as ticked" is what the boxes say, not a choice
+            self.change(lambda s: s.with_pattern(str(value)), client)
+
+    def _on_jam(self, k: int, value: Any, client: Any) -> None:
+        self.change(lambda s: s.with_jam(k, bool(value)), client)
+
+    def _on_tension(self, k: int, value: Any, client: Any) -> None:
+        self.change(lambda s: s.with_tension(k, float(value)), client)
+
+    def _guarded(self, fn: Callable[[Any, Any], None]) -> Callable[[Any], None]:
+        def cb(event: Any) -> None:
+            if not self.host.controls.writing:
+                fn(event.target.value, event.client)
+        return cb
+
+    def build_tab(self, g: Any, tabs: Any) -> None:
+        with tabs.add_tab("Arm"):
+            note = g.add_markdown("*Tick 'arm mode' under 'Arm of modules' to run an arm of "
+                                  "modules in series.*")
+            plot = g.add_plotly(plots.make_figure("hysteresis", []), aspect=0.85,
+                                visible=False)
+            metrics = g.add_markdown("")
+            modules = g.add_markdown("")
+        self.tab = ArmTab(note, plot, metrics, modules)
+        # the View folder's instant (a scrub, or playback's writes) poses the arm there
+        self.host.w.time.on_update(lambda e: self.follow(int(e.target.value)))
+
+    def handles(self) -> Iterator[Any]:
+        yield from self.controls.all()
+        yield from self.tab.all()
+
+    # --- the state ---------------------------------------------------------------------------
+    def set_mode(self, on: bool, client: Any = None) -> None:
+        """Arm mode on (the arm's run, scene and address) or off (the single module's)."""
+        if not self.host.allowed(client):
+            self._show_controls()
+            return
+        with self._lock:
+            self.on = on
+            self.scene.set_visible(on)
+            self.host.view.set_visible(not on)
+            self._show_controls()
+            self.tab.plot.visible = on and self.latest is not None
+            if on:
+                self.submit()
+            else:
+                self.tab.note.content = ("*Arm mode is off: the 3D and the other tabs show "
+                                         "one module.*")
+                self._address()
+
+    def change(self, make: Callable[[ArmState], ArmState], client: Any = None) -> bool:
+        """A new arm state from the current one (True), or refused with the reason."""
+        if not self.host.allowed(client):
+            self._show_controls()
+            return False
+        with self._lock:
+            try:
+                new = make(self.state)
+            except ValueError as e:
+                self.host.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
+                self._show_controls()
+                return False
+            self.state = new
+            self._show_controls()
+            self.submit()
+        return True
+
+    def open(self, query: str) -> list[str]:
+        """Apply a tab's link: its arm keys (if any) open the arm mode with their values;
+        returns what of them was refused (the defaults stand for it)."""
+        state, errors = parse_arm_query(query)
+        with self._lock:
+            self.greeted = True
+            if state is not None:
+                self.state = state
+                self.set_mode(True)
+        return errors
+
+    def _show_controls(self) -> None:
+        c, s = self.controls, self.state
+        shown: list[tuple[Any, Any]] = [
+            (c.mode, self.on), (c.modules, s.modules),
+            (c.pattern, s.pattern if s.pattern in PATTERN_NAMES else _CUSTOM)]
+        for k in range(1, MAX_MODULES + 1):
+            shown += [(c.jam[k - 1], k in s.jam), (c.tension[k - 1], s.tensions[k - 1])]
+        with self.host.controls.quiet():  # each assignment is a message: send changes only
+            for handle, value in shown:
+                if handle.value != value:
+                    handle.value = value
+            for k in range(1, MAX_MODULES + 1):
+                for handle in (c.jam[k - 1], c.tension[k - 1]):
+                    if handle.visible != (k <= s.modules):
+                        handle.visible = k <= s.modules
+
+    def link_query(self) -> str:
+        """The arm's keys in arm mode, else ""."""
+        return self.state.to_query() if self.on else ""
+
+    def query(self, scenario_query: str) -> str:
+        """The tab's address query: the scenario's, and the arm's keys in arm mode."""
+        arm = self.link_query()
+        return f"{scenario_query}&{arm}" if arm else scenario_query
+
+    def _address(self) -> None:
+        h = self.host
+        query = self.query(h.state.to_query())
+        if self.greeted:
+            h.page.call("setQuery", query)
+        link = link_for(h.origin, query) if h.origin else f"?{query}"
+        if h.w.link.value != link:
+            h.w.link.value = link
+
+    # --- running -----------------------------------------------------------------------------
+    def submit(self) -> None:
+        """Run the arm (in arm mode): the latest request wins."""
+        if self.on:
+            self.runner.submit(_Request(self.state, self.host.state, self.host.fast))
+
+    def _compute(self, r: _Request) -> ArmShown:
+        c = compute_arm(r.arm, r.scenario, max_samples=self.host.max_samples,
+                        budget=self.host.budget)
+        arm = r.arm.arm()
+        geoms = tuple(self._geometry.get(arm.design(i), fast=r.fast_mesh)
+                      for i in range(r.arm.modules))
+        return ArmShown(c, geoms)
+
+    def _failed(self, error: BaseException) -> None:
+        self.host.page.notify("Arm not computed", f"{error}. The last good result stays on "
+                              "screen.", "error")
+
+    def _publish(self, shown: ArmShown) -> None:
+        with self._lock:
+            if not self.on:
+                return
+            self.latest = shown
+            c, t = shown.computed, self.tab
+            with self._atomic():
+                t.note.content = (f"*Pattern **{c.state.pattern}** beside none jammed; "
+                                  "module 1 is at the base.*")
+                self._plot(shown, self.host.display.index)
+                t.plot.visible = True
+                t.metrics.content = arm_metrics_markdown(c)
+                t.modules.content = arm_modules_markdown(c)
+                self._address()
+            self._flush()
+        self._pose(self.host.display.index)
+
+    def _plot(self, shown: ArmShown, index: int) -> None:
+        fig = arm_figure(shown.computed, index, dark=self.host.dark)
+        self.figure = fig
+        self.tab.plot._plotly_json_str = theme.figure_json(fig, self.host.dark)  # as Display
+
+    def follow(self, index: int) -> None:
+        """The View folder's instant changed: pose the arm there (latest wins)."""
+        if self.on and self.latest is not None:
+            self._poser.submit(index)
+
+    def _pose(self, index: int) -> None:
+        with self._lock:
+            shown = self.latest
+            if shown is None or not self.on:
+                return
+            built = self.scene.show(shown.geoms, shown.computed.result, index,
+                                    fast=self.host.fast)
+            with self._atomic():
+                self._plot(shown, index)
+        if built:
+            self.host.page.frame(arm_bounds(shown.geoms))
+
+    def for_review(self) -> ArmComputed | None:
+        """The arm on screen, for the review (None when not in arm mode)."""
+        return self.latest.computed if self.on and self.latest is not None else None
+
+    def wait_idle(self, timeout: float) -> bool:
+        return self.runner.wait_idle(timeout) and self._poser.wait_idle(timeout)
+
+    def close(self) -> None:
+        self.runner.close()
+        self._poser.close()
+
