@@ -35,7 +35,7 @@ from scalejam_core.results import Ratios
 from scalejam_core.scenario import Scenario, parse_number, quantity
 
 __all__ = ["ARM_KEY", "DEFAULT_MODULES", "DEFAULT_TENSION", "JAM_KEY", "ArmComputed", "ArmState",
-           "arm_price", "compute_arm", "is_arm_key", "parse_arm_query", "tension_key"]
+           "arm_price", "check_arm", "compute_arm", "is_arm_key", "parse_arm_query", "tension_key"]
 
 ARM_KEY = "arm"  # arm=N: the tab is in arm mode with N modules
 JAM_KEY = "jam"  # jam=1,3 (or none, proximal, distal, all)
@@ -200,10 +200,10 @@ def _protocol(state: ArmState, scenario: Scenario) -> SinusoidProtocol:
     return default_protocol(state.arm(), steps_per_cycle=p.steps_per_cycle, cycles=cycles)
 
 
-def compute_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget: int
-                ) -> ArmComputed:
-    """Run ``state``'s arm and its "none" at ``scenario``'s steps and cycles (fixed steps),
-    or ValueError: over the per-run samples, over the tab's budget, or out of section 12."""
+def check_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget: int
+              ) -> SinusoidProtocol:
+    """The arm's protocol at ``scenario``'s steps and cycles, or ValueError: over the
+    per-run samples, or the two runs over the tab's budget."""
     protocol = _protocol(state, scenario)
     check_sample_budget(protocol.n_samples, max_samples, cycles=protocol.cycles,
                         steps_per_cycle=protocol.steps_per_cycle)
@@ -213,6 +213,14 @@ def compute_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget
             f"the arm would take {cost:,} samples x modules x 2 runs ({protocol.n_samples:,} "
             f"samples, {state.modules} modules); this server's budget per tab is {budget:,}: "
             "fewer modules, cycles or steps per cycle")
+    return protocol
+
+
+def compute_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget: int
+                ) -> ArmComputed:
+    """Run ``state``'s arm and its "none" at ``scenario``'s steps and cycles (fixed steps),
+    or ValueError: over the per-run samples, over the tab's budget, or out of section 12."""
+    protocol = check_arm(state, scenario, max_samples=max_samples, budget=budget)
     start = time.perf_counter()
     arm = state.arm()
     result = run_arm(arm, protocol)

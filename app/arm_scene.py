@@ -148,3 +148,12 @@ class ArmScene:
     def scale_colors(self, k: int) -> np.ndarray:
         """Module ``k``'s scale colours as sent (tests read them)."""
         return np.asarray(self._nodes[f"{k}/scales"].batched_colors)
+
+    def spring_color(self, k: int) -> tuple[int, ...]:
+        """Module ``k``'s spring colour as sent."""
+        return tuple(int(v) for v in self._nodes[f"{k}/spring"].color)
+
+    def placement(self, k: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Module ``k``'s frame as sent: its base (position [m], wxyz)."""
+        frame = self._nodes[f"{k}/frame"]
+        return (tuple(float(v) for v in frame.position), tuple(float(v) for v in frame.wxyz))

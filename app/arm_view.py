@@ -24,7 +24,7 @@ from scalejam_core.geometry import Geometry
 from scalejam_core.scenario import Scenario, quantity
 
 from . import plots, theme
-from .arm_model import ArmComputed, ArmState, compute_arm, parse_arm_query
+from .arm_model import ArmComputed, ArmState, check_arm, compute_arm, parse_arm_query
 from .arm_scene import ArmScene, arm_bounds
 from .arm_tables import EXTENSION_NOTE, arm_figure, arm_metrics_markdown, arm_modules_markdown
 from .controls import Controls, label_of
@@ -220,6 +220,8 @@ class ArmView:
         with self._lock:
             try:
                 new = make(self.state)
+                check_arm(new, self.host.state, max_samples=self.host.max_samples,
+                          budget=self.host.budget)
             except ValueError as e:
                 self.host.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
                 self._show_controls()
@@ -330,10 +332,6 @@ class ArmView:
                 self._plot(shown, index)
         if built:
             self.host.page.frame(arm_bounds(shown.geoms))
-
-    def for_review(self) -> ArmComputed | None:
-        """The arm on screen, for the review (None when not in arm mode)."""
-        return self.latest.computed if self.on and self.latest is not None else None
 
     def wait_idle(self, timeout: float) -> bool:
         return self.runner.wait_idle(timeout) and self._poser.wait_idle(timeout)

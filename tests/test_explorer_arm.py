@@ -1,0 +1,282 @@
+"""The explorer's arm mode (issue 22), in-process: what it publishes is the core's arm run
+(checked against ``compare_patterns`` and ``run_arm``, computed here independently), its
+refusals keep the last good state, its 3D follows the run's angles, and a link opens it."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from harness import open_tab, settle, widget
+from hypothesis import given
+from hypothesis import strategies as st
+from scalejam_app import arm_model
+from scalejam_app.arm_model import ArmState, parse_arm_query
+from scalejam_app.links import parse_shared
+from scalejam_app.page import Hello, RecordingPage
+from scalejam_app.plots import pick_indices
+from scalejam_app.scene import SPRING_COLORS
+
+from scalejam_core.arm import MAX_MODULES, Arm, ArmRunError, compare_patterns, run_arm
+from scalejam_core.geometry.pose import STATE_COLORS
+from scalejam_core.results import ScaleState
+
+
+@pytest.fixture
+def server(viser_server):
+    return viser_server  # tests/conftest.py's: 127.0.0.1, port 0, stopped after the test
+
+
+def _open(server, query: str = "", **kw):
+    page = RecordingPage(hello_reply=Hello(query=query, tab="t1"))
+    s = open_tab(server, page, preset="bending-straight", **kw)
+    assert s.arm.wait_idle(120)
+    return s, page
+
+
+def _arm_on(s) -> None:
+    s.arm.controls.mode.value = True  # viser runs the callbacks as for a client's update
+    assert s.arm.wait_idle(120)
+
+
+def _figure(s) -> dict:
+    return json.loads(s.arm.tab.plot._plotly_json_str)
+
+
+def _wait_for(cond: Callable[[], bool], s) -> None:
+    """The runners idle, then ``cond`` holds (the arm's runs are the tab's own thread)."""
+    settle(s)
+    assert s.arm.wait_idle(120)
+    assert cond()
+
+
+def _protocol(s, arm: Arm):
+    p = s.state.protocol
+    return arm_model.default_protocol(arm, steps_per_cycle=p.steps_per_cycle, cycles=p.cycles)
+
+
+def test_arm_mode_shows_the_cores_pattern_beside_none(server):
+    s, _ = _open(server)
+    try:
+        assert s.arm.latest is None and not s.arm.tab.plot.visible  # off until asked for
+        _arm_on(s)
+        arm = Arm.stack(3)
+        cmp = compare_patterns(arm, ["proximal"], tension=1.5, protocol=_protocol(s, arm))
+        prox, none = cmp.results["proximal"], cmp.results["none"]
+        fig = _figure(s)
+        lines = [t for t in fig["data"] if t["mode"] == "lines"]
+        assert [t["name"] for t in lines] == ["proximal (jammed 1)", "none jammed"]
+        idx = pick_indices(prox.t.size)
+        for trace, run in zip(lines, (prox, none), strict=True):
+            np.testing.assert_allclose(trace["x"], run.displacement[idx] * 1e3, rtol=1e-12)
+            np.testing.assert_allclose(trace["y"], run.force[idx] * 1e3, rtol=1e-12)
+        assert fig["layout"]["title"]["text"].startswith("Arm: tip hysteresis")
+        table = s.arm.tab.metrics.content
+        ratio = cmp.ratios["proximal"]
+        assert f"| peak force | {prox.metrics.peak_force_N * 1e3:.4g} mN | " \
+               f"{none.metrics.peak_force_N * 1e3:.4g} mN | {ratio.peak_force:.3g}× |" in table
+        assert f"{prox.tip_stiffness_N_per_m:.4g} N/m" in table
+        assert "nan" not in table.lower() and "nan" not in s.arm.tab.plot._plotly_json_str
+        rows = [r for r in s.arm.tab.modules.content.splitlines() if r.startswith("| ") and
+                r[2].isdigit()]
+        assert len(rows) == 3
+        for i, (row, m) in enumerate(zip(rows, prox.modules, strict=True)):
+            cells = [c.strip() for c in row.strip("|").split("|")]
+            assert cells[:4] == [str(i + 1), "yes" if i == 0 else "no",
+                                 "1.5" if i == 0 else "0", "yes" if m.slipped else "no"]
+            assert float(cells[4]) == pytest.approx(m.friction_energy_J * 1e3, rel=1e-3)
+            assert float(cells[5]) == pytest.approx(m.damping_energy_J * 1e3, rel=1e-3)
+        assert prox.modules[0].slipped and not prox.modules[1].slipped  # what the rows say
+        assert not s.view.visible and s.arm.scene.visible  # the arm replaces the module in 3D
+    finally:
+        s.close()
+
+
+def test_each_control_changes_the_arm_and_the_run_follows(server):
+    s, _ = _open(server)
+    try:
+        _arm_on(s)
+        c = s.arm.controls
+        c.jam[2].value = True  # module 3 too
+        c.tension[2].value = 2.5
+        c.modules.value = 4
+        _wait_for(lambda: s.arm.latest.computed.state.modules == 4, s)
+        assert s.arm.state == ArmState(4, frozenset({1, 3}), (1.5, 1.5, 2.5, *(1.5,) * 5))
+        assert c.jam[3].visible and not c.jam[4].visible
+        assert c.pattern.value == "(as ticked)"
+        arm = Arm.stack(4, jam=[1, 3])
+        arm = dataclasses.replace(arm, modules=tuple(
+            dataclasses.replace(m, f_t=2.5) if i == 2 else m for i, m in enumerate(arm.modules)))
+        direct = run_arm(arm, _protocol(s, arm))
+        shown = s.arm.latest.computed.result
+        np.testing.assert_array_equal(shown.force, direct.force)
+        assert [m.f_t_N for m in shown.modules] == [1.5, 0.0, 2.5, 0.0]
+        c.pattern.value = "distal"
+        _wait_for(lambda: s.arm.latest.computed.state.jam == {4}, s)
+        assert [h.value for h in c.jam[:4]] == [False, False, False, True]
+        assert "distal (jammed 4)" in s.arm.tab.plot._plotly_json_str
+        c.modules.value = 2  # the jammed module 4 goes with it
+        _wait_for(lambda: s.arm.latest.computed.state.modules == 2, s)
+        assert s.arm.state.jam == frozenset() and c.pattern.value == "none"
+        lines = [t for t in _figure(s)["data"] if t["mode"] == "lines"]
+        assert [t["name"] for t in lines] == ["none jammed"]  # none beside itself: one curve
+    finally:
+        s.close()
+
+
+def test_refusals_name_the_reason_and_keep_the_last_good_state(server):
+    s, page = _open(server)
+    try:
+        _arm_on(s)
+        good, shown = s.arm.state, s.arm.latest
+        c = s.arm.controls
+        c.tension[0].value = 29.0  # rho = a/c >= 1: section 12 refuses the lagged step
+        assert page.notes[-1][1] == "Refused"
+        assert "module 1: rho" in page.notes[-1][2] and "Nothing was changed" in page.notes[-1][2]
+        c.modules.value = MAX_MODULES + 1
+        assert "modules = 9; an arm has 1 to 8" in page.notes[-1][2]
+        assert s.arm.state == good and c.tension[0].value == 1.5 and c.modules.value == 3
+        assert s.arm.wait_idle(60) and s.arm.latest is shown  # nothing recomputed
+        assert "nan" not in s.arm.tab.metrics.content.lower()
+    finally:
+        s.close()
+
+
+def test_the_tabs_budget_prices_modules_and_both_runs(server):
+    p = 2001  # samples of one cycle at the preset's 2000 steps
+    s, page = _open(server, budget=3 * 2 * p)  # three modules, the pattern and none: just
+    try:
+        _arm_on(s)
+        assert s.arm.latest is not None
+        s.arm.controls.modules.value = 4
+        assert page.notes[-1][1] == "Refused"
+        assert f"{4 * 2 * p:,} samples x modules x 2 runs" in page.notes[-1][2]
+        assert f"budget per tab is {3 * 2 * p:,}" in page.notes[-1][2]
+        assert s.arm.state.modules == 3 and s.arm.latest.computed.state.modules == 3
+    finally:
+        s.close()
+
+
+def test_an_arm_that_curls_says_which_module_and_step(server, monkeypatch):
+    s, page = _open(server)
+    try:
+        _arm_on(s)
+        shown = s.arm.latest
+        wide = arm_model.default_protocol
+
+        def stroke_60mm(arm, **kw):  # the core's protocol, at a stroke that curls the arm
+            return dataclasses.replace(wide(arm, **kw), amplitude=0.06)
+
+        monkeypatch.setattr(arm_model, "default_protocol", stroke_60mm)
+        with pytest.raises(ArmRunError) as expected:
+            run_arm(Arm.stack(3, jam=[1, 2]), stroke_60mm(Arm.stack(3)))
+        s.arm.controls.jam[1].value = True
+        _wait_for(lambda: page.notes[-1][1] == "Arm not computed", s)
+        body = page.notes[-1][2]
+        assert str(expected.value) in body and f"module {expected.value.module + 1}" in body
+        assert f"at step {expected.value.step}" in body
+        assert "last good result stays" in body and s.arm.latest is shown
+    finally:
+        s.close()
+
+
+def test_the_3d_poses_each_module_at_the_instant_shown(server):
+    s, _ = _open(server)
+    try:
+        _arm_on(s)
+        r = s.arm.latest.computed.result
+        for k in (0, 700, r.t.size - 1):
+            s.w.time.value = k  # the View folder's time step, as a scrub sends it
+            assert s.arm.wait_idle(60)
+            turn = 0.0
+            for i, m in enumerate(r.modules):
+                pos, wxyz = s.arm.scene.placement(i)
+                assert 2.0 * math.atan2(wxyz[2], wxyz[0]) == pytest.approx(turn, abs=1e-6)
+                turn += float(m.angle[k])
+            if k:  # the tip's sideways stroke: the arm leans toward +x as the run pushes
+                assert pos[0] > 0.0
+            state = int(r.modules[0].state[k])
+            colors = s.arm.scene.scale_colors(0)
+            if state in STATE_COLORS:
+                assert (colors == STATE_COLORS[ScaleState(state)]).all()
+            assert (s.arm.scene.scale_colors(1) == STATE_COLORS[ScaleState.FREE]).all()
+        assert s.arm.scene.spring_color(0) == SPRING_COLORS["jammed"]
+        assert s.arm.scene.spring_color(1) == SPRING_COLORS["unjammed"]
+    finally:
+        s.close()
+
+
+def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
+    s, page = _open(server, "?preset=bending-straight&arm=4&jam=2,4&f_t2=3")
+    try:
+        assert s.arm.on and s.arm.latest is not None
+        assert s.arm.state == ArmState(4, frozenset({2, 4}), (1.5, 3.0, *(1.5,) * 6))
+        assert s.arm.controls.mode.value and s.arm.controls.tension[1].value == 3.0
+        queries = [a[0] for f, a in page.calls if f == "setQuery"]
+        assert queries and all("arm=4&jam=2,4&f_t2=3" in q for q in queries)
+        assert not [n for n in page.notes if n[0] == "warning"]  # nothing refused
+        s.arm.controls.jam[0].value = True
+        settle(s)
+        assert s.arm.wait_idle(60)
+        last = [a[0] for f, a in page.calls if f == "setQuery"][-1]
+        assert last.endswith("arm=4&jam=1,2,4&f_t2=3") and last.startswith("preset=")
+        assert s.w.link.value.endswith(last)
+        s.arm.controls.mode.value = False  # off: the address is the single module's again
+        last = [a[0] for f, a in page.calls if f == "setQuery"][-1]
+        assert "arm=" not in last and s.view.visible and not s.arm.scene.visible
+    finally:
+        s.close()
+
+
+@pytest.mark.parametrize(("query", "why"), [
+    ("?arm=9", "modules = 9; an arm has 1 to 8"),
+    ("?arm=3&f_t2=abc", "f_t2 = 'abc' is not a number"),
+    ("?arm=3&f_t1=-2", "f_t1 = -2"),
+    ("?arm=2&jam=3", "jam: module 3 is not a module number of this arm"),
+    ("?jam=1", "without arm=N"),
+])
+def test_a_bad_arm_link_is_refused_by_name(server, query, why):
+    s, page = _open(server, query)
+    try:
+        warned = [n for n in page.notes if n[1] == "Some of the link was refused"]
+        assert warned and why in warned[0][2]
+        assert "nan" not in s.arm.tab.metrics.content.lower()
+        if query != "?jam=1":  # arm=N opens the arm, the defaults standing for the rest
+            assert s.arm.on and s.arm.latest is not None
+    finally:
+        s.close()
+
+
+def test_parse_shared_keeps_the_arm_apart_from_the_scenario():
+    link = parse_shared("preset=bending-straight&f_t=3&arm=2&jam=none&f_t2=4")
+    assert link.query == "preset=bending-straight&f_t=3"
+    assert link.arm == "arm=2&jam=none&f_t2=4"
+    state, errors = parse_arm_query(link.arm)
+    assert errors == [] and state == ArmState(2, frozenset(), (1.5, 4.0, *(1.5,) * 6))
+
+
+@given(n=st.integers(1, MAX_MODULES), jam=st.sets(st.integers(1, MAX_MODULES)),
+       tensions=st.lists(st.sampled_from([0.0, 0.5, 1.5, 2.25, 3.0]), min_size=MAX_MODULES,
+                         max_size=MAX_MODULES))
+def test_an_arm_state_round_trips_through_its_query(n, jam, tensions):
+    state = ArmState(n, frozenset(k for k in jam if k <= n), tuple(tensions))
+    back, errors = parse_arm_query(state.to_query())
+    assert errors == []
+    assert (back.modules, back.jam, back.tensions[:n]) == (n, state.jam, state.tensions[:n])
+
+
+def test_the_arm_runs_at_the_protocol_folders_steps(server):
+    s, _ = _open(server)
+    try:
+        _arm_on(s)
+        widget(s, "auto_steps").value = False
+        widget(s, "steps").value = 1000.0
+        _wait_for(lambda: s.arm.latest.computed.protocol.steps_per_cycle == 1000, s)
+        assert s.arm.latest.computed.result.t.size == 1001
+        assert "(1000 steps per cycle, 1 cycle;" in s.arm.tab.metrics.content
+    finally:
+        s.close()
