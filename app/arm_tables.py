@@ -16,8 +16,8 @@ from scalejam_core.results import METRIC_ROWS
 from .arm_model import ArmComputed
 from .plots import RUN_COLORS, figure_dict, pick_indices
 
-__all__ = ["EXTENSION_NOTE", "TITLE", "arm_figure", "arm_metrics_markdown",
-           "arm_modules_markdown", "arm_traces", "module_rows"]
+__all__ = ["EXTENSION_NOTE", "MODULE_HEAD", "TITLE", "arm_figure", "arm_metrics_markdown",
+           "arm_modules_markdown", "arm_traces", "module_rows", "pattern_label", "tip_rows"]
 
 TITLE = "Arm: tip hysteresis (extension)"
 EXTENSION_NOTE = ("*An extension, not in the paper (MODEL.md section 12): N bending modules in "
@@ -30,7 +30,8 @@ def _curve(r: ArmResult) -> tuple[list[float], list[float]]:
     return ((r.displacement[idx] * 1e3).tolist(), (r.force[idx] * 1e3).tolist())
 
 
-def _label(c: ArmComputed) -> str:
+def pattern_label(c: ArmComputed) -> str:
+    """The pattern's name and the jammed modules' numbers."""
     jam = ",".join(map(str, c.result.jammed))
     return f"{c.state.pattern} (jammed {jam})" if jam else "none jammed"
 
@@ -39,7 +40,7 @@ def arm_traces(c: ArmComputed, index: int) -> list[dict[str, Any]]:
     """Tip force [mN] against tip displacement [mm]: the pattern (the jammed colour), "none"
     (the unjammed colour), and the instant shown."""
     out: list[dict[str, Any]] = []
-    runs = ((c.result, _label(c), "jammed"), (c.none, "none jammed", "unjammed"))
+    runs = ((c.result, pattern_label(c), "jammed"), (c.none, "none jammed", "unjammed"))
     for r, name, side in runs[: 1 if c.result is c.none else 2]:
         x, y = _curve(r)
         out.append({"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
@@ -56,10 +57,9 @@ def arm_figure(c: ArmComputed, index: int, *, dark: bool = False) -> dict[str, A
     return figure_dict("hysteresis", arm_traces(c, index), dark=dark, title=TITLE)
 
 
-def arm_metrics_markdown(c: ArmComputed) -> str:
-    """Section 8's metrics on the tip loop, the pattern beside "none", with their ratios."""
-    head = f"| tip | {_label(c)} | none | ratio |\n|---|---|---|---|"
-    rows = []
+def tip_rows(c: ArmComputed) -> list[tuple[str, ...]]:
+    """Section 8's metrics on the tip loop: (metric, pattern, none, ratio against none)."""
+    rows: list[tuple[str, ...]] = []
     for key, label, unit, scale, ratio_key in METRIC_ROWS:
         if key == "wire_tension_N":
             continue
@@ -69,17 +69,27 @@ def arm_metrics_markdown(c: ArmComputed) -> str:
             vals.append(format_value(v if v is None or isinstance(v, bool) else v * scale,
                                      ".4g", unit))
         ratio = getattr(c.ratios, ratio_key) if ratio_key else None
-        rows.append(f"| {label} | {vals[0]} | {vals[1]} | "
-                    f"{'' if ratio is None else f'{ratio:.3g}×'} |")
+        rows.append((label, *vals, "" if ratio is None else f"{ratio:.3g}×"))
     k, k0 = c.result.tip_stiffness_N_per_m, c.none.tip_stiffness_N_per_m
-    rows.append(f"| small-deflection tip stiffness | {format_value(k, '.4g', 'N/m')} | "
-                f"{format_value(k0, '.4g', 'N/m')} | {k / k0:.3g}× |")
-    rows.append(f"| end force / peak | {format_value(c.result.end_drift, '.2g')} | "
-                f"{format_value(c.none.end_drift, '.2g')} | |")
+    rows.append(("small-deflection tip stiffness", format_value(k, ".4g", "N/m"),
+                 format_value(k0, ".4g", "N/m"), f"{k / k0:.3g}×"))
+    rows.append(("end force / peak", format_value(c.result.end_drift, ".2g"),
+                 format_value(c.none.end_drift, ".2g"), ""))
+    return rows
+
+
+def _markdown(head: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
+                      *("| " + " | ".join(r) + " |" for r in rows)])
+
+
+def arm_metrics_markdown(c: ArmComputed) -> str:
+    """Section 8's metrics on the tip loop, the pattern beside "none", with their ratios."""
     res = c.protocol
     return (f"**Tip of {c.state.modules} modules** ({res.steps_per_cycle} steps per cycle, "
             f"{res.cycles} cycle{'s' if res.cycles != 1 else ''}; computed in "
-            f"{c.seconds * 1e3:.0f} ms)\n\n" + head + "\n" + "\n".join(rows))
+            f"{c.seconds * 1e3:.0f} ms)\n\n"
+            + _markdown(("tip", pattern_label(c), "none", "ratio"), tip_rows(c)))
 
 
 def module_rows(c: ArmComputed) -> list[tuple[str, ...]]:
@@ -95,9 +105,10 @@ def module_rows(c: ArmComputed) -> list[tuple[str, ...]]:
     return rows
 
 
+MODULE_HEAD = ("module", "jammed", "f_t [N]", "slipped", "friction [mJ]", "damping [mJ]",
+               "peak θ [°]")
+
+
 def arm_modules_markdown(c: ArmComputed) -> str:
     """The per-module table of the pattern's run."""
-    head = ("| module | jammed | f_t [N] | slipped | friction [mJ] | damping [mJ] | "
-            "peak θ [°] |\n|---|---|---|---|---|---|---|")
-    return ("**Modules** (1 = proximal)\n\n" + head + "\n"
-            + "\n".join("| " + " | ".join(r) + " |" for r in module_rows(c)))
+    return "**Modules** (1 = proximal)\n\n" + _markdown(MODULE_HEAD, module_rows(c))

@@ -333,6 +333,10 @@ class ArmView:
         if built:
             self.host.page.frame(arm_bounds(shown.geoms))
 
+    def for_review(self) -> ArmComputed | None:
+        """The arm on screen, for the review (None when not in arm mode)."""
+        return self.latest.computed if self.on and self.latest is not None else None
+
     def wait_idle(self, timeout: float) -> bool:
         return self.runner.wait_idle(timeout) and self._poser.wait_idle(timeout)
 

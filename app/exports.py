@@ -15,6 +15,7 @@ from scalejam_core.paramfile import dumps as dump_parameter_file
 from scalejam_core.paramfile import loads as load_parameter_file
 
 from . import plots
+from .arm_model import ArmComputed
 from .compute import Computed, check_budget
 from .explore import export_axes
 from .limits import MAX_UPLOAD_BYTES
@@ -25,9 +26,11 @@ __all__ = ["export_file", "export_once", "read_parameter_upload"]
 
 def export_file(key: str, c: Computed, pins: tuple[Pin, ...], figures: dict[str, dict[str, Any]],
                 *, origin: str = "", fit: FitResult | None = None,
-                explore_setting: str | None = None) -> tuple[str, bytes]:
+                explore_setting: str | None = None, arm: ArmComputed | None = None
+                ) -> tuple[str, bytes]:
     """(file name, content) of export ``key`` (csv, json, html, review or stl) of ``c``; the
-    review explores ``explore_setting`` (the setting changed last; else the wire tension)."""
+    review explores ``explore_setting`` (the setting changed last; else the wire tension)
+    and includes ``arm`` (the arm on screen, in arm mode)."""
     name = c.state.preset
     if key == "csv":
         return f"scalejam-{name}.csv", comparison_csv(c.comparison)
@@ -41,7 +44,7 @@ def export_file(key: str, c: Computed, pins: tuple[Pin, ...], figures: dict[str,
         from .report import Review, build_review  # noqa: PLC0415  (only when asked)
 
         text = build_review(Review(c.state, c.comparison, c.pins, origin=origin, fit=fit,
-                                   explore=export_axes(c.state, explore_setting)))
+                                   explore=export_axes(c.state, explore_setting), arm=arm))
         return f"scalejam-{name}-review.html", text.encode()
     if key == "stl":
         return f"scalejam-{name}-scale.stl", export_bytes(c.geometry, "scale", "stl")

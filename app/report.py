@@ -9,6 +9,8 @@ value and source, and a provenance stamp with the command and link that reproduc
 The recording is made by the explorer's own :class:`~app.scene.SceneView` (the same build and
 show as the live 3D) on a loopback server of its own, framed as the explorer frames a new
 viewer. ``--explore`` adds sliders over a grid of precomputed states (:mod:`app.explore`).
+A review exported in arm mode adds the arm (:func:`_arm`): its tip hysteresis beside "none",
+the tip metrics with their ratios, the per-module table and the lines that reproduce it.
 """
 
 from __future__ import annotations
@@ -41,7 +43,8 @@ from scalejam_core.paramfile import Pin
 from scalejam_core.results import comparison_json, metric_rows
 from scalejam_core.scenario import Scenario, quantity, setting_names
 
-from . import explore, plots
+from . import arm_tables, explore, plots
+from .arm_model import ArmComputed
 from .controls import label_of, shown
 from .scene import (
     BASE_COLORS,
@@ -70,6 +73,7 @@ class Review:
     command: str = ""  # how it was made (the CLI line), when known
     fit: FitResult | None = None  # a fit made in the explorer, with its residuals
     explore: tuple[explore.Axis, ...] = ()  # sliders over a grid of states (issue 19)
+    arm: ArmComputed | None = None  # the arm on screen, when exported in arm mode
 
 
 def _git_commit() -> str:
@@ -215,6 +219,29 @@ def _fit(r: Review) -> str:
             + "".join(f"<p><b>Warning:</b> {html.escape(w)}</p>" for w in res.warnings))
 
 
+def _arm(r: Review, link: str) -> tuple[str, str]:
+    """The arm's section and its plot's script ("", "" outside arm mode)."""
+    c = r.arm
+    if c is None:
+        return "", ""
+    fig = arm_tables.arm_figure(c, 0)
+    fig["data"] = [t for t in fig["data"] if t.get("name") != "now"]  # a static file
+    arm_link = f"{link}&{c.state.to_query()}"
+    section = (
+        f"<h2 id='arm'>An arm of {c.state.modules} modules (extension)</h2>"
+        f"<p class='note'>{html.escape(arm_tables.EXTENSION_NOTE.strip('*'))}</p>"
+        "<div id='plot-arm' class='plot'></div><h3>Tip</h3>"
+        + _table(["tip", arm_tables.pattern_label(c), "none", "ratio"],
+                 [list(row) for row in arm_tables.tip_rows(c)])
+        + "<h3>Modules (1 = proximal)</h3>"
+        + _table(list(arm_tables.MODULE_HEAD), [list(row) for row in arm_tables.module_rows(c)])
+        + _table(["", ""], [["reproduce the arm (CLI)", c.command],
+                            ["reproduce the arm (explorer link)", arm_link]]))
+    script = (f"Plotly.newPlot('plot-arm',{_json_block(fig['data'])},"
+              f"{_json_block(fig['layout'])},{{responsive:true,displaylogo:false}});")
+    return section, script
+
+
 def _json_block(doc: Any) -> str:
     """JSON for a <script> block: every ``<`` escaped, so no text in it (a pin named
     ``<!--<script>`` or ``</script>``) can end or change the block."""
@@ -319,6 +346,12 @@ def build_review(r: Review, *, frames: int = FRAMES) -> str:
         ["viser", viser.__version__], ["plotly", plotly.__version__],
         ["reproduce (CLI)", command], ["reproduce (explorer link)", link],
     ]
+    arm_html, arm_js = _arm(r, link)
+    if r.arm is not None:
+        data["arm"] = {"state": r.arm.state.to_query(), "command": r.arm.command,
+                       "pattern": r.arm.result.metrics.as_json(),
+                       "none": r.arm.none.metrics.as_json(), "ratios": r.arm.ratios.as_json(),
+                       "modules": [list(row) for row in arm_tables.module_rows(r.arm)]}
     base_bytes = len(plotly.offline.get_plotlyjs()) + len(scene) + 200_000
     explore_html, explore_js = _explore(r, figs, base_bytes, frames) if r.explore else ("", "")
     key = color_key_markdown().replace("**Key.**", "<b>Key.</b>")
@@ -340,12 +373,13 @@ Made {html.escape(now)}; scenario {s.digest()[:12]}.</p>
 <h2 id="metrics">Metrics</h2>{_metrics(cmp)}
 {"".join(f"<p><b>Warning:</b> {html.escape(w)}</p>" for w in cmp.warnings)}
 <h3>The paper's figures</h3>{_claims(s)}
+{arm_html}
 {pins}
 {_fit(r)}
 <h2 id="parameters">Every parameter</h2>{_parameters(s)}
 <h2 id="provenance">Provenance</h2>{_table(["", ""], provenance)}
 <script type="application/json" id="scalejam-data">{_json_block(data)}</script>
-<script>{plot_js}</script>
+<script>{plot_js}{arm_js}</script>
 {explore_js}
 </body></html>
 """

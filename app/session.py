@@ -366,7 +366,8 @@ class Session:
             c = self.latest
             return None if c is None else export_file(
                 key, c, tuple(self.pins), self.display.figures, origin=self.origin,
-                fit=self.studies.fit_result, explore_setting=self.last_changed)
+                fit=self.studies.fit_result, explore_setting=self.last_changed,
+                arm=self.arm.for_review())
 
         export_once(self.page, self.export_lock, made, client)
 

@@ -280,3 +280,46 @@ def test_the_arm_runs_at_the_protocol_folders_steps(server):
         assert "(1000 steps per cycle, 1 cycle;" in s.arm.tab.metrics.content
     finally:
         s.close()
+
+
+def _review(s, page) -> str:
+    s.export("review")
+    (name,) = [n for n in page.files if n.endswith("-review.html")]
+    return page.files.pop(name).decode()
+
+
+def _data(text: str) -> dict:
+    start = text.index('id="scalejam-data">') + len('id="scalejam-data">')
+    return json.loads(text[start:text.index("</script>", start)])
+
+
+def test_the_review_in_arm_mode_carries_the_arm_and_the_line_that_reruns_it(server, capsys):
+    s, page = _open(server, "?preset=bending-straight&arm=3&jam=1,3&f_t3=2.5")
+    try:
+        s.arm.set_mode(False)
+        assert "id='arm'" not in _review(s, page) and "arm" not in _data(_review(s, page))
+        s.arm.set_mode(True)
+        assert s.arm.wait_idle(60)
+        text = _review(s, page)
+        shown = s.arm.latest.computed
+        assert "<h2 id='arm'>An arm of 3 modules (extension)</h2>" in text
+        peak = shown.result.metrics.peak_force_N * 1e3
+        assert f"<td>peak force</td><td>{peak:.4g} mN</td>" in text
+        assert "<td>3</td><td>yes</td><td>2.5</td>" in text  # module 3's row
+        command = "scalejam arm --modules 3 --jam 1,3 --steps 2000 --set 1:f_t=1.5 " \
+                  "--set 3:f_t=2.5"
+        assert f"<td>{command}</td>" in text and "Plotly.newPlot('plot-arm'" in text
+        assert "arm=3&amp;jam=1,3&amp;f_t3=2.5" in text  # the explorer link, escaped
+        doc = _data(text)["arm"]
+        assert doc["command"] == command and doc["pattern"]["peak_force_N"] == \
+            shown.result.metrics.peak_force_N
+        from scalejam_core.cli import main
+
+        capsys.readouterr()
+        assert main([*command.split()[1:], "--json"]) == 0  # the line reruns the same arm
+        cli = json.loads(capsys.readouterr().out)
+        assert cli["pattern"]["peak_force_N"] == shown.result.metrics.peak_force_N
+        assert cli["none"]["loop_energy_J"] == shown.none.metrics.loop_energy_J
+        assert [m["f_t_N"] for m in cli["modules"]] == [1.5, 0.0, 2.5]
+    finally:
+        s.close()

@@ -22,6 +22,9 @@ from ..arm import (
     ArmResult,
     compare_patterns,
     default_protocol,
+    pattern_modules,
+    run_arm,
+    run_arm_auto,
 )
 from ..options import READINGS, ModelOptions, options_for_reading
 from ..protocols import SinusoidProtocol
@@ -42,7 +45,8 @@ def _help() -> str:
     for name in (*_MODULE_SETTINGS, *PROTOCOL_SETTINGS):
         q = quantity(name)
         unit = f" [{q.display_unit}]" if q.display_unit else ""
-        what = "wire tension of the jammed modules" if name == "f_t" else q.description
+        what = ("wire tension of the jammed modules (I:f_t: module I's, when jammed)"
+                if name == "f_t" else q.description)
         lines.append(f"  {name:<9}{what}{unit}, {q.range_text(display=True)}")
     lines.append("  (amplitude defaults to 7.5 mm x total length / 35 mm: the paper's stroke "
                  "ratio)")
@@ -93,8 +97,10 @@ def _split(item: str) -> tuple[int | None, str, str]:
         raise CliError(f"--set {item!r}: I in I:NAME must be a module number") from None
 
 
-def _build(args: argparse.Namespace) -> tuple[Arm, SinusoidProtocol, float, bool]:
-    """The arm (before its pattern), the protocol, the jammed tension and whether auto steps."""
+def _build(args: argparse.Namespace
+           ) -> tuple[Arm, SinusoidProtocol, float, dict[int, float], bool]:
+    """The arm (before its pattern), the protocol, the jammed tension, the modules' own
+    tensions (by number, 1 = proximal) and whether auto steps."""
     n = args.modules
     if not 1 <= n <= MAX_MODULES:
         raise CliError(f"--modules: modules = {n}; an arm has 1 to {MAX_MODULES}")
@@ -120,9 +126,8 @@ def _build(args: argparse.Namespace) -> tuple[Arm, SinusoidProtocol, float, bool
                            f"{', '.join((*_MODULE_SETTINGS, *PROTOCOL_SETTINGS))}")
         if module is not None and not 1 <= module <= n:
             raise CliError(f"--set {item}: module {module} is not one of 1 to {n}")
-        if module is not None and key in (*PROTOCOL_SETTINGS, "f_t"):
-            raise CliError(f"--set {item}: {key} is shared by the arm, not set per module "
-                           "(f_t is the jammed modules' tension; --jam chooses which)")
+        if module is not None and key in PROTOCOL_SETTINGS:
+            raise CliError(f"--set {item}: {key} is shared by the arm, not set per module")
         try:
             v = parse_number(key, text)
         except ValueError as e:
@@ -133,6 +138,7 @@ def _build(args: argparse.Namespace) -> tuple[Arm, SinusoidProtocol, float, bool
         else:
             (shared if module is None else own[module - 1])[key] = si
     tension = shared.pop("f_t", 1.5)
+    own_tension = {i + 1: values.pop("f_t") for i, values in enumerate(own) if "f_t" in values}
     try:
         mods = []
         for i in range(n):
@@ -145,7 +151,28 @@ def _build(args: argparse.Namespace) -> tuple[Arm, SinusoidProtocol, float, bool
         protocol = dataclasses.replace(default_protocol(arm, steps_per_cycle=steps), **proto)
     except ValueError as e:
         raise CliError(str(e)) from None
-    return arm, protocol, tension, auto
+    return arm, protocol, tension, own_tension, auto
+
+
+def _own_tensions(arm: Arm, jam: str, tension: float, own: dict[int, float],
+                  protocol: SinusoidProtocol, auto: bool
+                  ) -> tuple[ArmResult, ArmResult, Ratios]:
+    """The pattern ``jam`` with the modules' own tensions (``tension`` for the others), and
+    "none": the same runs :func:`compare_patterns` makes, at per-module tensions."""
+    jammed = pattern_modules(jam, len(arm.modules))
+    if not set(own) <= jammed:
+        raise CliError(f"--set I:f_t: module(s) {sorted(set(own) - jammed)} not jammed "
+                       f"(--jam {jam}); an unjammed module's wire is slack")
+    try:
+        pattern = dataclasses.replace(arm, modules=tuple(
+            dataclasses.replace(m, f_t=own.get(i + 1, tension) if i + 1 in jammed else 0.0)
+            for i, m in enumerate(arm.modules)))
+        arms = [pattern, arm.with_pattern("none", 0.0)]
+        r, none = (run_arm_auto(arms, protocol) if auto
+                   else [run_arm(a, protocol) for a in arms])
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    return r, none, Ratios.of(r.metrics, none.metrics)
 
 
 def _module_rows(arm: Arm, r: ArmResult) -> list[dict[str, Any]]:
@@ -183,21 +210,32 @@ def _steps_text(r: ArmResult) -> str:
     return text
 
 
-def _run(args: argparse.Namespace) -> int:
-    arm, protocol, tension, auto = _build(args)
-    patterns = PATTERN_NAMES if args.patterns else [args.jam]
-    try:
-        cmp = compare_patterns(arm, patterns, tension=tension, protocol=protocol,
-                               auto_steps=auto)
-    except ValueError as e:
-        raise CliError(str(e)) from None
-    head = (f"arm of {len(arm.modules)} modules, {EXTENSION}\n({args.reading} reading, "
+def _head(args: argparse.Namespace, arm: Arm, none: ArmResult) -> str:
+    return (f"arm of {len(arm.modules)} modules, {EXTENSION}\n({args.reading} reading, "
             f"jacobian {arm.jacobian.value}, kinematics {arm.kinematics.value}; "
-            f"{_steps_text(cmp.results['none'])})")
-    if args.patterns:
-        return _print_patterns(head, cmp.results, cmp.ratios, args.json)
-    name = next(k for k in cmp.patterns if k != "none") if len(cmp.patterns) > 1 else "none"
-    r, none, ratios = cmp.results[name], cmp.results["none"], cmp.ratios[name]
+            f"{_steps_text(none)})")
+
+
+def _run(args: argparse.Namespace) -> int:
+    arm, protocol, tension, own, auto = _build(args)
+    if own and args.patterns:
+        raise CliError("--set I:f_t: --patterns compares the patterns at one tension (--set "
+                       "f_t=...)")
+    if own:
+        r, none, ratios = _own_tensions(arm, args.jam, tension, own, protocol, auto)
+    else:
+        patterns = PATTERN_NAMES if args.patterns else [args.jam]
+        try:
+            cmp = compare_patterns(arm, patterns, tension=tension, protocol=protocol,
+                                   auto_steps=auto)
+        except ValueError as e:
+            raise CliError(str(e)) from None
+        if args.patterns:
+            return _print_patterns(_head(args, arm, cmp.results["none"]), cmp.results,
+                                   cmp.ratios, args.json)
+        name = next(k for k in cmp.patterns if k != "none") if len(cmp.patterns) > 1 else "none"
+        r, none, ratios = cmp.results[name], cmp.results["none"], cmp.ratios[name]
+    head = _head(args, arm, none)
     if args.csv is not None:
         write_output("--csv", args.csv, _csv(r, none))
     if args.json:
