@@ -10,6 +10,10 @@ Figures (medians and 95th percentiles; the machines are shared and noisy):
   then 8 clients at once, each dragging the slider of its own session;
 * server work per change: the session's compute + publish, in-process; the same-run baseline
   is the same publish through viser's ``GuiPlotlyHandle.figure`` (a validated ``go.Figure``);
+* arm mode per change (issue 22): a tab in arm mode (3 modules, the bending preset's 2000
+  steps) takes a new tension of module 1; from the change to its runs (the pattern and
+  "none"), tables, plot and 3D published, in-process; against the same tab's single-module
+  change (the wire tension) in the same run;
 * page load: headless Chromium (SwiftShader) from navigation to the first frame that draws
   the assemblies;
 * typed value to plot, in Chromium under SwiftShader (no GPU): type a wire tension into its box,
@@ -115,6 +119,32 @@ def bench_server_work(n: int) -> dict[str, float]:
                 s.results.plot(kind).figure = plots.make_figure(kind, traces)
             base.append(time.perf_counter() - t0)
         return {"median_s": statistics.median(ours), "baseline_median_s": statistics.median(base)}
+    finally:
+        s.close()
+        server.stop()
+
+
+def bench_arm_work(n: int) -> dict[str, float]:
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s = Session(server.gui, server.scene, server.atomic, RecordingPage(), fast_render=True,
+                preset="bending-straight")
+    s.wait_ready(60)
+    s.arm.set_mode(True)
+    s.arm.wait_idle(120)  # the first run compiles (or loads) the arm's kernel
+    try:
+        arm, single = [], []
+        for i in range(n):
+            t0 = time.perf_counter()
+            s.arm.change(lambda a, i=i: a.with_tension(1, 1.0 + 0.01 * i))
+            s.arm.wait_idle(60)
+            arm.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            s.change(lambda st, i=i: st.with_values({"f_t": 1.0 + 0.01 * i}))
+            s.runner.wait_idle(60)
+            s.arm.wait_idle(60)  # the single module's change reruns the arm too (its steps)
+            single.append(time.perf_counter() - t0)
+        return {"median_s": statistics.median(arm), "p95_s": p95(arm),
+                "single_median_s": statistics.median(single)}
     finally:
         s.close()
         server.stop()
@@ -279,6 +309,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"server work per change (model + plots + scene): median {w['median_s'] * 1e3:.2f} ms;"
           f" through go.Figure: {w['baseline_median_s'] * 1e3:.2f} ms "
           f"({w['baseline_median_s'] / w['median_s']:.1f}x)")
+    a = bench_arm_work(max(10, n // 4))
+    print(f"arm mode per change (3 modules, 2000 steps, both runs + tables + 3D): median "
+          f"{a['median_s'] * 1e3:.1f} ms, p95 {a['p95_s'] * 1e3:.1f} ms; the same tab's "
+          f"single-module change (with the arm rerun): {a['single_median_s'] * 1e3:.1f} ms")
     print(f"first design map (25 x 25, in-process): {bench_first_map():.2f} s (target <= 3 s)")
     if args.no_browser:
         return 0
