@@ -182,6 +182,7 @@ class ArmComputed:
     none: ArmResult
     ratios: Ratios  # the pattern over "none"
     seconds: float  # [s] the two runs' compute time
+    pins: tuple[tuple[str, ArmComputed], ...] = ()  # pinned arms (A-D), at the same steps
 
     @property
     def command(self) -> str:
@@ -200,30 +201,51 @@ def _protocol(state: ArmState, scenario: Scenario) -> SinusoidProtocol:
     return default_protocol(state.arm(), steps_per_cycle=p.steps_per_cycle, cycles=cycles)
 
 
-def check_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget: int
-              ) -> SinusoidProtocol:
+def check_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget: int,
+              pins: tuple[ArmState, ...] = ()) -> SinusoidProtocol:
     """The arm's protocol at ``scenario``'s steps and cycles, or ValueError: over the
-    per-run samples, or the two runs over the tab's budget."""
+    per-run samples, or the arm's two runs and its pins' over the tab's budget."""
     protocol = _protocol(state, scenario)
     check_sample_budget(protocol.n_samples, max_samples, cycles=protocol.cycles,
                         steps_per_cycle=protocol.steps_per_cycle)
-    cost = arm_price(state, protocol.n_samples)
+    n = protocol.n_samples  # every arm's, at these steps and cycles
+    cost = arm_price(state, n) + sum(arm_price(p, n) for p in pins)
     if cost > budget:
+        what = f"{state.modules} modules" + (f", {len(pins)} pinned arm(s)" if pins else "")
         raise ValueError(
-            f"the arm would take {cost:,} samples x modules x 2 runs ({protocol.n_samples:,} "
-            f"samples, {state.modules} modules); this server's budget per tab is {budget:,}: "
-            "fewer modules, cycles or steps per cycle")
+            f"the arm would take {cost:,} samples x modules x 2 runs ({n:,} samples, "
+            f"{what}); this server's budget per tab is {budget:,}: fewer modules, cycles or "
+            "steps per cycle" + (", or fewer pins" if pins else ""))
     return protocol
 
 
-def compute_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget: int
-                ) -> ArmComputed:
-    """Run ``state``'s arm and its "none" at ``scenario``'s steps and cycles (fixed steps),
-    or ValueError: over the per-run samples, over the tab's budget, or out of section 12."""
-    protocol = check_arm(state, scenario, max_samples=max_samples, budget=budget)
+def _run(state: ArmState, protocol: SinusoidProtocol) -> ArmComputed:
     start = time.perf_counter()
     arm = state.arm()
     result = run_arm(arm, protocol)
     none = run_arm(arm.with_pattern("none", 0.0), protocol) if state.jam else result
     return ArmComputed(state, protocol, result, none, Ratios.of(result.metrics, none.metrics),
                        time.perf_counter() - start)
+
+
+def compute_arm(state: ArmState, scenario: Scenario, *, max_samples: int, budget: int,
+                pins: tuple[tuple[str, ArmState], ...] = (),
+                cache: dict[tuple[ArmState, int, int], ArmComputed] | None = None
+                ) -> ArmComputed:
+    """Run ``state``'s arm and its "none" at ``scenario``'s steps and cycles (fixed steps),
+    and each pinned arm (from ``cache`` when it holds one, which keeps only what the pins
+    need), or ValueError: over the per-run samples, over the tab's budget, or out of
+    section 12 (the pins' runs too)."""
+    protocol = check_arm(state, scenario, max_samples=max_samples, budget=budget,
+                         pins=tuple(p for _, p in pins))
+    cache = {} if cache is None else cache
+    pinned = []
+    for name, p in pins:
+        key = (p, protocol.steps_per_cycle, protocol.cycles)
+        if key not in cache:
+            cache[key] = _run(p, _protocol(p, scenario))
+        pinned.append((name, cache[key]))
+    keep = {(p, protocol.steps_per_cycle, protocol.cycles) for _, p in pins}
+    for key in [k for k in cache if k not in keep]:
+        del cache[key]
+    return dataclasses.replace(_run(state, protocol), pins=tuple(pinned))

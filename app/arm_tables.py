@@ -14,10 +14,11 @@ from scalejam_core.formatting import format_value
 from scalejam_core.results import METRIC_ROWS
 
 from .arm_model import ArmComputed
-from .plots import RUN_COLORS, figure_dict, pick_indices
+from .plots import PIN_DASHES, RUN_COLORS, figure_dict, pick_indices
 
-__all__ = ["EXTENSION_NOTE", "MODULE_HEAD", "TITLE", "arm_figure", "arm_metrics_markdown",
-           "arm_modules_markdown", "arm_traces", "module_rows", "pattern_label", "tip_rows"]
+__all__ = ["EXTENSION_NOTE", "MODULE_HEAD", "NO_PINS", "PIN_HEAD", "TITLE", "arm_figure",
+           "arm_metrics_markdown", "arm_modules_markdown", "arm_pins_markdown", "arm_traces",
+           "module_rows", "pattern_label", "pin_rows", "tip_rows"]
 
 TITLE = "Arm: tip hysteresis (extension)"
 EXTENSION_NOTE = ("*An extension, not in the paper (MODEL.md section 12): N bending modules in "
@@ -38,13 +39,19 @@ def pattern_label(c: ArmComputed) -> str:
 
 def arm_traces(c: ArmComputed, index: int) -> list[dict[str, Any]]:
     """Tip force [mN] against tip displacement [mm]: the pattern (the jammed colour), "none"
-    (the unjammed colour), and the instant shown."""
+    (the unjammed colour), each pinned arm's pattern in its own dash, and the instant shown."""
     out: list[dict[str, Any]] = []
     runs = ((c.result, pattern_label(c), "jammed"), (c.none, "none jammed", "unjammed"))
     for r, name, side in runs[: 1 if c.result is c.none else 2]:
         x, y = _curve(r)
         out.append({"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
                     "line": {"color": RUN_COLORS[side], "width": 2}})
+    for k, (pin, p) in enumerate(c.pins):
+        x, y = _curve(p.result)
+        out.append({"type": "scatter", "mode": "lines", "x": x, "y": y, "opacity": 0.8,
+                    "name": f"{pin}: {pattern_label(p)}, {p.state.modules} modules",
+                    "line": {"color": RUN_COLORS["jammed"], "width": 1.5,
+                             "dash": PIN_DASHES[k % len(PIN_DASHES)]}})
     i = min(max(index, 0), c.result.t.size - 1)
     out.append({"type": "scatter", "mode": "markers", "name": "now", "showlegend": False,
                 "x": [float(c.result.displacement[i]) * 1e3],
@@ -103,6 +110,39 @@ def module_rows(c: ArmComputed) -> list[tuple[str, ...]]:
                      format_value(m.damping_energy_J * 1e3, ".4g"),
                      format_value(float(np.degrees(peak)), ".4g")))
     return rows
+
+
+PIN_HEAD = ("arm", "modules", "pattern", "f_t [N]", "peak [mN]", "× none", "elastic [N/m]",
+            "× none", "loop [mJ]", "slipped")
+NO_PINS = ("*No pinned arms. \"Pin this arm\" keeps the arm on screen (A to D): its tip "
+           "curve overlays the plot and its tip metrics get a row here.*")
+
+
+def _ratio(v: float | None) -> str:
+    return "—" if v is None else f"{v:.3g}×"
+
+
+def pin_rows(c: ArmComputed) -> list[tuple[str, ...]]:
+    """The arm on screen ("now") and each pinned arm: its pattern, tensions and tip metrics,
+    each with its ratio against its own "none"."""
+    rows: list[tuple[str, ...]] = []
+    for name, a in (("now", c), *c.pins):
+        m, q = a.result.metrics, a.ratios
+        tensions = ",".join(f"{a.state.tensions[k - 1]:g}" for k in sorted(a.state.jam))
+        slipped = ",".join(str(i + 1) for i, mm in enumerate(a.result.modules) if mm.slipped)
+        rows.append((name, str(a.state.modules), a.state.pattern, tensions or "—",
+                     format_value(m.peak_force_N * 1e3, ".4g"), _ratio(q.peak_force),
+                     format_value(m.elastic_stiffness_N_per_m, ".4g"),
+                     _ratio(q.elastic_stiffness), format_value(m.loop_energy_J * 1e3, ".4g"),
+                     slipped or "—"))
+    return rows
+
+
+def arm_pins_markdown(c: ArmComputed) -> str:
+    """The pinned arms beside the arm on screen (or how to pin one)."""
+    if not c.pins:
+        return NO_PINS
+    return "**Pinned arms** (tip)\n\n" + _markdown(PIN_HEAD, pin_rows(c))
 
 
 MODULE_HEAD = ("module", "jammed", "f_t [N]", "slipped", "friction [mJ]", "damping [mJ]",

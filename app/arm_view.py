@@ -5,9 +5,10 @@ and holds its controls: the number of modules, a pattern, and per module a jam c
 a wire tension. Each edit builds a new validated :class:`~app.arm_model.ArmState` (refused
 with the reason, the last good state kept) and goes to the arm's own latest-wins runner, off
 the GUI thread; the run is priced against the tab's budget. The "Arm" tab shows the tip
-hysteresis of the pattern beside "none", the tip metrics with their ratios and the per-module
-table; the 3D shows the arm (:mod:`app.arm_scene`) instead of the single module, posed at the
-instant of the View folder's time step. The tab's address carries the arm's keys
+hysteresis of the pattern beside "none", the tip metrics with their ratios, the per-module
+table and the pinned arms (A-D, their tip curves overlaid, their tip metrics beside); the
+3D shows the arm (:mod:`app.arm_scene`) instead of the single module, posed at the instant
+of the View folder's time step. The tab's address carries the arm's keys
 (:meth:`ArmView.query`), and a link with them opens the arm (:meth:`ArmView.open`).
 """
 
@@ -21,17 +22,25 @@ from typing import Any, Protocol
 
 from scalejam_core.arm import MAX_MODULES, PATTERN_NAMES
 from scalejam_core.geometry import Geometry
+from scalejam_core.paramfile import MAX_PINS
 from scalejam_core.scenario import Scenario, quantity
 
 from . import plots, theme
 from .arm_model import ArmComputed, ArmState, check_arm, compute_arm, parse_arm_query
 from .arm_scene import ArmScene, arm_bounds
-from .arm_tables import EXTENSION_NOTE, arm_figure, arm_metrics_markdown, arm_modules_markdown
+from .arm_tables import (
+    EXTENSION_NOTE,
+    NO_PINS,
+    arm_figure,
+    arm_metrics_markdown,
+    arm_modules_markdown,
+    arm_pins_markdown,
+)
 from .controls import Controls, label_of
 from .display import Display
 from .links import link_for
 from .page import Page
-from .panels import Widgets
+from .panels import PIN_NAMES, Widgets
 from .runner import LatestWins
 from .scene import GeometryCache, SceneView
 
@@ -73,9 +82,12 @@ class ArmControls:
     pattern: Any
     jam: list[Any]
     tension: list[Any]
+    pin: Any
+    unpin: Any
 
     def all(self) -> Iterator[Any]:
-        yield from (self.mode, self.modules, self.pattern, *self.jam, *self.tension)
+        yield from (self.mode, self.modules, self.pattern, *self.jam, *self.tension, self.pin,
+                    self.unpin)
 
 
 @dataclass
@@ -86,9 +98,10 @@ class ArmTab:
     plot: Any
     metrics: Any
     modules: Any
+    pins: Any
 
     def all(self) -> Iterator[Any]:
-        yield from (self.note, self.plot, self.metrics, self.modules)
+        yield from (self.note, self.plot, self.metrics, self.modules, self.pins)
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,6 +117,7 @@ class _Request:
     arm: ArmState
     scenario: Scenario
     fast_mesh: bool
+    pins: tuple[tuple[str, ArmState], ...]
 
 
 class ArmView:
@@ -115,6 +129,8 @@ class ArmView:
         self._lock = threading.RLock()
         self.on = False
         self.state = ArmState()
+        self.pins: list[tuple[str, ArmState]] = []  # pinned arms, A-D
+        self._pin_cache: dict[Any, ArmComputed] = {}  # their runs (the runner's thread only)
         self.latest: ArmShown | None = None
         self.figure: dict[str, Any] = {}  # the Arm plot as last sent (the review takes it)
         self.greeted = False  # the address bar follows the arm once the tab's link was read
@@ -146,7 +162,10 @@ class ArmView:
                     initial_value=s.tensions[k - 1], visible=k <= s.modules,
                     hint=f"Module {k}'s wire tension when jammed (0 N when not). Valid "
                          f"{q.range_text(display=True)}."))
-        self.controls = ArmControls(mode, modules, pattern, jam, tension)
+            pin = g.add_button("Pin this arm as A", hint="Keep the arm on screen: its tip "
+                               "curve overlays the Arm plot and its tip metrics get a row.")
+            unpin = g.add_button("Unpin the arms", disabled=True)
+        self.controls = ArmControls(mode, modules, pattern, jam, tension, pin, unpin)
         self._wire()
 
     def _wire(self) -> None:
@@ -157,6 +176,8 @@ class ArmView:
         for k in range(1, MAX_MODULES + 1):
             c.jam[k - 1].on_update(guard(functools.partial(self._on_jam, k)))
             c.tension[k - 1].on_update(guard(functools.partial(self._on_tension, k)))
+        c.pin.on_click(lambda e: self.pin(e.client))
+        c.unpin.on_click(lambda e: self.unpin(e.client))
 
     def _on_modules(self, value: Any, client: Any) -> None:
         self.change(lambda s: s.with_modules(int(value)), client)
@@ -185,7 +206,8 @@ class ArmView:
                                 visible=False)
             metrics = g.add_markdown("")
             modules = g.add_markdown("")
-        self.tab = ArmTab(note, plot, metrics, modules)
+            pins = g.add_markdown(NO_PINS)
+        self.tab = ArmTab(note, plot, metrics, modules, pins)
         # the View folder's instant (a scrub, or playback's writes) poses the arm there
         self.host.w.time.on_update(lambda e: self.follow(int(e.target.value)))
 
@@ -221,7 +243,7 @@ class ArmView:
             try:
                 new = make(self.state)
                 check_arm(new, self.host.state, max_samples=self.host.max_samples,
-                          budget=self.host.budget)
+                          budget=self.host.budget, pins=tuple(p for _, p in self.pins))
             except ValueError as e:
                 self.host.page.notify("Refused", f"{e}. Nothing was changed.", "error", client)
                 self._show_controls()
@@ -230,6 +252,35 @@ class ArmView:
             self._show_controls()
             self.submit()
         return True
+
+    def pin(self, client: Any = None) -> None:
+        """Pin the arm on screen as the first free of A-D (refused with four)."""
+        if not self.host.allowed(client):
+            return
+        with self._lock:
+            if len(self.pins) >= MAX_PINS:
+                self.host.page.notify("Four arms pinned already", "Unpin them first (at most "
+                                      "A-D).", "warning", client)
+                return
+            name = PIN_NAMES[len(self.pins)]
+            try:
+                check_arm(self.state, self.host.state, max_samples=self.host.max_samples,
+                          budget=self.host.budget,
+                          pins=(*(p for _, p in self.pins), self.state))
+            except ValueError as e:
+                self.host.page.notify("Not pinned", str(e), "error", client)
+                return
+            self.pins.append((name, self.state))
+            self._show_controls()
+            self.submit()
+
+    def unpin(self, client: Any = None) -> None:
+        if not self.host.allowed(client):
+            return
+        with self._lock:
+            self.pins.clear()
+            self._show_controls()
+            self.submit()
 
     def open(self, query: str) -> list[str]:
         """Apply a tab's link: its arm keys (if any) open the arm mode with their values;
@@ -253,6 +304,12 @@ class ArmView:
             for handle, value in shown:
                 if handle.value != value:
                     handle.value = value
+            free = len(self.pins) < MAX_PINS
+            label = f"Pin this arm as {PIN_NAMES[len(self.pins)]}" if free else "Four pinned"
+            if c.pin.label != label:
+                c.pin.label, c.pin.disabled = label, not free
+            if c.unpin.disabled != (not self.pins):
+                c.unpin.disabled = not self.pins
             for k in range(1, MAX_MODULES + 1):
                 for handle in (c.jam[k - 1], c.tension[k - 1]):
                     if handle.visible != (k <= s.modules):
@@ -280,11 +337,12 @@ class ArmView:
     def submit(self) -> None:
         """Run the arm (in arm mode): the latest request wins."""
         if self.on:
-            self.runner.submit(_Request(self.state, self.host.state, self.host.fast))
+            self.runner.submit(_Request(self.state, self.host.state, self.host.fast,
+                                        tuple(self.pins)))
 
     def _compute(self, r: _Request) -> ArmShown:
         c = compute_arm(r.arm, r.scenario, max_samples=self.host.max_samples,
-                        budget=self.host.budget)
+                        budget=self.host.budget, pins=r.pins, cache=self._pin_cache)
         arm = r.arm.arm()
         geoms = tuple(self._geometry.get(arm.design(i), fast=r.fast_mesh)
                       for i in range(r.arm.modules))
@@ -307,6 +365,7 @@ class ArmView:
                 t.plot.visible = True
                 t.metrics.content = arm_metrics_markdown(c)
                 t.modules.content = arm_modules_markdown(c)
+                t.pins.content = arm_pins_markdown(c)
                 self._address()
             self._flush()
         self._pose(self.host.display.index)

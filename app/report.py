@@ -10,7 +10,8 @@ The recording is made by the explorer's own :class:`~app.scene.SceneView` (the s
 show as the live 3D) on a loopback server of its own, framed as the explorer frames a new
 viewer. ``--explore`` adds sliders over a grid of precomputed states (:mod:`app.explore`).
 A review exported in arm mode adds the arm (:func:`_arm`): its tip hysteresis beside "none",
-the tip metrics with their ratios, the per-module table and the lines that reproduce it.
+the tip metrics with their ratios, the per-module table, the pinned arms and the lines that
+reproduce it.
 """
 
 from __future__ import annotations
@@ -235,6 +236,8 @@ def _arm(r: Review, link: str) -> tuple[str, str]:
                  [list(row) for row in arm_tables.tip_rows(c)])
         + "<h3>Modules (1 = proximal)</h3>"
         + _table(list(arm_tables.MODULE_HEAD), [list(row) for row in arm_tables.module_rows(c)])
+        + ("<h3>Pinned arms</h3>" + _table(list(arm_tables.PIN_HEAD), [
+            list(row) for row in arm_tables.pin_rows(c)]) if c.pins else "")
         + _table(["", ""], [["reproduce the arm (CLI)", c.command],
                             ["reproduce the arm (explorer link)", arm_link]]))
     script = (f"Plotly.newPlot('plot-arm',{_json_block(fig['data'])},"

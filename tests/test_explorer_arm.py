@@ -299,8 +299,10 @@ def test_the_review_in_arm_mode_carries_the_arm_and_the_line_that_reruns_it(serv
         s.arm.set_mode(False)
         assert "id='arm'" not in _review(s, page) and "arm" not in _data(_review(s, page))
         s.arm.set_mode(True)
+        s.arm.pin()  # A: this arm
         assert s.arm.wait_idle(60)
         text = _review(s, page)
+        assert "<h3>Pinned arms</h3>" in text and "<td>A</td><td>3</td><td>1+3</td>" in text
         shown = s.arm.latest.computed
         assert "<h2 id='arm'>An arm of 3 modules (extension)</h2>" in text
         peak = shown.result.metrics.peak_force_N * 1e3
@@ -321,5 +323,75 @@ def test_the_review_in_arm_mode_carries_the_arm_and_the_line_that_reruns_it(serv
         assert cli["pattern"]["peak_force_N"] == shown.result.metrics.peak_force_N
         assert cli["none"]["loop_energy_J"] == shown.none.metrics.loop_energy_J
         assert [m["f_t_N"] for m in cli["modules"]] == [1.5, 0.0, 2.5]
+    finally:
+        s.close()
+
+
+def _rows(markdown: str) -> dict[str, list[str]]:
+    """A markdown table's rows by their first cell."""
+    out = {}
+    for line in markdown.splitlines()[4:]:  # after the title, a blank, the head and "---"
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        out[cells[0]] = cells[1:]
+    return out
+
+
+def test_pinned_arms_compare_their_tip_metrics_with_the_arm_on_screen(server):
+    s, page = _open(server)
+    try:
+        _arm_on(s)
+        c = s.arm.controls
+        assert "No pinned arms" in s.arm.tab.pins.content and c.unpin.disabled
+        c.pin.value = True  # a click (viser runs a button's callbacks on any assignment)
+        assert c.pin.label == "Pin this arm as B" and not c.unpin.disabled
+        c.pattern.value = "distal"
+        c.pin.value = True  # B: distal
+        c.pattern.value = "all"
+        c.tension[1].value = 2.0
+        _wait_for(lambda: len(s.arm.latest.computed.pins) == 2
+                  and s.arm.latest.computed.state.pattern == "all", s)
+        arm = Arm.stack(3)
+        cmp = compare_patterns(arm, ["proximal", "distal"], tension=1.5,
+                               protocol=_protocol(s, arm))
+        rows = _rows(s.arm.tab.pins.content)
+        assert list(rows) == ["now", "A", "B"]
+        for pin, name in (("A", "proximal"), ("B", "distal")):
+            r, ratio = cmp.results[name], cmp.ratios[name]
+            assert rows[pin][:5] == ["3", name, "1.5", f"{r.metrics.peak_force_N * 1e3:.4g}",
+                                     f"{ratio.peak_force:.3g}×"]
+        assert rows["now"][:3] == ["3", "all", "1.5,2,1.5"]
+        lines = {t["name"]: t for t in _figure(s)["data"] if t["mode"] == "lines"}
+        a = lines["A: proximal (jammed 1), 3 modules"]
+        assert a["line"]["dash"] == "dash" and lines["B: distal (jammed 3), 3 modules"][
+            "line"]["dash"] == "dot"
+        prox = cmp.results["proximal"]
+        np.testing.assert_allclose(a["y"], prox.force[pick_indices(prox.t.size)] * 1e3,
+                                   rtol=1e-12)
+        for _ in range(2):
+            c.pin.value = True  # C, D
+        assert c.pin.disabled and c.pin.label == "Four pinned"
+        s.arm.pin()
+        assert page.notes[-1][1] == "Four arms pinned already"
+        c.unpin.value = True
+        _wait_for(lambda: not s.arm.latest.computed.pins, s)
+        assert "No pinned arms" in s.arm.tab.pins.content and c.pin.label == "Pin this arm as A"
+    finally:
+        s.close()
+
+
+def test_pinned_arms_count_against_the_tabs_budget(server):
+    p = 2001
+    s, page = _open(server, budget=2 * 3 * 2 * p)  # the arm and one pin of three modules
+    try:
+        _arm_on(s)
+        s.arm.pin()
+        assert s.arm.pins and s.arm.pins[0][0] == "A"
+        s.arm.pin()
+        assert page.notes[-1][1] == "Not pinned"
+        assert f"{3 * 3 * 2 * p:,} samples x modules x 2 runs" in page.notes[-1][2]
+        assert "2 pinned arm(s)" in page.notes[-1][2] and len(s.arm.pins) == 1
+        s.arm.controls.modules.value = 4  # with the pin: over the budget
+        assert page.notes[-1][1] == "Refused" and "fewer pins" in page.notes[-1][2]
+        assert s.arm.state.modules == 3
     finally:
         s.close()
