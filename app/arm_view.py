@@ -65,9 +65,6 @@ class ArmHost(Protocol):
     def state(self) -> Scenario: ...
 
     @property
-    def dark(self) -> bool: ...
-
-    @property
     def fast(self) -> bool: ...
 
     def allowed(self, client: Any) -> bool: ...
@@ -132,7 +129,6 @@ class ArmView:
         self.pins: list[tuple[str, ArmState]] = []  # pinned arms, A-D
         self._pin_cache: dict[Any, ArmComputed] = {}  # their runs (the runner's thread only)
         self.latest: ArmShown | None = None
-        self.figure: dict[str, Any] = {}  # the Arm plot as last sent (the review takes it)
         self.greeted = False  # the address bar follows the arm once the tab's link was read
         self.scene = ArmScene(scene, atomic)
         self.runner: LatestWins[_Request, ArmShown] = LatestWins(
@@ -208,8 +204,10 @@ class ArmView:
             modules = g.add_markdown("")
             pins = g.add_markdown(NO_PINS)
         self.tab = ArmTab(note, plot, metrics, modules, pins)
-        # the View folder's instant (a scrub, or playback's writes) poses the arm there
+        # the View folder's instant (a scrub, or playback's writes) poses the arm there; its
+        # theme restyles the plot
         self.host.w.time.on_update(lambda e: self.follow(int(e.target.value)))
+        self.host.w.dark.on_update(lambda e: self.follow(self.host.display.index))
 
     def handles(self) -> Iterator[Any]:
         yield from self.controls.all()
@@ -371,9 +369,9 @@ class ArmView:
         self._pose(self.host.display.index)
 
     def _plot(self, shown: ArmShown, index: int) -> None:
-        fig = arm_figure(shown.computed, index, dark=self.host.dark)
-        self.figure = fig
-        self.tab.plot._plotly_json_str = theme.figure_json(fig, self.host.dark)  # as Display
+        dark = bool(self.host.w.dark.value)  # the box, already changed when its callbacks run
+        fig = arm_figure(shown.computed, index, dark=dark)
+        self.tab.plot._plotly_json_str = theme.figure_json(fig, dark)  # as Display does
 
     def follow(self, index: int) -> None:
         """The View folder's instant changed: pose the arm there (latest wins)."""

@@ -206,6 +206,9 @@ def test_the_3d_poses_each_module_at_the_instant_shown(server):
             assert (s.arm.scene.scale_colors(1) == STATE_COLORS[ScaleState.FREE]).all()
         assert s.arm.scene.spring_color(0) == SPRING_COLORS["jammed"]
         assert s.arm.scene.spring_color(1) == SPRING_COLORS["unjammed"]
+        s.w.dark.value = True  # the View folder's theme restyles the Arm plot too
+        assert s.arm.wait_idle(60)
+        assert _figure(s)["layout"]["paper_bgcolor"] == "#1a1b1e"
     finally:
         s.close()
 
