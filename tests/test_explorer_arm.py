@@ -8,6 +8,7 @@ import dataclasses
 import json
 import math
 from collections.abc import Callable
+from urllib.parse import parse_qsl, urlsplit
 
 import numpy as np
 import pytest
@@ -228,6 +229,9 @@ def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
         last = [a[0] for f, a in page.calls if f == "setQuery"][-1]
         assert last.endswith("arm=4&jam=1,2,4&f_t2=3") and last.startswith("preset=")
         assert s.w.link.value.endswith(last)
+        s.copy_link(None)  # "Copy link" carries the arm too
+        copied = [a[0] for f, a in page.calls if f == "copy"][-1]
+        assert parse_qsl(urlsplit(copied).query) == parse_qsl(last)
         s.arm.controls.mode.value = False  # off: the address is the single module's again
         last = [a[0] for f, a in page.calls if f == "setQuery"][-1]
         assert "arm=" not in last and s.view.visible and not s.arm.scene.visible
