@@ -8,7 +8,7 @@ import time
 
 import pytest
 from scalejam_app.server import Explorer
-from test_browser import ARTIFACTS, WAIT, opened
+from test_browser import ARTIFACTS, WAIT, box, opened
 
 ARM_PLOT = ("(n) => [...document.querySelectorAll('.js-plotly-plot')].some(p => p.data && "
             "p.data.some(t => t.name === n))")
@@ -45,6 +45,17 @@ def test_a_link_opens_the_arm_and_its_tab_shows_the_plot_and_the_tables(explorer
         page.wait_for_function("() => location.search.includes('jam=1%2C3') || "
                                "location.search.includes('jam=1,3')", timeout=WAIT)
         assert s.arm.state.jam == frozenset({1, 3})
+        b = box(page, "module 3: wire tension f_t [N]")  # typed as a person types, 200 ms a key
+        b.click()
+        b.press("Control+a")
+        for ch in "2.5":
+            b.press(ch)
+            page.wait_for_timeout(200)
+        b.press("Enter")
+        page.wait_for_function("() => location.search.includes('f_t3=2.5')", timeout=WAIT)
+        _until(page, lambda: s.arm.latest.computed.state.tensions[2] == 2.5)
+        page.wait_for_function("() => [...document.querySelectorAll('td')].some("
+                               "td => td.textContent.trim() === '2.5')", timeout=WAIT)
         s.w.time.value = 1000  # the turn of the stroke, where the arm leans farthest
         _until(page, lambda: s.arm.wait_idle(60) and s.arm.scene.placement(2)[0][0] > 0.01)
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
