@@ -1,4 +1,5 @@
-"""A tab's arm mode: its folder and results tab, its state, its runner and what it publishes.
+"""A tab's arm mode: its state, its runner, what it publishes, and its widgets' callbacks (the
+widgets are :mod:`app.arm_panel`'s).
 
 The "Arm of modules" folder switches the tab to an arm (MODEL.md section 12, an extension)
 and holds its controls: the number of modules, a pattern, and per module a jam checkbox and
@@ -23,20 +24,19 @@ from typing import Any, Protocol
 from scalejam_core.arm import MAX_MODULES, PATTERN_NAMES
 from scalejam_core.geometry import Geometry
 from scalejam_core.paramfile import MAX_PINS
-from scalejam_core.scenario import Scenario, quantity
+from scalejam_core.scenario import Scenario
 
-from . import plots, theme
+from . import theme
 from .arm_model import ArmComputed, ArmState, check_arm, compute_arm, parse_arm_query
+from .arm_panel import CUSTOM_PATTERN, build_arm_controls, build_arm_tab
 from .arm_scene import ArmScene, arm_bounds
 from .arm_tables import (
-    EXTENSION_NOTE,
-    NO_PINS,
     arm_figure,
     arm_metrics_markdown,
     arm_modules_markdown,
     arm_pins_markdown,
 )
-from .controls import Controls, label_of
+from .controls import Controls
 from .display import Display
 from .links import link_for
 from .page import Page
@@ -44,9 +44,7 @@ from .panels import PIN_NAMES, Widgets
 from .runner import LatestWins
 from .scene import GeometryCache, SceneView
 
-__all__ = ["ArmControls", "ArmHost", "ArmShown", "ArmTab", "ArmView"]
-
-_CUSTOM = "(as ticked)"  # the pattern dropdown when the boxes are no named pattern
+__all__ = ["ArmHost", "ArmShown", "ArmView"]
 
 
 class ArmHost(Protocol):
@@ -68,37 +66,6 @@ class ArmHost(Protocol):
     def fast(self) -> bool: ...
 
     def allowed(self, client: Any) -> bool: ...
-
-
-@dataclass
-class ArmControls:
-    """The "Arm of modules" folder's widgets (module k's are ``jam[k - 1]``, ``tension[k - 1]``)."""
-
-    mode: Any
-    modules: Any
-    pattern: Any
-    jam: list[Any]
-    tension: list[Any]
-    pin: Any
-    unpin: Any
-
-    def all(self) -> Iterator[Any]:
-        yield from (self.mode, self.modules, self.pattern, *self.jam, *self.tension, self.pin,
-                    self.unpin)
-
-
-@dataclass
-class ArmTab:
-    """The "Arm" results tab."""
-
-    note: Any
-    plot: Any
-    metrics: Any
-    modules: Any
-    pins: Any
-
-    def all(self) -> Iterator[Any]:
-        yield from (self.note, self.plot, self.metrics, self.modules, self.pins)
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,31 +104,7 @@ class ArmView:
 
     # --- building ----------------------------------------------------------------------------
     def build_controls(self, g: Any) -> None:
-        s, q = self.state, quantity("f_t")
-        lo, hi = tuple(q.ui)
-        with g.add_folder("Arm of modules", expand_by_default=False):
-            g.add_markdown(EXTENSION_NOTE)
-            mode = g.add_checkbox("arm mode", initial_value=False,
-                                  hint="Show an arm of modules in series instead of one module.")
-            modules = g.add_slider("modules in series", min=1, max=MAX_MODULES, step=1,
-                                   initial_value=s.modules, hint="1 = proximal (at the base).")
-            pattern = g.add_dropdown("pattern", (*PATTERN_NAMES, _CUSTOM),
-                                     initial_value=s.pattern if s.pattern in PATTERN_NAMES
-                                     else _CUSTOM, hint="Jam none, the proximal module, the "
-                                     "distal one or all of them (or tick them below).")
-            jam, tension = [], []
-            for k in range(1, MAX_MODULES + 1):
-                jam.append(g.add_checkbox(f"jam module {k}", initial_value=k in s.jam,
-                                          visible=k <= s.modules))
-                tension.append(g.add_slider(
-                    f"module {k}: {label_of('f_t')}", min=lo, max=hi, step=q.step,
-                    initial_value=s.tensions[k - 1], visible=k <= s.modules,
-                    hint=f"Module {k}'s wire tension when jammed (0 N when not). Valid "
-                         f"{q.range_text(display=True)}."))
-            pin = g.add_button("Pin this arm as A", hint="Keep the arm on screen: its tip "
-                               "curve overlays the Arm plot and its tip metrics get a row.")
-            unpin = g.add_button("Unpin the arms", disabled=True)
-        self.controls = ArmControls(mode, modules, pattern, jam, tension, pin, unpin)
+        self.controls = build_arm_controls(g, self.state)
         self._wire()
 
     def _wire(self) -> None:
@@ -179,7 +122,7 @@ class ArmView:
         self.change(lambda s: s.with_modules(int(value)), client)
 
     def _on_pattern(self, value: Any, client: Any) -> None:
-        if value != _CUSTOM:  # "as ticked" is what the boxes say, not a choice
+        if value != CUSTOM_PATTERN:  # "as ticked" is what the boxes say, not a choice
             self.change(lambda s: s.with_pattern(str(value)), client)
 
     def _on_jam(self, k: int, value: Any, client: Any) -> None:
@@ -195,15 +138,7 @@ class ArmView:
         return cb
 
     def build_tab(self, g: Any, tabs: Any) -> None:
-        with tabs.add_tab("Arm"):
-            note = g.add_markdown("*Tick 'arm mode' under 'Arm of modules' to run an arm of "
-                                  "modules in series.*")
-            plot = g.add_plotly(plots.make_figure("hysteresis", []), aspect=0.85,
-                                visible=False)
-            metrics = g.add_markdown("")
-            modules = g.add_markdown("")
-            pins = g.add_markdown(NO_PINS)
-        self.tab = ArmTab(note, plot, metrics, modules, pins)
+        self.tab = build_arm_tab(g, tabs)
         # the View folder's instant (a scrub, or playback's writes) poses the arm there; its
         # theme restyles the plot
         self.host.w.time.on_update(lambda e: self.follow(int(e.target.value)))
@@ -295,7 +230,7 @@ class ArmView:
         c, s = self.controls, self.state
         shown: list[tuple[Any, Any]] = [
             (c.mode, self.on), (c.modules, s.modules),
-            (c.pattern, s.pattern if s.pattern in PATTERN_NAMES else _CUSTOM)]
+            (c.pattern, s.pattern if s.pattern in PATTERN_NAMES else CUSTOM_PATTERN)]
         for k in range(1, MAX_MODULES + 1):
             shown += [(c.jam[k - 1], k in s.jam), (c.tension[k - 1], s.tensions[k - 1])]
         with self.host.controls.quiet():  # each assignment is a message: send changes only
