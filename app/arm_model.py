@@ -156,6 +156,11 @@ def parse_arm_query(query: str) -> tuple[ArmState | None, list[str]]:
                                    else got[ARM_KEY])  # type: ignore[arg-type]
     except ValueError as e:
         errors.append(f"{ARM_KEY}: {e}")
+    if JAM_KEY in got:  # before the tensions: a slack module's tension is never refused
+        try:
+            state = state.with_pattern(got[JAM_KEY])
+        except ValueError as e:
+            errors.append(str(e))
     for key, text in got.items():
         i = _TENSION_KEYS.get(key)
         if i is None:
@@ -164,11 +169,6 @@ def parse_arm_query(query: str) -> tuple[ArmState | None, list[str]]:
             state = state.with_tension(i, parse_number("f_t", text))
         except ValueError as e:
             errors.append(str(e).replace("f_t =", f"{key} =", 1))
-    if JAM_KEY in got:
-        try:
-            state = state.with_pattern(got[JAM_KEY])
-        except ValueError as e:
-            errors.append(str(e))
     return state, errors
 
 

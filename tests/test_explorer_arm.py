@@ -264,6 +264,11 @@ def test_parse_shared_keeps_the_arm_apart_from_the_scenario():
     assert link.arm == "arm=2&jam=none&f_t2=4"
     state, errors = parse_arm_query(link.arm)
     assert errors == [] and state == ArmState(2, frozenset(), (1.5, 4.0, *(1.5,) * 6))
+    # a slack module may hold any valid tension; a jammed one is refused by section 12 (rho)
+    state, errors = parse_arm_query("arm=3&f_t1=29&jam=2")
+    assert errors == [] and state.jam == {2} and state.tensions[0] == 29.0
+    state, errors = parse_arm_query("arm=3&f_t2=29&jam=2")
+    assert len(errors) == 1 and "module 2: rho" in errors[0] and state.tensions[1] == 1.5
 
 
 @given(n=st.integers(1, MAX_MODULES), jam=st.sets(st.integers(1, MAX_MODULES)),
