@@ -34,11 +34,13 @@ from scalejam_core.protocols import SinusoidProtocol, check_sample_budget
 from scalejam_core.results import Ratios
 from scalejam_core.scenario import Scenario, parse_number, quantity
 
-__all__ = ["ARM_KEY", "DEFAULT_MODULES", "DEFAULT_TENSION", "JAM_KEY", "ArmComputed", "ArmState",
-           "arm_price", "check_arm", "compute_arm", "is_arm_key", "parse_arm_query", "tension_key"]
+__all__ = ["ARM_KEY", "ARM_PIN_PREFIX", "DEFAULT_MODULES", "DEFAULT_TENSION", "JAM_KEY",
+           "ArmComputed", "ArmState", "arm_pins_query", "arm_price", "check_arm", "compute_arm",
+           "is_arm_key", "parse_arm_pins", "parse_arm_query", "tension_key"]
 
 ARM_KEY = "arm"  # arm=N: the tab is in arm mode with N modules
 JAM_KEY = "jam"  # jam=1,3 (or none, proximal, distal, all)
+ARM_PIN_PREFIX = "armpin."  # armpin.A=<that pinned arm's own query>, as pin.A= for one module
 DEFAULT_MODULES = 3  # a STIFF-FLOP manipulator has two or three modules
 # The bending rows' jammed tension (Table 1, Figs. 4-7): each module's until changed.
 DEFAULT_TENSION = 1.5  # [N]
@@ -54,8 +56,8 @@ _TENSION_KEYS = {tension_key(i): i for i in range(1, MAX_MODULES + 1)}
 
 
 def is_arm_key(key: str) -> bool:
-    """A query key the arm mode reads (not a scenario's)."""
-    return key in (ARM_KEY, JAM_KEY) or key in _TENSION_KEYS
+    """A query key the arm mode reads (not a scenario's): its own, and its pins'."""
+    return key in (ARM_KEY, JAM_KEY) or key in _TENSION_KEYS or key.startswith(ARM_PIN_PREFIX)
 
 
 def _modules(v: object) -> int:
@@ -142,7 +144,7 @@ def parse_arm_query(query: str) -> tuple[ArmState | None, list[str]]:
     """The arm state a link's arm keys give (None without ``arm=``) and what was refused in it
     (each refused part named; the default stands for it)."""
     pairs = [(k, v) for k, v in parse_qsl(query.lstrip("?"), keep_blank_values=True)
-             if is_arm_key(k)]
+             if is_arm_key(k) and not k.startswith(ARM_PIN_PREFIX)]
     if not pairs:
         return None, []
     got = dict(pairs)
@@ -170,6 +172,35 @@ def parse_arm_query(query: str) -> tuple[ArmState | None, list[str]]:
         except ValueError as e:
             errors.append(str(e).replace("f_t =", f"{key} =", 1))
     return state, errors
+
+
+def parse_arm_pins(query: str, names: tuple[str, ...]) -> tuple[list[tuple[str, ArmState]],
+                                                                list[str]]:
+    """The pinned arms a query's ``armpin.<name>=<arm query>`` items give (``names``: the
+    allowed ones, at most one each), and each refused pin named with the reason (a refused
+    pin is dropped whole: it would not be the arm that was pinned)."""
+    pins: list[tuple[str, ArmState]] = []
+    errors: list[str] = []
+    for key, text in parse_qsl(query.lstrip("?"), keep_blank_values=True):
+        if not key.startswith(ARM_PIN_PREFIX):
+            continue
+        name = key[len(ARM_PIN_PREFIX):]
+        if name not in names or any(n == name for n, _ in pins):
+            errors.append(f"arm pin {name[:20]!r} refused: an arm pin is one of "
+                          f"{', '.join(names)}, each once")
+            continue
+        state, bad = parse_arm_query(text)
+        if state is None or bad:
+            why = "; ".join(bad) or f"{text[:60]!r} is not an arm's query (arm=N&jam=...)"
+            errors.append(f"arm pin {name} refused: {why}")
+            continue
+        pins.append((name, state))
+    return pins, errors
+
+
+def arm_pins_query(pins: Iterable[tuple[str, ArmState]]) -> str:
+    """``armpin.A=<A's query>&...``: what :func:`parse_arm_pins` reads back."""
+    return urlencode([(ARM_PIN_PREFIX + name, p.to_query()) for name, p in pins])
 
 
 @dataclass(frozen=True, eq=False)

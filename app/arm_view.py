@@ -27,7 +27,15 @@ from scalejam_core.paramfile import MAX_PINS
 from scalejam_core.scenario import Scenario
 
 from . import theme
-from .arm_model import ArmComputed, ArmState, check_arm, compute_arm, parse_arm_query
+from .arm_model import (
+    ArmComputed,
+    ArmState,
+    arm_pins_query,
+    check_arm,
+    compute_arm,
+    parse_arm_pins,
+    parse_arm_query,
+)
 from .arm_panel import CUSTOM_PATTERN, build_arm_controls, build_arm_tab
 from .arm_scene import ArmScene, arm_bounds
 from .arm_tables import (
@@ -44,13 +52,16 @@ from .panels import PIN_NAMES, Widgets
 from .runner import LatestWins
 from .scene import GeometryCache, SceneView
 
-__all__ = ["ArmHost", "ArmShown", "ArmView"]
+__all__ = ["STORAGE_ARM_PINS", "ArmHost", "ArmShown", "ArmView"]
+
+STORAGE_ARM_PINS = "scalejam.armpins."  # + the tab's id: the pinned arms survive a reload
 
 
 class ArmHost(Protocol):
     """What the arm mode needs of its tab."""
 
     page: Page
+    tab: str
     origin: str
     max_samples: int
     budget: int
@@ -195,7 +206,7 @@ class ArmView:
                 self.host.page.notify("Four arms pinned already", "Unpin them first (at most "
                                       "A-D).", "warning", client)
                 return
-            name = PIN_NAMES[len(self.pins)]
+            name = self._free_name()
             try:
                 check_arm(self.state, self.host.state, max_samples=self.host.max_samples,
                           budget=self.host.budget,
@@ -204,25 +215,56 @@ class ArmView:
                 self.host.page.notify("Not pinned", str(e), "error", client)
                 return
             self.pins.append((name, self.state))
-            self._show_controls()
-            self.submit()
+            self._pins_changed()
 
     def unpin(self, client: Any = None) -> None:
         if not self.host.allowed(client):
             return
         with self._lock:
             self.pins.clear()
-            self._show_controls()
-            self.submit()
+            self._pins_changed()
+
+    def _free_name(self) -> str:
+        used = {n for n, _ in self.pins}
+        return next(n for n in PIN_NAMES if n not in used)
+
+    def _pins_changed(self) -> None:
+        self._show_controls()
+        if self.host.tab:  # stored per tab, as the single module's pins are
+            self.host.page.store(STORAGE_ARM_PINS + self.host.tab, arm_pins_query(self.pins))
+        self.submit()
+
+    def _read_pins(self, query: str) -> list[str]:
+        """The link's pinned arms (what of them was refused, named), else the tab's stored
+        ones; each priced with the ones before it against the tab's budget."""
+        pins, errors = parse_arm_pins(query, PIN_NAMES)
+        if not pins and self.host.tab:
+            stored = self.host.page.load(STORAGE_ARM_PINS + self.host.tab)
+            pins = parse_arm_pins(stored, PIN_NAMES)[0] if stored else []
+        kept: list[tuple[str, ArmState]] = []
+        for name, p in pins:
+            try:
+                check_arm(self.state, self.host.state, max_samples=self.host.max_samples,
+                          budget=self.host.budget, pins=(*(q for _, q in kept), p))
+                kept.append((name, p))
+            except ValueError as e:
+                errors.append(f"arm pin {name} refused: {e}")
+        self.pins = kept
+        return errors
 
     def open(self, query: str) -> list[str]:
-        """Apply a tab's link: its arm keys (if any) open the arm mode with their values;
-        returns what of them was refused (the defaults stand for it)."""
+        """Apply a tab's link: its arm keys (if any) open the arm mode with their values, its
+        pinned arms (else the tab's stored ones) are pinned; returns what of them was refused
+        (the defaults stand for a refused key, a refused pin is dropped)."""
         state, errors = parse_arm_query(query)
         with self._lock:
             self.greeted = True
             if state is not None:
                 self.state = state
+            errors += self._read_pins(query)
+            if self.pins:
+                self._pins_changed()
+            if state is not None:
                 self.set_mode(True)
         return errors
 
@@ -238,7 +280,7 @@ class ArmView:
                 if handle.value != value:
                     handle.value = value
             free = len(self.pins) < MAX_PINS
-            label = f"Pin this arm as {PIN_NAMES[len(self.pins)]}" if free else "Four pinned"
+            label = f"Pin this arm as {self._free_name()}" if free else "Four pinned"
             if c.pin.label != label:
                 c.pin.label, c.pin.disabled = label, not free
             if c.unpin.disabled != (not self.pins):
@@ -251,6 +293,11 @@ class ArmView:
     def link_query(self) -> str:
         """The arm's keys in arm mode, else ""."""
         return self.state.to_query() if self.on else ""
+
+    def shared(self) -> tuple[str, tuple[tuple[str, ArmState], ...]]:
+        """What Copy link carries of the arm: its keys (in arm mode) and the pinned arms."""
+        with self._lock:
+            return self.link_query(), tuple(self.pins)
 
     def query(self, scenario_query: str) -> str:
         """The tab's address query: the scenario's, and the arm's keys in arm mode."""

@@ -4,8 +4,8 @@ The page's address carries the scenario (``Scenario.to_query``: the preset, the 
 what differs from it, in ``--set`` units), so a link reopens exactly that state and a reload
 restores it; in arm mode it carries the arm's keys too (``arm=3&jam=1``,
 :mod:`app.arm_model`), which :func:`parse_shared` keeps apart. "Copy link" adds the pins
-(``pin.A=<A's own query>``) and the camera (``camera=px,py,pz,lx,ly,lz``), up to
-:data:`MAX_LINK_CHARS`. The token is never part of it.
+(``pin.A=<A's own query>``), the pinned arms (``armpin.A=<that arm's query>``) and the
+camera (``camera=px,py,pz,lx,ly,lz``), up to :data:`MAX_LINK_CHARS`. The token is never part of it.
 """
 
 from __future__ import annotations
@@ -67,12 +67,13 @@ class ArmLink(Protocol):
 
 
 def shared_query(scenario: Scenario, pins: tuple[Pin, ...] = (),
-                 camera: Camera | None = None, arm: str = "") -> str:
-    """The query of a link that reopens the scenario, its pins, the camera and the arm
-    (``arm``: its keys, "" outside arm mode)."""
+                 camera: Camera | None = None, arm: str = "", arm_pins: str = "") -> str:
+    """The query of a link that reopens the scenario, its pins, the camera, the arm (``arm``:
+    its keys, "" outside arm mode) and the pinned arms (``arm_pins``: ``armpin.A=...``)."""
     items = parse_qsl(scenario.to_query(), keep_blank_values=True)
     items += parse_qsl(arm, keep_blank_values=True)
     items += [(PIN_PREFIX + p.name, p.scenario.to_query()) for p in pins]
+    items += parse_qsl(arm_pins, keep_blank_values=True)
     if camera is not None:
         items.append((CAMERA_KEY, ",".join(f"{v:.5g}" for v in (*camera[0], *camera[1]))))
     return urlencode(items)
@@ -174,11 +175,11 @@ class History:
 
 
 def copy_link(origin: str, state: Scenario, pins: tuple[Pin, ...],
-              camera: Camera | None, arm: str = "") -> tuple[str, bool]:
-    """What "Copy link" copies: the scenario, the pins, the camera and the arm's keys (and
-    True), or the scenario and the arm alone (and False) when that link would be longer
-    than :data:`MAX_LINK_CHARS`."""
-    link = link_for(origin, shared_query(state, pins, camera, arm))
+              camera: Camera | None, arm: str = "", arm_pins: str = "") -> tuple[str, bool]:
+    """What "Copy link" copies: the scenario, the pins, the camera, the arm's keys and the
+    pinned arms (and True), or the scenario and the arm alone (and False) when that link
+    would be longer than :data:`MAX_LINK_CHARS`."""
+    link = link_for(origin, shared_query(state, pins, camera, arm, arm_pins))
     if len(link) <= MAX_LINK_CHARS:
         return link, True
     return link_for(origin, shared_query(state, arm=arm)), False

@@ -358,7 +358,7 @@ class Session:
     def copy_link(self, client: Any) -> None:
         with self._state_lock:
             state, pins = self.state, tuple(self.pins)
-        copy_shared_link(self.page, self.origin, state, pins, client, self.arm.link_query())
+        copy_shared_link(self.page, self.origin, state, pins, client, *self.arm.shared())
 
     # --- files -------------------------------------------------------------------------------
     def export(self, key: str, client: Any = None) -> None:

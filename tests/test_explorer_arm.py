@@ -407,3 +407,80 @@ def test_pinned_arms_count_against_the_tabs_budget(server):
         assert s.arm.state.modules == 3
     finally:
         s.close()
+
+
+def _copied(page) -> str:
+    return [a[0] for f, a in page.calls if f == "copy"][-1]
+
+
+def test_copy_link_carries_the_pinned_arms_and_a_link_or_a_reload_restores_them(server):
+    s, page = _open(server, "?preset=bending-straight&arm=3&jam=1")
+    try:
+        s.arm.pin()  # A: proximal
+        s.arm.controls.pattern.value = "distal"
+        s.arm.controls.tension[2].value = 2.5
+        s.arm.pin()  # B: distal at 2.5 N
+        assert s.arm.wait_idle(60)
+        pinned = list(s.arm.pins)
+        assert [n for n, _ in pinned] == ["A", "B"] and pinned[1][1].tensions[2] == 2.5
+        s.copy_link(None)
+        query = urlsplit(_copied(page)).query
+        items = dict(parse_qsl(query))
+        assert items["armpin.A"] == "arm=3&jam=1" and items["armpin.B"] == "arm=3&jam=3&f_t3=2.5"
+        assert "pins arm A, arm B" in page.notes[-1][2]
+        stored = dict(page.storage)
+    finally:
+        s.close()
+    s2, page2 = _open(server, "?" + query)  # a fresh tab opens the link: the same pins
+    try:
+        assert s2.arm.pins == pinned and not [n for n in page2.notes if n[0] == "warning"]
+        assert [n for n, _ in s2.arm.latest.computed.pins] == ["A", "B"]
+        assert "| B | 3 | distal |" in s2.arm.tab.pins.content
+        s2.arm.pin()  # the next free name
+        assert [n for n, _ in s2.arm.pins] == ["A", "B", "C"]
+    finally:
+        s2.close()
+    page3 = RecordingPage(hello_reply=Hello(query="?preset=bending-straight&arm=3", tab="t1"))
+    page3.storage.update(stored)  # a reload of the first tab: its stored pins come back
+    s3 = open_tab(server, page3, preset="bending-straight")
+    try:
+        assert s3.arm.wait_idle(120) and s3.arm.pins == pinned
+        s3.arm.unpin()
+        assert parse_qsl(page3.storage["scalejam.armpins.t1"]) == []
+    finally:
+        s3.close()
+
+
+def test_bad_arm_pins_in_a_link_are_refused_by_name(server):
+    bad = "?preset=bending-straight&arm=3&armpin.A=arm%3D9&armpin.Z=arm%3D2" \
+          "&armpin.B=garbage&armpin.C=arm%3D2%26jam%3D1"
+    s, page = _open(server, bad)
+    try:
+        (warned,) = [n[2] for n in page.notes if n[1] == "Some of the link was refused"]
+        assert "arm pin A refused: arm: modules = 9; an arm has 1 to 8" in warned
+        assert "arm pin 'Z' refused: an arm pin is one of A, B, C, D" in warned
+        assert "arm pin B refused: 'garbage' is not an arm's query" in warned
+        assert [(n, p.modules, p.pattern) for n, p in s.arm.pins] == [("C", 2, "proximal")]
+        assert s.arm.on and [n for n, _ in s.arm.latest.computed.pins] == ["C"]
+    finally:
+        s.close()
+
+
+def test_a_copied_link_too_long_for_its_arm_pins_carries_the_arm_alone():
+    from scalejam_app.arm_model import arm_pins_query
+    from scalejam_app.links import MAX_LINK_CHARS, copy_link
+    from scalejam_app.share import copy_shared_link
+
+    from scalejam_core.scenario import Scenario
+
+    state = Scenario.from_preset("bending-straight")
+    pins = (("A", ArmState(2)), ("B", ArmState(4, frozenset({1, 4}))))
+    origin = "http://127.0.0.1:9"
+    link, whole = copy_link(origin, state, (), None, "arm=3&jam=1", arm_pins_query(pins))
+    assert whole and dict(parse_qsl(urlsplit(link).query))["armpin.B"] == "arm=4&jam=1,4"
+    long_origin = origin + "/" + "x" * (MAX_LINK_CHARS - len(link) + 10)
+    link, whole = copy_link(long_origin, state, (), None, "arm=3&jam=1", arm_pins_query(pins))
+    assert not whole and "armpin" not in link and "arm=3&jam=1" in link
+    page = RecordingPage()
+    copy_shared_link(page, long_origin, state, (), None, "arm=3&jam=1", pins)
+    assert page.notes[0][1] == "Link too long" and "(without pins)" in page.notes[-1][2]
