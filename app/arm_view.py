@@ -46,7 +46,7 @@ from .arm_tables import (
 )
 from .controls import Controls
 from .display import Display
-from .links import link_for
+from .links import ArmEntry, History, link_for
 from .page import Page
 from .panels import PIN_NAMES, Widgets
 from .runner import LatestWins
@@ -69,6 +69,7 @@ class ArmHost(Protocol):
     view: SceneView
     w: Widgets
     display: Display
+    history: History
 
     @property
     def state(self) -> Scenario: ...
@@ -160,8 +161,9 @@ class ArmView:
         yield from self.tab.all()
 
     # --- the state ---------------------------------------------------------------------------
-    def set_mode(self, on: bool, client: Any = None) -> None:
-        """Arm mode on (the arm's run, scene and address) or off (the single module's)."""
+    def set_mode(self, on: bool, client: Any = None, *, record: bool = True) -> None:
+        """Arm mode on (the arm's run, scene and address) or off (the single module's); a
+        step of the tab's history unless ``record`` is False (an undo or redo)."""
         if not self.host.allowed(client):
             self._show_controls()
             return
@@ -177,6 +179,8 @@ class ArmView:
                 self.tab.note.content = ("*Arm mode is off: the 3D and the other tabs show "
                                          "one module.*")
                 self._address()
+            if record:
+                self._record()
 
     def change(self, make: Callable[[ArmState], ArmState], client: Any = None) -> bool:
         """A new arm state from the current one (True), or refused with the reason."""
@@ -194,7 +198,32 @@ class ArmView:
                 return False
             self.state = new
             self._show_controls()
+            self._record()
             self.submit()
+        return True
+
+    def entry(self) -> ArmEntry:
+        """The arm mode as a step of the tab's history: its state, None when off."""
+        return self.state if self.on else None
+
+    def _record(self) -> None:
+        self.host.history.push_arm(self.entry())
+        self._buttons()
+
+    def _buttons(self) -> None:
+        h = self.host
+        h.w.undo.disabled, h.w.redo.disabled = not h.history.can_undo, not h.history.can_redo
+
+    def restore(self, entry: ArmEntry) -> bool:
+        """Undo or redo reached ``entry`` (True: the arm follows it), or the arm is it already
+        (False: the step was the scenario's)."""
+        with self._lock:
+            if entry == self.entry():
+                return False
+            if entry is not None:
+                self.state = entry
+            self.set_mode(entry is not None, record=False)
+            self._buttons()
         return True
 
     def pin(self, client: Any = None) -> None:
@@ -264,8 +293,8 @@ class ArmView:
             errors += self._read_pins(query)
             if self.pins:
                 self._pins_changed()
-            if state is not None:
-                self.set_mode(True)
+            if state is not None:  # a step only if the tab was changed while its link was
+                self.set_mode(True, record=self.host.history.can_undo)  # awaited (restart)
         return errors
 
     def _show_controls(self) -> None:

@@ -1,4 +1,4 @@
-"""A tab's scenario as a link, and its undo/redo history.
+"""A tab's scenario as a link, and its undo/redo history (the arm mode's edits too).
 
 The page's address carries the scenario (``Scenario.to_query``: the preset, the reading and
 what differs from it, in ``--set`` units), so a link reopens exactly that state and a reload
@@ -11,6 +11,7 @@ camera (``camera=px,py,pz,lx,ly,lz``), up to :data:`MAX_LINK_CHARS`. The token i
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -19,11 +20,11 @@ from urllib.parse import parse_qsl, urlencode
 from scalejam_core.paramfile import MAX_PINS, Pin
 from scalejam_core.scenario import Scenario
 
-from .arm_model import is_arm_key
+from .arm_model import ArmState, is_arm_key
 
 __all__ = ["CAMERA_KEY", "HISTORY_LIMIT", "MAX_LINK_CHARS", "PIN_PREFIX", "VIEWER_KEYS",
-           "ArmLink", "Camera", "History", "Shared", "camera_of", "copy_link", "link_for",
-           "parse_shared", "scenario_query", "shared_query"]
+           "ArmEntry", "ArmLink", "Camera", "History", "Shared", "camera_of", "copy_link",
+           "link_for", "parse_shared", "scenario_query", "shared_query"]
 
 HISTORY_LIMIT = 200  # undo steps kept per tab
 # Query keys viser's client reads for itself (client/src: App.tsx, DevSettingsStore.ts,
@@ -133,37 +134,55 @@ def link_for(origin: str, query: str) -> str:
     return f"{origin.rstrip('/')}/?{query}"
 
 
+ArmEntry = ArmState | None  # the arm mode in a history step: its state, None when off
+
+
 @dataclass
 class History:
-    """Scenarios the user went through: undo walks back, redo forward, a new change forks."""
+    """States the user went through: undo walks back, redo forward, a new change forks. A
+    step is the scenario and the arm mode (``arm``: :class:`~app.arm_model.ArmState`, None
+    when off); an edit changes one of them (:meth:`push`, :meth:`push_arm`)."""
 
     present: Scenario
-    _past: list[Scenario] = field(default_factory=list)
-    _future: list[Scenario] = field(default_factory=list)
+    arm: ArmEntry = None
+    _past: list[tuple[Scenario, ArmEntry]] = field(default_factory=list)
+    _future: list[tuple[Scenario, ArmEntry]] = field(default_factory=list)
     limit: int = HISTORY_LIMIT
+    # the arm's edits push from their own callbacks: each step is one locked list operation
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def push(self, scenario: Scenario) -> None:
-        """A new state the user made (equal states are not steps)."""
-        if scenario == self.present:
-            return
-        self._past.append(self.present)
-        del self._past[: max(0, len(self._past) - self.limit)]
-        self._future.clear()
-        self.present = scenario
+        """A new scenario the user made (equal states are not steps)."""
+        self._step(scenario, self.arm)
+
+    def push_arm(self, arm: ArmEntry) -> None:
+        """A new arm the user made (arm mode on or off, or an edit of the arm)."""
+        self._step(self.present, arm)
+
+    def _step(self, scenario: Scenario, arm: ArmEntry) -> None:
+        with self._lock:
+            if (scenario, arm) == (self.present, self.arm):
+                return
+            self._past.append((self.present, self.arm))
+            del self._past[: max(0, len(self._past) - self.limit)]
+            self._future.clear()
+            self.present, self.arm = scenario, arm
 
     def undo(self) -> Scenario | None:
-        if not self._past:
-            return None
-        self._future.append(self.present)
-        self.present = self._past.pop()
-        return self.present
+        """Back one step: the scenario then (see :attr:`arm` for the arm), None at the start."""
+        return self._walk(self._past, self._future)
 
     def redo(self) -> Scenario | None:
-        if not self._future:
-            return None
-        self._past.append(self.present)
-        self.present = self._future.pop()
-        return self.present
+        return self._walk(self._future, self._past)
+
+    def _walk(self, source: list[tuple[Scenario, ArmEntry]],
+              sink: list[tuple[Scenario, ArmEntry]]) -> Scenario | None:
+        with self._lock:
+            if not source:
+                return None
+            sink.append((self.present, self.arm))
+            self.present, self.arm = source.pop()
+            return self.present
 
     @property
     def can_undo(self) -> bool:

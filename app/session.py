@@ -151,7 +151,7 @@ class Session:
             if self.history.can_undo:
                 self.history.push(state)
             else:
-                self.history = History(state)
+                self.history = History(state, self.arm.entry())
             self.state = state
             self.controls.show(state)
             self._greeted = True
@@ -204,15 +204,16 @@ class Session:
 
     def undo(self, client: Any = None) -> None:
         with self._state_lock:
-            s = self.history.undo()
-            if s is not None:
-                self.apply_state(s)
+            self._went(self.history.undo())
 
     def redo(self, client: Any = None) -> None:
         with self._state_lock:
-            s = self.history.redo()
-            if s is not None:
-                self.apply_state(s)
+            self._went(self.history.redo())
+
+    def _went(self, s: Scenario | None) -> None:
+        """After an undo or redo: the arm's step (:meth:`ArmView.restore`), else the scenario's."""
+        if s is not None and not self.arm.restore(self.history.arm):
+            self.apply_state(s)
 
     def apply_fit(self, res: FitResult) -> None:
         """The fitted scenario becomes the state; each fitted slider shows its ± in its label."""

@@ -484,3 +484,44 @@ def test_a_copied_link_too_long_for_its_arm_pins_carries_the_arm_alone():
     page = RecordingPage()
     copy_shared_link(page, long_origin, state, (), None, "arm=3&jam=1", pins)
     assert page.notes[0][1] == "Link too long" and "(without pins)" in page.notes[-1][2]
+
+
+def test_undo_and_redo_walk_the_arms_edits_and_the_scenarios_in_order(server):
+    s, page = _open(server, "?preset=bending-straight&arm=3&jam=1")
+    try:
+        assert not s.history.can_undo  # the link's arm is the start, not a step
+        c = s.arm.controls
+        c.jam[2].value = True  # 1: module 3 jammed too
+        c.tension[0].value = 2.0  # 2: module 1 at 2 N
+        widget(s, "auto_steps").value = False  # 3: the scenario's
+        c.mode.value = False  # 4: arm mode off
+        _wait_for(lambda: not s.w.undo.disabled, s)
+        start = ArmState(3, frozenset({1}))
+        states = [start, start.with_jam(3, True), start.with_jam(3, True).with_tension(1, 2.0)]
+        s.undo()  # 4: the arm is on again, as it was
+        assert s.arm.on and s.arm.state == states[2] and c.mode.value
+        s.undo()  # 3: the scenario's step; the arm stays
+        settle(s)
+        assert s.state.auto_steps and s.arm.state == states[2]
+        s.undo()  # 2
+        assert s.arm.state == states[1] and c.tension[0].value == 1.5 and s.state.auto_steps
+        s.undo()  # 1: the link's arm
+        _wait_for(lambda: s.arm.latest.computed.state == states[0], s)
+        assert [h.value for h in c.jam[:3]] == [True, False, False] and s.w.undo.disabled
+        assert [a[0] for f, a in page.calls if f == "setQuery"][-1].endswith("arm=3&jam=1")
+        s.undo()  # nothing before the start
+        assert s.arm.state == states[0]
+        s.redo()
+        s.redo()
+        _wait_for(lambda: s.arm.latest.computed.state == states[2], s)
+        assert c.jam[2].value and c.tension[0].value == 2.0 and not s.w.redo.disabled
+        s.redo()  # 3 again: the scenario's
+        settle(s)
+        assert not s.state.auto_steps and s.arm.on
+        s.redo()  # 4: off again
+        assert not s.arm.on and not c.mode.value and s.view.visible and s.w.redo.disabled
+        c.mode.value = True
+        c.pattern.value = "all"  # a new edit forks: no redo
+        assert s.arm.state.jam == {1, 2, 3} and s.w.redo.disabled and not s.w.undo.disabled
+    finally:
+        s.close()
