@@ -96,7 +96,7 @@ class Explorer:
                                    bind_host=host, allowed_hosts=allowed_hosts,
                                    max_sessions=max_sessions, allow_share=allow_share,
                                    status=lambda: f"ok sessions={len(self.sessions)}",
-                                   api=headless.api(max_samples),
+                                   api=headless.api(max_samples, tab_budget),
                                    stall_seconds=stall_seconds, ping_interval=ping_interval,
                                    ping_timeout=ping_timeout)
         # viser 1.1.1 prints a boxed banner with its bare URL whatever `verbose` says; with a

@@ -65,3 +65,42 @@ def test_the_readme_headless_example_runs(capsys):
     peak = float(next(x for x in lines if re.fullmatch(r"[-+0-9.e]+", x.strip())))
     s, _ = Scenario.from_query("preset=bending-bent&f_t=3")
     assert peak == pytest.approx(s.run().jammed.metrics.peak_force_N)
+
+
+def test_an_arm_query_answers_with_the_arm_as_the_cli_prints_it(explorer, capsys):
+    from scalejam_core.cli import main
+
+    query = "preset=bending-straight&arm=3&jam=1,3&f_t3=2.5"
+    status, body = _get(f"{explorer.url}{METRICS_PATH.lstrip('/')}?{query}")
+    assert status == 200 and body["refused"] == []
+    assert body["query"].endswith("arm=3&jam=1,3&f_t3=2.5")
+    arm = body["arm"]
+    assert arm["jammed"] == [1, 3] and arm["steps_per_cycle"] == 2000
+    capsys.readouterr()
+    assert main([*arm["command"].split()[1:], "--json"]) == 0  # the same arm from the CLI
+    cli = json.loads(capsys.readouterr().out)
+    for key in ("pattern", "none", "ratios", "modules", "tip_stiffness_N_per_m"):
+        assert arm[key] == cli[key], key
+    assert [m["f_t_N"] for m in arm["modules"]] == [1.5, 0.0, 2.5]
+    assert "jammed" not in body  # the arm's reply, not the single module's
+
+
+def test_an_arm_query_is_priced_against_a_tabs_budget_and_refusals_are_named():
+    from scalejam_app.headless import metrics
+
+    samples = 2001  # one cycle at the preset's 2000 steps
+    status, raw, _ = metrics("preset=bending-straight&arm=4", 50_000, budget=3 * 2 * samples)
+    body = json.loads(raw)
+    assert status == 422 and f"{4 * 2 * samples:,} samples x modules x 2 runs" in body["error"]
+    assert f"budget per tab is {3 * 2 * samples:,}" in body["error"]
+    status, raw, _ = metrics("preset=bending-straight&arm=3", 50_000, budget=3 * 2 * samples)
+    assert status == 200 and json.loads(raw)["arm"]["jammed"] == [1]
+    status, raw, _ = metrics("preset=bending-straight&arm=9&f_t2=abc", 50_000)
+    body = json.loads(raw)
+    assert status == 200 and len(body["arm"]["modules"]) == 3  # the defaults stand
+    assert any("modules = 9" in e for e in body["refused"])
+    assert any("f_t2 = 'abc' is not a number" in e for e in body["refused"])
+    status, raw, _ = metrics("preset=bending-straight&jam=1", 50_000)
+    body = json.loads(raw)  # no arm=N: the single module, the stray key named
+    assert status == 200 and "jammed" in body and "arm" not in body
+    assert any("without arm=N" in e for e in body["refused"])

@@ -32,7 +32,7 @@ from ..results import METRIC_ROWS, Ratios, ScaleState
 from ..scenario import PROTOCOL_SETTINGS, parse_number, parse_steps, quantity
 from ._common import CliError, Command, format_value, text_table, write_output
 
-__all__ = ["COMMANDS"]
+__all__ = ["COMMANDS", "module_rows_json"]
 
 EXTENSION = "an extension, not in the paper (MODEL.md section 12)"
 # What --set may name: every module's own fields, Table 1's bending entries, the protocol.
@@ -175,7 +175,8 @@ def _own_tensions(arm: Arm, jam: str, tension: float, own: dict[int, float],
     return r, none, Ratios.of(r.metrics, none.metrics)
 
 
-def _module_rows(arm: Arm, r: ArmResult) -> list[dict[str, Any]]:
+def module_rows_json(arm: Arm, r: ArmResult) -> list[dict[str, Any]]:
+    """Per module of ``r`` (1 = proximal): its tension, size, slip and energies (``--json``)."""
     return [{"module": i + 1, "f_t_N": m.f_t_N, "length_m": arm.modules[i].length,
              "r_0_m": None if math.isinf(arm.modules[i].r_0) else arm.modules[i].r_0,
              "slipped": m.slipped, "self_locking": m.self_locking,
@@ -245,7 +246,7 @@ def _run(args: argparse.Namespace) -> int:
                "pattern": r.metrics.as_json(), "none": none.metrics.as_json(),
                "ratios": ratios.as_json(), "tip_stiffness_N_per_m": r.tip_stiffness_N_per_m,
                "end_force_over_peak": r.end_drift,
-               "modules": _module_rows(arm, r), "resolution": r.resolution.as_json()}
+               "modules": module_rows_json(arm, r), "resolution": r.resolution.as_json()}
         print(json.dumps(doc, indent=2, allow_nan=False))
         return 0
     rows = []
@@ -268,7 +269,7 @@ def _run(args: argparse.Namespace) -> int:
           f"{cause} (docs/model.md)")
     mod_rows = [(f"module {m['module']}", format_value(m["f_t_N"]), format_value(m["slipped"]),
                  format_value(m["friction_energy_J"] * 1e3), format_value(
-                     m["damping_energy_J"] * 1e3)) for m in _module_rows(arm, r)]
+                     m["damping_energy_J"] * 1e3)) for m in module_rows_json(arm, r)]
     print(text_table(("", "f_t [N]", "slipped", "friction [mJ]", "damping [mJ]"), mod_rows))
     if args.csv is not None:
         print(f"time series written to {args.csv}")
