@@ -164,9 +164,12 @@ def fit_markdown(res: FitResult) -> str:
     """The fitted values with their errors and intervals, the goodness of fit and warnings."""
     rows = ["| parameter | value | ± std. error | 95% interval | unit |", "|---|---|---|---|---|"]
     for p in res.parameters:
-        se = "—" if p.stderr is None else f"{p.stderr:.3g}"
-        ci = "—" if p.ci95 is None else f"{p.ci95[0]:.4g} to {p.ci95[1]:.4g}"
-        rows.append(f"| {label_of(p.name)} | {p.value:.5g} | {se} | {ci} | {p.unit or '-'} |")
+        se = p.stderr  # each number to the digits its standard error supports
+        ci = ("—" if p.ci95 is None else
+              f"{format_value(p.ci95[0], '.4g', error=se)} to "
+              f"{format_value(p.ci95[1], '.4g', error=se)}")
+        rows.append(f"| {label_of(p.name)} | {format_value(p.value, '.5g', error=se)} | "
+                    f"{format_value(se, error=se)} | {ci} | {p.unit or '-'} |")
     curves = [f"{plain(c.name)}: RMSE {c.rmse_N * 1e3:.3g} mN"
               + (f", R² {c.r2:.4f}" if c.r2 is not None else "") for c in res.curves]
     head = (f"**Fit** of {', '.join(res.names)} to {res.n_points:,} points: RMSE "

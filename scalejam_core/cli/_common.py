@@ -146,8 +146,9 @@ def write_output(flag: str, path: str | Path, data: bytes) -> Path:
         raise CliError(f"{flag} {path}: {e}") from None
 
 
-def format_value(v: float | bool | None, spec: str = ".4g") -> str:
-    return _format_value(v, spec, **PLAIN)
+def format_value(v: float | bool | None, spec: str = ".4g", *,
+                 error: float | None = None) -> str:
+    return _format_value(v, spec, **PLAIN, error=error)
 
 
 def text_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:

@@ -152,9 +152,11 @@ def fit_table(result: FitResult) -> str:
     rows = []
     for p in result.parameters:
         ci = p.ci95
-        rows.append((p.name, format_value(p.value, ".6g"),
-                     "-" if p.stderr is None else f"± {p.stderr:.3g}",
-                     "-" if ci is None else f"[{ci[0]:.6g}, {ci[1]:.6g}]", p.unit))
+        se = p.stderr  # each number to the digits its standard error supports
+        rows.append((p.name, format_value(p.value, ".6g", error=se),
+                     "-" if se is None else f"± {format_value(se, error=se)}",
+                     "-" if ci is None else f"[{format_value(ci[0], '.6g', error=se)}, "
+                     f"{format_value(ci[1], '.6g', error=se)}]", p.unit))
     lines = [head, "", text_table(("parameter", "value", "± stderr",
                                    f"95% interval ({result.interval.value})", "unit"), rows)]
     crow = [(c.name, format_value(c.wire_tension_N, "g"), c.view.value, f"{c.n_points:,}",
