@@ -2,7 +2,8 @@
 
 Each assembly is a batched mesh of identical scales (one pose and colour per scale), the spring
 (tinted in its run's colour, the same as in the plots) and module meshes (their vertices follow
-the deformation), the tension wire with its pull drawn below the base, and a force arrow.
+the deformation), the tension wire threading the scales' bores (seen through the
+semi-transparent scales) with its pull drawn below the base, and a force arrow.
 Every update happens inside ``atomic()`` so a frame never shows half of a pose.
 """
 
@@ -42,6 +43,9 @@ SPRING_COLORS = {side: tuple(int(c * 0.8) for c in _rgb(RUN_COLORS[side])) for s
 BASE_THICKNESS = 0.001  # [m]
 MODULE_COLOR = (240, 190, 175)
 WIRE_COLOR = (20, 20, 20)
+# The wire runs inside the scales' bores: the scales are drawn this opaque so that it shows
+# through them (their state colours stay readable), as does the spring inside them.
+SCALE_OPACITY = 0.6
 ARROW_COLOR = (20, 150, 60)
 ARROW_M_PER_N = 0.02  # arrow length per newton of applied force [m/N] (display scale)
 ARROW_MAX = 0.05  # [m]
@@ -103,7 +107,8 @@ def color_key_markdown() -> str:
         f"break; {sw(STATE_COLORS[ScaleState.RIDE_UP])} riding up a flank (slipping); "
         f"{sw(STATE_COLORS[ScaleState.SLIDE_DOWN])} sliding back; "
         f"{sw(STATE_COLORS[ScaleState.FREE])} free (no wire tension). "
-        f"{sw(WIRE_COLOR)} the tension wire's pull below the base; "
+        f"{sw(WIRE_COLOR)} the tension wire, seen through the scales: it threads their "
+        "bores from the base to the tip and is pulled below the base; "
         f"{sw(ARROW_COLOR)} the applied force.")
 
 
@@ -192,7 +197,7 @@ class SceneView:
                 f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),
                 geom.scale.faces.astype(np.uint32), batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
                 batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 128, np.uint8),
-                lod="off", **kw)
+                lod="off", opacity=SCALE_OPACITY, **kw)
             self._nodes[f"{side}/spring"] = sc.add_mesh_simple(
                 f"{root}/spring", geom.spring.rest_vertices.astype(np.float32),
                 geom.spring.faces.astype(np.uint32), color=SPRING_COLORS[side], **kw)
@@ -234,7 +239,7 @@ class SceneView:
                 if pose.module_vertices is not None and f"{side}/module" in self._nodes:
                     self._nodes[f"{side}/module"].vertices = pose.module_vertices.astype(
                         np.float32)
-                # The wire runs inside the scales' bores, where nothing can show it; draw its
+                # The wire through every scale's bore (it shows through the scales), and its
                 # free length from the first scale down below the base, where it is pulled.
                 w = pose.wire_points.astype(np.float32)
                 start = w[0]
@@ -255,3 +260,8 @@ class SceneView:
     def scale_handle(self) -> Any:
         """The jammed assembly's batched scale mesh (tests read its poses)."""
         return self._nodes.get("jammed/scales")
+
+    @property
+    def wire_handle(self) -> Any:
+        """The jammed assembly's tension wire (tests read its segments)."""
+        return self._nodes.get("jammed/wire")
