@@ -15,6 +15,7 @@ from scalejam_core.paramfile import MAX_PIN_NAME, MAX_PINS
 
 from . import glossary, plots
 from .glossary import PaperNote
+from .layout import WIDE_CONTROLS, WIDE_RESULTS
 from .scene import color_key_markdown
 from .tables import NO_PINS
 
@@ -89,7 +90,7 @@ def edit_folder(g: Any) -> tuple[Any, Any, Any]:
     """The main panel docked left, its busy bar, and the Edit folder's undo and redo."""
     try:
         g.main_panel.dock_left()
-        g.main_panel.set_width(340)
+        g.main_panel.set_width(WIDE_CONTROLS)
     except AttributeError:  # a GUI API without panels (tests' stand-ins)
         pass
     busy = g.add_progress_bar(100.0, animated=True, visible=True)
@@ -146,7 +147,7 @@ def results_tabs(g: Any) -> Any:
     if panel is None:
         return g.add_tab_group()
     panel.dock_right()
-    panel.set_width(430)
+    panel.set_width(WIDE_RESULTS)
     return panel
 
 

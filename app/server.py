@@ -173,6 +173,7 @@ class Explorer:
             fast_render=self._fast, max_samples=self.max_samples, budget=self.tab_budget,
             geometry=self.geometry, study_slots=self.study_slots)
         self.guard.free.update(session.controls.slider_uuids())
+        self.guard.reports.add(session.layout.width_id)  # the page reports its width there
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
@@ -188,6 +189,7 @@ class Explorer:
                 self._gone.add(client.client_id)
         if session is not None:
             self.guard.free.difference_update(session.controls.slider_uuids())
+            self.guard.reports.discard(session.layout.width_id)
             session.close()
             self._release_soon()
 

@@ -100,6 +100,7 @@ class Session:
                              fast=fast)
         tabs = results_tabs(g)
         self.results: Results = build_results(g, tabs)
+        self.layout = layout.Layout(g, self.results.panel)  # re-fitted as the tab resizes
         self.studies.build_tabs(g, tabs)
         self.display = Display(self.view, self.page, self._atomic, self._flush, self.w,
                                self.results, self.controls, self.studies, lambda: self.latest,
@@ -115,8 +116,8 @@ class Session:
 
     def ids(self) -> dict[str, Any]:
         """The widget ids the page script uses (:func:`app.page.page_ids`)."""
-        return page_ids(self.widgets(), undo=self.w.undo, redo=self.w.redo,
-                        map_cell=self.studies.controls.map_go)
+        return {**page_ids(self.widgets(), undo=self.w.undo, redo=self.w.redo,
+                           map_cell=self.studies.controls.map_go), "width": self.layout.width_id}
 
     def wait_ready(self, timeout: float) -> bool:
         """Block until the tab has started and its first result is on screen."""
@@ -133,9 +134,8 @@ class Session:
         self.submit()
 
     def fit_layout(self, width: int) -> None:
-        """Stack the panels on a narrow window (:func:`app.layout.fit`)."""
-        if hasattr(self._gui, "main_panel"):
-            layout.fit(self._gui.main_panel, self.results.panel, width)
+        """Stack the panels on a narrow window (:meth:`app.layout.Layout.first`)."""
+        self.layout.first(width)
 
     def restart(self, state: Scenario, pins: list[Pin]) -> None:
         """Start over from ``state`` and ``pins`` (the tab's link and stored pins): controls

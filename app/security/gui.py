@@ -1,6 +1,7 @@
-"""The GUI handler's checks: only ``value`` changes, of enabled controls, of the right type,
-finite and clamped to the control's range; uploads refused over the cap before any byte is kept;
-in presenter mode, a control (or an upload) of the shared session only from the presenter.
+"""The GUI handler's checks: only ``value`` changes, of enabled, visible controls (or a hidden
+one the page script reports to), of the right type, finite and clamped to the control's range;
+uploads refused over the cap before any byte is kept; in presenter mode, a control (or an
+upload) of the shared session only from the presenter.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ class GuiGuard:
     # slider's ends widens the slider, an invalid one is refused with its reason. These pass
     # finite but unclamped (the model's own checks bound them).
     free: set[str] = field(default_factory=set)
+    # Hidden controls the page script itself writes (the window's width, app.layout): these
+    # take values though hidden, still checked and clamped like any control of their kind.
+    reports: set[str] = field(default_factory=set)
     # Presenter mode: (client id, handle) -> True when that client may not change that control
     # now (another tab presents); the refused client is told by ``on_locked``.
     locked: Callable[[Any, Any], bool] | None = None
@@ -40,7 +44,8 @@ class GuiGuard:
         if set(updates) != {"value"}:
             self.counts["refused: not a value"] += 1
             return None
-        if getattr(handle, "disabled", False) or getattr(handle, "visible", True) is False:
+        hidden = getattr(handle, "visible", True) is False and handle._impl.uuid not in self.reports
+        if getattr(handle, "disabled", False) or hidden:
             self.counts["refused: disabled"] += 1
             return None
         v = updates["value"]

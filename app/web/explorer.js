@@ -7,7 +7,9 @@
 //     typed halfway would rewrite the box under the cursor); text a number box cannot hold
 //     ("0.3.1", "abc") is named in a message and never sent;
 //   * finds widgets by the ids the server sends (``scalejam.ids``), never by label text;
-//   * reports the tab's link query, its WebGL renderer and a per-tab id to the server;
+//   * reports the tab's link query, its WebGL renderer and a per-tab id to the server, and
+//     its window's width whenever that changes (the server re-fits the panels' layout);
+//   * on viser's one-panel phone layout, puts the results' section before the controls;
 //   * keeps the address bar's query equal to the scenario, so a reload restores it;
 //   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
 //   * makes folders reachable by Tab, labels sliders for screen readers, raises contrast.
@@ -19,7 +21,7 @@
   // --- typed values: held while the box has focus, committed on Enter or on leaving it -----
   // The server names its controls' ids once (``scalejam.ids``); a box is found from its own
   // <label for=id> or the slider's id, never from its label text or a component's class.
-  const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "" }; // boxes: id -> kind
+  const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "", width: "" }; // boxes: id -> kind
   const send = Worker.prototype.postMessage;
   let transport = null; // viser's websocket worker (the first worker that sends a message)
   const post = (uuid, value) => {
@@ -68,7 +70,11 @@
   let keystrokes = 0; // keys typed into any box (a pending selection gives way to typing)
   Worker.prototype.postMessage = function (data, transfer) {
     const m = data && data.type === "send" ? data.message : null;
-    if (m) transport = this;
+    if (m) {
+      const first = transport !== this; // a new connection (viser reconnects with a new worker)
+      transport = this;
+      if (first) queueMicrotask(reportWidth); // a width the page could not send yet
+    }
     if (m && m.type === "GuiUpdateMessage" && editing && editing.uuid === m.uuid) {
       return undefined; // the box's own keystrokes: its commit sends the value
     }
@@ -377,7 +383,9 @@
     },
     ids(map) { // the server's ids for the page's widgets: {boxes: {id: kind}, undo, redo, ...}
       ids.boxes = new Map(Object.entries(map.boxes || {}));
-      for (const k of ["undo", "redo", "mapCell"]) ids[k] = String(map[k] || "");
+      for (const k of ["undo", "redo", "mapCell", "width"]) ids[k] = String(map[k] || "");
+      sentWidth = -1; // a new page of widgets: its layout follows the window from now on
+      reportWidth();
       enhance();
     },
     refused(uuid, text) { // a committed value was refused and the value in force is back
@@ -392,6 +400,26 @@
     },
     copy,
   };
+
+  // --- the window's width: the server re-fits the panels to it ------------------------------
+  // Sent to the server's hidden "window width" number on every resize, at most once per
+  // animation frame (the latest width wins; nothing waits on a clock).
+  let sentWidth = -1;
+  function reportWidth() {
+    const w = Math.round(window.innerWidth);
+    if (!ids.width || transport === null || w === sentWidth || w <= 0) return;
+    sentWidth = w;
+    post(ids.width, w);
+  }
+  let resizeQueued = false;
+  window.addEventListener("resize", () => {
+    if (resizeQueued) return;
+    resizeQueued = true;
+    requestAnimationFrame(() => {
+      resizeQueued = false;
+      reportWidth();
+    });
+  });
 
   // --- keyboard: undo / redo ---------------------------------------------------------------
   const clickButton = (uuid) => {
@@ -423,6 +451,12 @@
     // viser's own "Software WebGL rendering detected" toast never closes and covers the
     // tabs; the explorer says the same once, in a notification that closes.
     "#webgl-software-rendering{display:none!important}",
+    // viser's phone layout (one bottom sheet: the controls, then each panel as a section):
+    // the results' section first, so the plot and the metrics show without scrolling past
+    // every control (the server opens that section; its chevron closes it).
+    "[data-scalejam-sheet]{display:flex;flex-direction:column}",
+    "[data-scalejam-sheet]>[data-scalejam-first]{order:-1}",
+    "[data-scalejam-sheet]>[data-scalejam-top]{order:-2}",
   ].join("\n");
   document.head.appendChild(style);
   document.body.appendChild(tip);
@@ -468,6 +502,7 @@
         goToCell(`${p.x}, ${p.y}`);
       });
     }
+    sheetFirst();
     for (const el of document.querySelectorAll("[role=alert] div, [role=alert] p")) {
       // viser's upload button says "success" before the server has read the file.
       if (el.childElementCount === 0 && el.textContent === "File uploaded successfully.") {
@@ -475,6 +510,27 @@
       }
     }
     release();
+  };
+  // The phone layout's panel sections (viser's MobilePanelSection: a Tabs root whose header
+  // names the panel, "Expand panel ..."/"Collapse panel ...") come after the controls in the
+  // sheet's body (the element that starts with the divider under the sheet's handle); the
+  // one holding the results' section is ordered first, under that divider.
+  const sheetFirst = () => {
+    const head = document.querySelector(
+      "[aria-label^='Expand panel'], [aria-label^='Collapse panel']");
+    let item = head && head.closest(".mantine-Tabs-root");
+    for (let i = 0; i < 4 && item && item.parentElement; i++) {
+      const body = item.parentElement;
+      const divider = body.firstElementChild;
+      if (divider && divider !== item && divider.classList.contains("mantine-Divider-root")) {
+        if (item.dataset.scalejamFirst) return;
+        body.dataset.scalejamSheet = "1";
+        divider.dataset.scalejamTop = "1";
+        item.dataset.scalejamFirst = "1";
+        return;
+      }
+      item = body;
+    }
   };
   const goToCell = (text) => {
     const input = ids.mapCell ? inputOf(ids.mapCell) : null;

@@ -1,6 +1,6 @@
-"""Issue 16.8: the tension wire is drawn threading the scales. In-process, on a viser scene:
-the wire the scene draws passes through the bore of every scale the scene draws (a void in
-the scale's solid with the scale's material on both sides of it), in order along the spring,
+"""The 3D scene in-process. Issue 16.8: the tension wire is drawn threading the scales: the
+wire the scene draws passes through the bore of every scale the scene draws (a void in the
+scale's solid with the scale's material on both sides of it), in order along the spring,
 straight and bent, from the base to the tip; and the scales are see-through, so it shows."""
 
 from __future__ import annotations
@@ -76,3 +76,4 @@ def test_the_drawn_wire_threads_every_drawn_scales_bore(viser_server, preset, ex
     # in order along the spring: from the base (the first scale) up to the tip (the last)
     step = np.linalg.norm(np.diff(points, axis=0), axis=1)
     assert step.max() <= 0.51 * np.linalg.norm(np.diff(pos, axis=0), axis=1).min()
+
