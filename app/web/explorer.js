@@ -515,7 +515,9 @@
   // names the panel, "Expand panel ..."/"Collapse panel ...") come after the controls in the
   // sheet's body (the element that starts with the divider under the sheet's handle); the
   // one holding the results' section is ordered first, under that divider.
+  const phone = matchMedia("(max-width: 36em)"); // viser's breakpoint for its bottom sheet
   const sheetFirst = () => {
+    if (!phone.matches) return;
     const head = document.querySelector(
       "[aria-label^='Expand panel'], [aria-label^='Collapse panel']");
     let item = head && head.closest(".mantine-Tabs-root");
