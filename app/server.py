@@ -174,6 +174,7 @@ class Explorer:
             geometry=self.geometry,
             study_slots=TabWork(self.study_slots, gate_of(self.server, client.client_id)))
         self.guard.free.update(session.controls.slider_uuids())
+        self.guard.reports.add(session.layout.width_id)  # the page reports its width there
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
@@ -189,6 +190,7 @@ class Explorer:
                 self._gone.add(client.client_id)
         if session is not None:
             self.guard.free.difference_update(session.controls.slider_uuids())
+            self.guard.reports.discard(session.layout.width_id)
             session.close()
             self._release_soon()
 
