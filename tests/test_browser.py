@@ -54,11 +54,26 @@ def _session(ex: Explorer):
     return s
 
 
+# Every text added to the page, kept from its first frame (``window.scalejamSeen``): a
+# notification that closed itself before the test looked (a busy machine) is still seen.
+SEEN = """(() => { const seen = window.scalejamSeen = [];
+  new MutationObserver((ms) => { for (const m of ms) for (const n of m.addedNodes)
+    if (n.textContent && seen.length < 2000) seen.push(n.textContent); })
+  .observe(document, {childList: true, subtree: true}); })();"""
+
+
+def seen(page, text: str) -> None:
+    """Wait until ``text`` has been on the page (it may have gone since)."""
+    page.wait_for_function("(t) => window.scalejamSeen.some((s) => s.includes(t))", arg=text,
+                           timeout=WAIT)
+
+
 @contextmanager
 def opened(ex: Explorer, query: str = "", size=(1600, 1000)):
     """A fresh browser on the explorer; yields (page, session, console problems)."""
     problems: list[str] = []
     with chromium_page(size) as page:
+        page.add_init_script(SEEN)
         page.on("console", lambda m: problems.append(f"{m.type}: {m.text}")
                 if m.type == "error" and not any(b in m.text for b in BENIGN) else None)
         page.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
@@ -129,7 +144,7 @@ def test_typing_commits_exactly_what_was_typed(explorer):
         b = typed(page, "wire tension f_t [N]", "1e3")
         wait_plot(page, "jammed (1000 N)")
         assert b.input_value() == "1000" and s.controls.handles["f_t"].max >= 1000
-        page.get_by_text("unusual value").first.wait_for(timeout=WAIT)
+        seen(page, "unusual value")
         # letters leave the box showing the value in force, not an empty box
         page.get_by_text("Protocol", exact=True).click()
         b = typed(page, "cycle time t_f [s]", "abc", enter=False)
@@ -138,7 +153,7 @@ def test_typing_commits_exactly_what_was_typed(explorer):
                                "=== '120'", arg="cycle time t_f [s]", timeout=WAIT)
         # a refused committed value says why and shows the last good one
         typed(page, "static friction mu_s", "0.005")
-        page.get_by_text("must not exceed").first.wait_for(timeout=WAIT)
+        seen(page, "must not exceed")
         page.wait_for_function("(l) => document.querySelector(`[data-test='${l}']`).value "
                                "=== '0.02'", arg="static friction mu_s", timeout=WAIT)
         assert s.state.design.friction.mu_s == 0.02
@@ -149,7 +164,7 @@ def test_a_software_renderer_switches_the_tab_to_the_fast_path(explorer):
     """Issue 10.2: under SwiftShader the default renderer took 20-28 s per typed value."""
     with opened(explorer) as (page, s, problems):
         assert s.fast  # the tab reported SwiftShader; no --fast-render was given
-        page.get_by_text("Software rendering").first.wait_for(timeout=WAIT)
+        seen(page, "Software rendering")  # the toast closes itself after 6 s
         assert s.w.quality.value is False
         tri = page.evaluate(MAX_TRIANGLES, [1000, 30_000])
         assert 1000 < tri < 60_000  # the coarse meshes are drawn
@@ -307,10 +322,10 @@ def test_feedback_is_one_click_and_honest(explorer, tmp_path):
         with page.expect_file_chooser(timeout=WAIT) as chooser:
             page.get_by_text("Load parameters (JSON)").click()
         chooser.value.set_files(str(bad))
-        page.get_by_text("File refused").first.wait_for(timeout=WAIT)
+        seen(page, "File refused")
         assert page.get_by_text("File uploaded successfully.").count() == 0
         typed(page, "wire tension f_t [N]", "500")
-        page.get_by_text("unusual value").first.wait_for(timeout=WAIT)
+        seen(page, "unusual value")
         assert not problems, problems
 
 
@@ -445,7 +460,7 @@ def test_a_measurement_is_overlaid_and_fitted(explorer, tmp_path):
         chooser.value.set_files(str(path))
         wait_plot(page, "measured:")
         page.get_by_role("button", name="Fit", exact=True).click()
-        page.get_by_text("Fit done").first.wait_for(timeout=WAIT)
+        seen(page, "Fit done")
         idle(s)
         assert s.state.design.friction.mu_s == pytest.approx(0.045, rel=0.05)
         page.wait_for_function("() => [...document.querySelectorAll('label')].some(l => "
@@ -464,6 +479,7 @@ def test_presenter_mode_shows_who_presents_and_locks_the_others_out():
         with chromium_page() as a:
             b = a.context.new_page()  # a second tab: a viewer of its own
             for page in (a, b):
+                page.add_init_script(SEEN)
                 page.goto(f"http://127.0.0.1:{ex.port}/")
                 page.wait_for_function(PLOTS_READY, timeout=WAIT)
                 page.get_by_text("Open:").first.wait_for(timeout=WAIT)
@@ -471,7 +487,7 @@ def test_presenter_mode_shows_who_presents_and_locks_the_others_out():
             a.get_by_text("You present").first.wait_for(timeout=WAIT)
             b.get_by_text(re.compile(r"Tab \d+ presents")).first.wait_for(timeout=WAIT)
             typed(b, "wire tension f_t [N]", "9")
-            b.get_by_text("Controls locked").first.wait_for(timeout=WAIT)
+            seen(b, "Controls locked")
             assert ex.shared_session.state.design.load.f_t == 10.0
             b.wait_for_function("(l) => document.querySelector(`[data-test='${l}']`).value "
                                 "=== '10'", arg="wire tension f_t [N]", timeout=WAIT)

@@ -12,7 +12,7 @@ import time
 
 import pytest
 from scalejam_app.server import Explorer
-from test_browser import WAIT, box, idle, opened
+from test_browser import WAIT, box, idle, opened, seen
 
 PAUSE_MS = 1500  # mid-number: twice the old page's commit-on-pause hold
 
@@ -86,7 +86,7 @@ def test_after_a_refusal_the_next_key_replaces_the_value_in_force(explorer):
         b.press("Control+a")
         _type(b, "0.005", 150, page=page)  # below mu_c: refused on commit
         b.press("Enter")
-        page.get_by_text("must not exceed").first.wait_for(timeout=WAIT)
+        seen(page, "must not exceed")
         page.wait_for_function("(el) => el.value !== '0.005' && el.selectionStart === 0 && "
                                "el.selectionEnd === el.value.length", arg=b.element_handle(),
                                timeout=WAIT)
