@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import json
 import secrets
+import threading
 from collections.abc import Iterable
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
@@ -32,6 +34,7 @@ _COLORS: dict[Kind, Literal["red", "yellow", "blue", "green"]] = {
 # [s] between polls of a tab's report; a poll that finds nothing asks again, until the tab
 # answers or leaves: a busy tab's report is late, never lost (nothing here is a deadline)
 HELLO_POLL = 5.0
+MAX_REPORTED_PINS = 200_000  # [chars] of stored pins a tab's report may carry
 
 
 @cache
@@ -69,6 +72,9 @@ class Hello:
     software: bool = False  # a software rasteriser (SwiftShader, llvmpipe): use the fast path
     dark: bool = False  # the browser prefers a dark theme
     width: int = 0  # the window's width [CSS px] (0: not reported)
+    # the tab's stored pins, read with the report ("": none stored; None: not reported, then
+    # the session reads them itself, one more round trip behind everything sent meanwhile)
+    pins: str | None = None
 
     @classmethod
     def parse(cls, text: str | None) -> Hello:
@@ -84,7 +90,19 @@ class Hello:
                    tab=as_str(d.get("tab"))[:64],
                    renderer=as_str(r.get("name"))[:200], software=r.get("software") is True,
                    dark=d.get("dark") is True,
-                   width=w if isinstance(w := d.get("width"), int) and 0 < w < 100_000 else 0)
+                   width=w if isinstance(w := d.get("width"), int) and 0 < w < 100_000 else 0,
+                   pins=_stored(d))
+
+
+def _stored(d: dict[str, Any]) -> str | None:
+    """The report's stored pins: the text, "" when the tab has none, None when not reported
+    (an older page script, or a text too long to trust here: the session reads it then)."""
+    if "pins" not in d:
+        return None
+    v = d["pins"]
+    if v is None:
+        return ""
+    return v if isinstance(v, str) and len(v) <= MAX_REPORTED_PINS else None
 
 
 def _origin(text: str) -> str:
@@ -140,16 +158,26 @@ LATEST_ONLY = frozenset({"setQuery", "setTitle"})
 
 @dataclass
 class TabPage:
-    """One browser tab (a viser client)."""
+    """One browser tab (a viser client).
+
+    The tab is asked for its report (:meth:`hello`) as soon as the page script is sent: the
+    tab answers in the order it was sent things, so a question asked after the session's
+    widgets and plotly.js (4.8 MB the tab evaluates first) waits seconds for them.
+    """
 
     client: viser.ClientHandle
     _bounds: Bounds | None = None
     _aimed: tuple[Any, float] | None = None  # the position we set, and for which aspect
     _fixed: Camera | None = None  # a link's camera: kept instead of the framing
     _watching: bool = False
+    _early: Future[Hello | None] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._run(page_script())
+        nonce = self._ask()
+        self._early = Future()
+        threading.Thread(target=self._read_early, args=(nonce, self._early),
+                         name="scalejam-hello-read", daemon=True).start()
 
     def _run(self, source: str) -> None:
         # viser's own channel for plotly.js; tests/test_viser_internals.py checks it exists
@@ -166,14 +194,28 @@ class TabPage:
         self._run(_js_call(function, args))
 
     def hello(self) -> Hello | None:
-        """The tab's report, however late; None if the tab left (or cannot store it).
+        """The tab's report, however late; None if the tab left (or cannot store it). The
+        first call returns the answer to the question asked when the page opened."""
+        early, self._early = getattr(self, "_early", None), None
+        if early is not None:
+            return early.result()
+        return self._read(self._ask())
 
-        The page script writes the report when it runs the ``hello`` call; viser answers the
-        read that follows it in the same ordered stream, so an empty answer means the script
-        has not run yet: ask again.
-        """
+    def _ask(self) -> str:
         nonce = secrets.token_hex(8)
         self.call("hello", nonce)
+        return nonce
+
+    def _read_early(self, nonce: str, into: Future[Hello | None]) -> None:
+        try:
+            into.set_result(self._read(nonce))
+        except BaseException as e:  # handed to the caller of hello()
+            into.set_exception(e)
+
+    def _read(self, nonce: str) -> Hello | None:
+        """The page script writes the report when it runs the ``hello`` call; viser answers the
+        read that follows it in the same ordered stream, so an empty answer means the script
+        has not run yet: ask again."""
         key = f"scalejam.hello.{nonce}"
         storage = self.client.local_storage
         while True:

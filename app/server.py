@@ -28,6 +28,7 @@ from .security import install
 from .security.gui import guard_gui
 from .security.http import PING_INTERVAL, PING_TIMEOUT, STALL_SECONDS, TOKEN_PATH, AccessPolicy
 from .session import Session
+from .startup import warm_up
 
 __all__ = ["DEFAULT_MAX_SAMPLES", "Explorer"]
 
@@ -119,6 +120,8 @@ class Explorer:
         self.shared = shared
         self._preset, self._fast = preset, fast_render
         self.geometry = GeometryCache()  # one mesh cache for every session of this server
+        threading.Thread(target=warm_up, args=(preset, self.geometry), name="scalejam-warm-up",
+                         daemon=True).start()
         # studies (map, band) and fits of every tab share these: a core is always left for runs
         self.study_slots = threading.BoundedSemaphore(max(1, (os.cpu_count() or 2) - 1))
         self.shared_session: Session | None = None

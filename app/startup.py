@@ -15,11 +15,11 @@ from scalejam_core.paramfile import Pin
 from scalejam_core.paramfile import loads as load_parameter_file
 from scalejam_core.scenario import Scenario
 
-from .compute import check_budget
+from .compute import MapSpec, Request, check_budget, compute
 from .links import parse_shared, scenario_query
 from .page import Hello, Page
 
-__all__ = ["HELLO_FIRST_WAIT", "STORAGE_PINS", "StartHost", "greet", "start"]
+__all__ = ["HELLO_FIRST_WAIT", "STORAGE_PINS", "StartHost", "greet", "start", "warm_up"]
 
 HELLO_FIRST_WAIT = 2.0  # [s] the first result waits this long for the tab's link
 STORAGE_PINS = "scalejam.pins."  # + the tab's id: pins survive a reload of that tab
@@ -53,6 +53,19 @@ class StartHost(Protocol):
     def fit_layout(self, width: int) -> None: ...
 
     def restart(self, state: Scenario, pins: list[Pin]) -> None: ...
+
+
+def warm_up(preset: str, geometry: Any) -> None:
+    """What a server's first tab would otherwise wait for, done when the server starts (run in
+    a thread of its own): the compiled kernels loaded from numba's cache (the series kernel,
+    and the parallel one the design map runs on), and the preset's meshes on both render
+    paths, in the server's shared ``geometry`` cache (:class:`app.scene.GeometryCache`)."""
+    state = Scenario.from_preset(preset)
+    for fast in (True, False):
+        compute(Request(state, fast_mesh=fast), geometry=geometry)
+    compute(Request(state, fast_mesh=True, map_spec=MapSpec("alpha", "f_t",
+                                                             "jammed_peak_force_N", n=3)),
+            geometry=geometry)
 
 
 def start(host: StartHost) -> None:
@@ -104,7 +117,8 @@ def greet(host: StartHost, hello: Hello) -> None:
         host.set_theme(dark=True)
     host.fit_layout(hello.width)
     pins: list[Pin] = []
-    stored: Any = host.page.load(STORAGE_PINS + hello.tab) if hello.tab else None
+    stored: Any = (hello.pins if hello.pins is not None  # the report carried them
+                   else host.page.load(STORAGE_PINS + hello.tab) if hello.tab else None)
     if stored:
         try:
             pins = list(load_parameter_file(stored).pins)

@@ -359,12 +359,21 @@
     }
     return fallback();
   };
+  // The tab's stored pins (app/startup.py STORAGE_PINS), sent with the report: one round trip
+  // fewer before the first result. null: none stored.
+  const storedPins = () => {
+    try {
+      return localStorage.getItem(`${PREFIX}scalejam.pins.${tabId}`);
+    } catch (err) {
+      return null;
+    }
+  };
   window.scalejam = {
     // The server reads this back with client.local_storage.get_item("scalejam.hello.<nonce>").
     hello(nonce) {
       const info = { query: location.search, origin: location.origin, tab: tabId,
                      renderer: renderer(), dark: matchMedia("(prefers-color-scheme: dark)").matches,
-                     width: Math.round(window.innerWidth) };
+                     width: Math.round(window.innerWidth), pins: storedPins() };
       try {
         localStorage.setItem(`${PREFIX}scalejam.hello.${nonce}`, JSON.stringify(info));
       } catch (err) {

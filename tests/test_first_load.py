@@ -1,0 +1,104 @@
+"""A new tab's first result without needless waits (issue 16.4): the tab is asked for its report
+before the session's widgets and plotly.js are sent, the report carries the tab's stored pins
+(no second round trip), and a server loads its kernels and meshes when it starts. How fast:
+benchmarks/bench_app.py --against-bare."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+from harness import open_tab
+from scalejam_app.page import Hello, RecordingPage, TabPage
+from scalejam_app.scene import GeometryCache
+from scalejam_app.startup import warm_up
+
+from scalejam_core.paramfile import Pin
+from scalejam_core.paramfile import dumps as dump_parameter_file
+from scalejam_core.scenario import Scenario
+
+
+class _Conn:
+    def __init__(self, log: list[str]) -> None:
+        self.log = log
+
+    def queue_message(self, m: object) -> None:
+        self.log.append(getattr(m, "source", type(m).__name__)[:80])
+
+
+class _Storage:
+    """Answers a read once the tab has run the hello call (the stream is ordered)."""
+
+    def __init__(self, log: list[str], report: str) -> None:
+        self.log, self.report, self.read = log, report, threading.Event()
+
+    def get_item(self, key: str, timeout: float | None = None) -> str | None:
+        self.log.append(f"read {key.split('.')[1]}")
+        self.read.set()
+        return self.report
+
+    def remove_item(self, key: str) -> None:
+        pass
+
+
+class _Gui:
+    def __init__(self, log: list[str]) -> None:
+        self._websock_interface = _Conn(log)
+
+
+class _Client:
+    def __init__(self, log: list[str], report: str) -> None:
+        self.gui = _Gui(log)
+        self.local_storage = _Storage(log, report)
+
+
+def test_a_tab_is_asked_for_its_report_before_anything_else_is_sent():
+    log: list[str] = []
+    client = _Client(log, json.dumps({"query": "?f_t=3", "tab": "t9", "pins": None}))
+    page = TabPage(client)  # type: ignore[arg-type]
+    assert client.local_storage.read.wait(60)  # read from a thread of its own, at once
+    page.call("ids", {})  # what the session sends next (widgets, plotly.js, ...)
+    hello = page.hello()
+    assert hello is not None and hello.query == "?f_t=3" and hello.pins == ""
+    assert log[0].startswith("// scalejam explorer")  # the page script,
+    assert "scalejam.hello(" in log[1]  # then the question, before the session's messages
+    assert log.index("read hello") < log.index(next(m for m in log if "ids(" in m))
+    # a second report is a new question, asked then
+    n = len(log)
+    assert page.hello() is not None and any("scalejam.hello(" in m for m in log[n:])
+
+
+def test_the_report_carries_the_stored_pins_and_no_second_read_is_made(viser_server):
+    pins = dump_parameter_file(Scenario.from_preset("tension"),
+                               (Pin("A", Scenario.from_preset("tension").with_values(
+                                   {"f_t": 12.0})),)).decode()
+    page = RecordingPage(hello_reply=Hello.parse(json.dumps({"tab": "t1", "pins": pins})),
+                         storage={"scalejam.pins.t1": "not a parameter file"})
+    s = open_tab(viser_server, page, fast=False)
+    try:  # the report's pins, not the storage's (which would be refused)
+        assert [p.name for p in s.pins] == ["A"]
+        assert s.pins[0].scenario.design.load.f_t == 12.0
+    finally:
+        s.close()
+    none = RecordingPage(hello_reply=Hello.parse(json.dumps({"tab": "t1", "pins": None})),
+                         storage={"scalejam.pins.t1": pins})
+    s = open_tab(viser_server, none, fast=False)
+    try:  # "none stored" in the report: the storage is not read again
+        assert s.pins == []
+    finally:
+        s.close()
+
+
+def test_a_report_without_pins_falls_back_to_reading_the_storage():
+    assert Hello.parse(json.dumps({"tab": "t1"})).pins is None
+    assert Hello.parse(json.dumps({"tab": "t1", "pins": 3})).pins is None
+    assert Hello.parse(json.dumps({"tab": "t1", "pins": "x" * 300_000})).pins is None
+
+
+def test_the_warm_up_fills_the_servers_mesh_cache_for_both_render_paths():
+    cache = GeometryCache()
+    warm_up("tension", cache)
+    design = Scenario.from_preset("tension").design
+    key_fast, key_full = cache.key(design, True), cache.key(design, False)
+    assert key_fast in cache._items and key_full in cache._items
+    assert cache.get(design, fast=True) is cache._items[key_fast]  # served, not rebuilt
