@@ -73,13 +73,18 @@ class Display:
             self.w.time.value = self.index
 
     def publish_scene(self, c: Computed, first: bool) -> None:
+        """A new result's scene: new meshes at once; new poses paced like the instant's on the
+        software path (a drag's results otherwise queue a frame each that it cannot draw)."""
         if c.geometry is not self._geom_shown:
             self.view.build(c.geometry, _labels(c.state))
             self._geom_shown = c.geometry
             first = True
         else:
             self.view.set_labels(_labels(c.state))
-        self._show_scene(c)
+        if first:
+            self._show_scene(c)
+        else:
+            self._request_scene()
         if first:
             self.page.frame(bounds(c.geometry, self.view.offset))
 

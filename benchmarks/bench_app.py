@@ -3,6 +3,7 @@
     python benchmarks/bench_app.py              # full run (about two minutes)
     python benchmarks/bench_app.py --quick      # fewer changes, for a smoke run
     python benchmarks/bench_app.py --no-browser # skip the Chromium page-load figure
+    python benchmarks/bench_app.py --against-bare 3  # only issue 16's figures, 3 repeats
 
 Figures (medians and 95th percentiles; the machines are shared and noisy):
 * round trip: a protocol client (tests/viser_client.py) on 127.0.0.1 changes the wire-tension
@@ -19,22 +20,27 @@ Figures (medians and 95th percentiles; the machines are shared and noisy):
   forced back to high quality (environment map, shadows, full meshes) in the same run.
 
 * against a bare viser app (one slider, one plotly figure) served in the same run: page to
-  first plot, and a second ``--shared`` viewer against the first; the first design map.
+  first plot, a second ``--shared`` viewer against the first, and a 10-move drag from
+  mouse-up to the plot that shows its last value; the first design map in a fresh process.
 
 Targets (issue 4): round trip median <= 50 ms and p95 <= 100 ms with one client, p95 <= 150 ms
 with 8; server work median <= 16 ms; page load <= 5 s. Issue 10: typed value to plot under
 SwiftShader under 1 s. Issue 16.4: page to first plot <= 1.5x the bare app, a second
-``--shared`` viewer <= 1.5x the first, first design map <= 3 s.
+``--shared`` viewer <= 1.5x the first, first design map <= 3 s; 16.5: a drag <= 1.5x the
+bare app.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import viser
@@ -211,6 +217,62 @@ class BareApp:
         self.server.stop()
 
 
+# The value a slider's thumb shows (Mantine puts it in aria-valuenow), and whether the first
+# plot's first trace is named for it: the bare app names it "f <v>", the explorer
+# "jammed (<v> N)".
+THUMB_VALUE = "(t) => Number(t.getAttribute('aria-valuenow'))"
+NAMED = """([prefix, suffix]) => { const g = document.querySelector('.js-plotly-plot');
+  return !!(g && g.data && g.data.length && g.data[0].name === prefix + suffix); }"""
+
+
+def drag_to_plot(page: Any, thumb: Any, sign: int, prefix: str, unit: str) -> float:
+    """Ten 4-px moves of a slider's thumb, then mouse-up: seconds from mouse-up until the
+    first plot holds the thumb's final value."""
+    b = thumb.bounding_box()
+    assert b is not None
+    x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(10):
+        page.mouse.move(x + 4 * (k + 1) * sign, y)
+    page.mouse.up()
+    t0 = time.perf_counter()
+    v = thumb.evaluate(THUMB_VALUE)
+    page.wait_for_function(NAMED, arg=[prefix, f"{v:g}{unit}"], timeout=120_000)
+    return time.perf_counter() - t0
+
+
+def bench_drag_against_bare(repeats: int) -> dict[str, list[float]]:
+    """Issue 16.5: the same 10-move drag on the bare app's slider and on the explorer's
+    wire-tension slider (its fast path, picked by itself under SwiftShader), interleaved in
+    one run, from mouse-up to the plot that shows the drag's last value."""
+    out: dict[str, list[float]] = {"bare": [], "explorer": []}
+    bare, ex = BareApp(), Explorer(host="127.0.0.1", port=0)
+    try:
+        with chromium_page((1600, 1000)) as bp:
+            ep = bp.context.new_page()  # one browser, a tab for each app
+            bp.goto(bare.url)
+            bp.wait_for_function(PLOTS_READY, timeout=300_000)
+            ep.goto(ex.url)
+            ep.wait_for_function(PLOTS_READY, timeout=300_000)
+            session = next(iter(ex.sessions.values()))
+            session.wait_ready(120)
+            session.runner.wait_idle(120)
+            assert ep.evaluate(FIND_INPUT, "wire tension f_t [N]")
+            # the f_t slider's thumb: the one in the same control as the labelled box
+            thumb = ep.locator("[data-test='wire tension f_t [N]']").locator(
+                "xpath=ancestor::div[.//*[@role='slider']][1]").locator("[role=slider]")
+            for i in range(repeats):
+                sign = 1 if i % 2 == 0 else -1
+                out["bare"].append(drag_to_plot(bp, bp.locator("[role=slider]").first, sign,
+                                                "f ", ""))
+                out["explorer"].append(drag_to_plot(ep, thumb.first, sign, "jammed (", " N)"))
+    finally:
+        bare.stop()
+        ex.stop()
+    return out
+
+
 def page_to_first_plot(url: str) -> float:
     """Navigation to the first plotly figure with data (Chromium, SwiftShader) [s]."""
     with chromium_page() as page:
@@ -251,23 +313,87 @@ def bench_against_bare(repeats: int) -> dict[str, list[float]]:
     return out
 
 
-def bench_first_map() -> float:
-    """The first design map of a session (25 x 25 over alpha and f_t), in-process [s]."""
-    from scalejam_app.compute import MapSpec, Request, compute  # noqa: PLC0415
+MAP_TIMED = """
+import sys, time
+from scalejam_core.warmup import announce_and_compile
+announce_and_compile(None)  # as `scalejam serve` does before it serves (a no-op when cached)
+t0 = time.perf_counter()
+from scalejam_app.compute import MapSpec, Request, compute
+from scalejam_app.scene import GeometryCache
+from scalejam_app.startup import warm_up
+from scalejam_core.scenario import Scenario
+imports = time.perf_counter() - t0
+geometry = GeometryCache()
+if sys.argv[1] == "warm-up":
+    warm_up("tension", geometry)  # what a server does when it starts (app/server.py)
+t0 = time.perf_counter()
+compute(Request(Scenario.from_preset("tension"), fast_mesh=True,
+                map_spec=MapSpec("alpha", "f_t", "jammed_peak_force_N")), geometry=geometry)
+print(imports, time.perf_counter() - t0)
+"""
+
+
+def bench_first_map() -> dict[str, float]:
+    """The first design map (25 x 25 over alpha and f_t, with the preset's first run) in a
+    fresh Python process, after the server's start-up work (its imports and warm-up) and after
+    the imports alone; and again in this process (warm) [s]."""
+    from scalejam_app.compute import MapSpec, compute  # noqa: PLC0415
 
     from scalejam_core.scenario import Scenario  # noqa: PLC0415
 
+    out = {}
+    for how in ("warm-up", "imports"):
+        r = subprocess.run([sys.executable, "-c", MAP_TIMED, how], capture_output=True,
+                           text=True, check=True)
+        out["imports_s"], out[how] = (float(x) for x in r.stdout.split()[-2:])
+    request = Request(Scenario.from_preset("tension"),
+                      map_spec=MapSpec("alpha", "f_t", "jammed_peak_force_N"))
+    compute(request)  # this process may not have run the model yet
     t0 = time.perf_counter()
-    compute(Request(Scenario.from_preset("tension"),
-                    map_spec=MapSpec("alpha", "f_t", "jammed_peak_force_N")))
-    return time.perf_counter() - t0
+    compute(request)
+    out["warm"] = time.perf_counter() - t0
+    return out
+
+
+def print_first_map() -> None:
+    m = bench_first_map()
+    print(f"first design map (25 x 25) in a fresh server process: {m['warm-up']:.2f} s after "
+          f"its start-up work (target <= 3 s), {m['imports']:.2f} s without the warm-up; "
+          f"{m['warm']:.2f} s warm (the imports before it: {m['imports_s']:.2f} s)")
+
+
+def against_bare(repeats: int) -> None:
+    """Print issue 16's figures against the bare app (items 4 and 5), with load averages."""
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min) on {os.cpu_count()} cores")
+    vs = bench_against_bare(repeats)
+    med = {k: statistics.median(v) for k, v in vs.items()}
+    print(f"page to first plot (Chromium, SwiftShader), medians of {len(vs['bare'])}: bare "
+          f"viser app {med['bare']:.2f} s, explorer {med['explorer']:.2f} s "
+          f"({med['explorer'] / med['bare']:.2f}x bare; target <= 1.5x); --shared: first "
+          f"viewer {med['shared first']:.2f} s, second {med['shared second']:.2f} s "
+          f"({med['shared second'] / med['shared first']:.2f}x the first; target <= 1.5x)")
+    d = bench_drag_against_bare(max(3, 2 * repeats))
+    b, e = statistics.median(d["bare"]), statistics.median(d["explorer"])
+    print(f"10-move drag, mouse-up to plot (SwiftShader), medians of {len(d['bare'])}: bare "
+          f"viser app {b:.2f} s, explorer {e:.2f} s ({e / b:.2f}x bare; target <= 1.5x)")
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min)")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-browser", action="store_true")
+    ap.add_argument("--against-bare", type=int, metavar="N", default=0,
+                    help="only issue 16's figures against the bare app, N repeats each")
     args = ap.parse_args(argv)
+    if args.against_bare:
+        print_first_map()
+        reason = unavailable_reason()
+        if reason:
+            print(f"against the bare app: not measured ({reason})")
+            return 0
+        against_bare(args.against_bare)
+        return 0
     n = 20 if args.quick else 200
     one = bench_round_trip(n, 1)
     print(f"slider round trip, 1 client, {len(one)} changes: median "
@@ -279,20 +405,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"server work per change (model + plots + scene): median {w['median_s'] * 1e3:.2f} ms;"
           f" through go.Figure: {w['baseline_median_s'] * 1e3:.2f} ms "
           f"({w['baseline_median_s'] / w['median_s']:.1f}x)")
-    print(f"first design map (25 x 25, in-process): {bench_first_map():.2f} s (target <= 3 s)")
+    print_first_map()
     if args.no_browser:
         return 0
     reason = unavailable_reason()
     if reason:
         print(f"page load: not measured ({reason})")
         return 0
-    vs = bench_against_bare(1 if args.quick else 3)
-    med = {k: statistics.median(v) for k, v in vs.items()}
-    print(f"page to first plot (Chromium, SwiftShader), medians of {len(vs['bare'])}: bare "
-          f"viser app {med['bare']:.2f} s, explorer {med['explorer']:.2f} s "
-          f"({med['explorer'] / med['bare']:.2f}x bare; target <= 1.5x); --shared: first "
-          f"viewer {med['shared first']:.2f} s, second {med['shared second']:.2f} s "
-          f"({med['shared second'] / med['shared first']:.2f}x the first; target <= 1.5x)")
+    against_bare(1 if args.quick else 3)
     loads = bench_page_load(2 if args.quick else 5)
     print(f"page load to first rendered frame (Chromium, SwiftShader), {len(loads)} loads: "
           f"median {statistics.median(loads):.2f} s, max {max(loads):.2f} s")
