@@ -73,14 +73,13 @@ class Display:
             self.w.time.value = self.index
 
     def publish_scene(self, c: Computed, first: bool) -> None:
-        """A new result's scene: new meshes at once; new poses paced like the instant's on the
-        software path (a drag's results otherwise queue a frame each that it cannot draw)."""
+        """A new result's scene: new meshes at once; new poses and labels paced like the
+        instant's on the software path (each is a frame, and a drag's results otherwise queue
+        more frames than a software renderer can draw)."""
         if c.geometry is not self._geom_shown:
             self.view.build(c.geometry, _labels(c.state))
             self._geom_shown = c.geometry
             first = True
-        else:
-            self.view.set_labels(_labels(c.state))
         if first:
             self._show_scene(c)
         else:
@@ -154,6 +153,7 @@ class Display:
         with self.lock:
             j = pose_from_result(c.geometry, c.comparison.jammed, self.index)
             u = pose_from_result(c.geometry, c.comparison.unjammed, self.index)
+            self.view.set_labels(_labels(c.state))  # sends only a label that changed
             self.view.show(j, u, tensions=(c.comparison.jammed.wire_tension_N,
                                            c.comparison.unjammed.wire_tension_N))
 

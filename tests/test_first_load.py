@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 
-from harness import open_tab
+from harness import open_tab, settle, widget
 from scalejam_app.page import Hello, RecordingPage, TabPage
 from scalejam_app.scene import GeometryCache
 from scalejam_app.startup import warm_up
@@ -102,3 +103,24 @@ def test_the_warm_up_fills_the_servers_mesh_cache_for_both_render_paths():
     key_fast, key_full = cache.key(design, True), cache.key(design, False)
     assert key_fast in cache._items and key_full in cache._items
     assert cache.get(design, fast=True) is cache._items[key_fast]  # served, not rebuilt
+
+
+def test_on_the_software_path_a_results_labels_wait_for_the_scenes_pace(viser_server):
+    s = open_tab(viser_server, RecordingPage(), fast=True)
+    try:
+        label = s.view._nodes["jammed/label"]
+        assert label.text == "jammed (10 N)"
+        s.display._scene_next = time.monotonic() + 600  # a frame was just sent: the next waits
+        widget(s, "f_t").value = 13.0
+        settle(s)
+        assert hysteresis_name(s) == "jammed (13 N)"  # the plots at once,
+        assert label.text == "jammed (10 N)"  # the scene at its pace
+        s.display._scene_next = 0.0
+        s.display._deferred_scene()  # what the pending timer does when it fires
+        assert label.text == "jammed (13 N)"  # the last one always arrives
+    finally:
+        s.close()
+
+
+def hysteresis_name(s) -> str:
+    return s.display.figures["hysteresis"]["data"][0]["name"]
