@@ -22,7 +22,7 @@ import numpy as np
 from scalejam_core.arm import ArmResult
 from scalejam_core.geometry import Geometry, Pose, pose_at
 
-from .scene import ARROW_COLOR, ARROW_M_PER_N, ARROW_MAX, MODULE_COLOR, SPRING_COLORS, Bounds
+from .scene import ARROW_COLOR, ARROW_M_PER_N, ARROW_MAX, SPRING_COLORS, Bounds, add_parts
 
 __all__ = ["ArmScene", "arm_bounds", "module_frames"]
 
@@ -82,21 +82,9 @@ class ArmScene:
         for i, (geom, jam) in enumerate(zip(geoms, jammed, strict=True)):
             root = f"{ROOT}/m{i}"
             self._nodes[f"{i}/frame"] = sc.add_frame(root, show_axes=False)
-            n = geom.n_scales
-            self._nodes[f"{i}/scales"] = sc.add_batched_meshes_simple(
-                f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),
-                geom.scale.faces.astype(np.uint32), batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
-                batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 128, np.uint8),
-                lod="off", **kw)
-            self._nodes[f"{i}/spring"] = sc.add_mesh_simple(
-                f"{root}/spring", geom.spring.rest_vertices.astype(np.float32),
-                geom.spring.faces.astype(np.uint32),
-                color=SPRING_COLORS["jammed" if jam else "unjammed"], **kw)
-            if geom.module is not None:
-                self._nodes[f"{i}/module"] = sc.add_mesh_simple(
-                    f"{root}/module", geom.module.rest_vertices.astype(np.float32),
-                    geom.module.faces.astype(np.uint32), color=MODULE_COLOR, opacity=0.55,
-                    side="double", **kw)
+            color = SPRING_COLORS["jammed" if jam else "unjammed"]
+            for part, node in add_parts(sc, root, geom, color, **kw).items():
+                self._nodes[f"{i}/{part}"] = node
             self._nodes[f"{i}/label"] = sc.add_label(
                 f"{root}/label", f"{i + 1}{' jammed' if jam else ''}",
                 position=(-radius - 0.004, 0.0, 0.5 * geom.design.spring.l_s0))

@@ -26,7 +26,7 @@ from scalejam_core.results import ScaleState
 
 from .plots import RUN_COLORS
 
-__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "bounds",
+__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_parts", "bounds",
            "color_key_markdown", "frame_camera"]
 
 
@@ -148,6 +148,30 @@ def add_base(scene: Any, root: str, geom: Geometry, side: str) -> Any:
                               cast_shadow=False, receive_shadow=False)
 
 
+def add_parts(sc: Any, root: str, geom: Geometry, spring_color: tuple[int, ...],
+              **kw: Any) -> dict[str, Any]:
+    """The scales (posed later, see-through so that the wire shows), the spring and the module
+    of one assembly under ``root``: their nodes by part name (``scales``, ``spring``,
+    ``module``). ``kw``: the meshes' shadow flags."""
+    n = geom.n_scales
+    parts = {
+        "scales": sc.add_batched_meshes_simple(
+            f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),
+            geom.scale.faces.astype(np.uint32), batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
+            batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 128, np.uint8),
+            lod="off", opacity=SCALE_OPACITY, **kw),
+        "spring": sc.add_mesh_simple(
+            f"{root}/spring", geom.spring.rest_vertices.astype(np.float32),
+            geom.spring.faces.astype(np.uint32), color=spring_color, **kw),
+    }
+    if geom.module is not None:
+        parts["module"] = sc.add_mesh_simple(
+            f"{root}/module", geom.module.rest_vertices.astype(np.float32),
+            geom.module.faces.astype(np.uint32), color=MODULE_COLOR, opacity=0.55,
+            side="double", **kw)
+    return parts
+
+
 class SceneView:
     """Owns the scene nodes of both assemblies on one viser ``SceneApi``."""
 
@@ -194,20 +218,8 @@ class SceneView:
                 root, position=(sign * self.offset / 2, 0.0, 0.0), show_axes=False,
                 visible=self.visible)
             add_base(sc, root, geom, side)
-            n = geom.n_scales
-            self._nodes[f"{side}/scales"] = sc.add_batched_meshes_simple(
-                f"{root}/scales", geom.scale.rest_vertices.astype(np.float32),
-                geom.scale.faces.astype(np.uint32), batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
-                batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 128, np.uint8),
-                lod="off", opacity=SCALE_OPACITY, **kw)
-            self._nodes[f"{side}/spring"] = sc.add_mesh_simple(
-                f"{root}/spring", geom.spring.rest_vertices.astype(np.float32),
-                geom.spring.faces.astype(np.uint32), color=SPRING_COLORS[side], **kw)
-            if geom.module is not None:
-                self._nodes[f"{side}/module"] = sc.add_mesh_simple(
-                    f"{root}/module", geom.module.rest_vertices.astype(np.float32),
-                    geom.module.faces.astype(np.uint32), color=MODULE_COLOR, opacity=0.55,
-                    side="double", **kw)
+            for part, node in add_parts(sc, root, geom, SPRING_COLORS[side], **kw).items():
+                self._nodes[f"{side}/{part}"] = node
             self._nodes[f"{side}/wire"] = sc.add_line_segments(
                 f"{root}/wire", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
                 thickness=3.0, thickness_units="screen")

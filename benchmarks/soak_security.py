@@ -333,17 +333,23 @@ def attack_b3(port: int, seconds: float) -> str:
         c.close()
 
 
+def _drag_tension(c: ViserTestClient, seconds: float) -> int:
+    """Change the wire tension 20 times a second for ``seconds``; the number of changes."""
+    f_t = c.find("wire tension f_t [N]")
+    sent, end = 0, time.monotonic() + seconds
+    while time.monotonic() < end:
+        c.set_value(f_t, round(3.0 + 0.01 * (sent % 500), 2))
+        sent += 1
+        time.sleep(0.05)
+    return sent
+
+
 def attack_b7(port: int, seconds: float) -> str:
     c = client(port)
     try:
         c.wait_ready()
         c.set_value(c.find("show the design map"), True)
-        f_t = c.find("wire tension f_t [N]")
-        sent, end = 0, time.monotonic() + seconds
-        while time.monotonic() < end:
-            c.set_value(f_t, round(3.0 + 0.01 * (sent % 500), 2))
-            sent += 1
-            time.sleep(0.05)
+        sent = _drag_tension(c, seconds)
         return f"design map on, {sent} wire-tension changes at 20 a second"
     finally:
         c.close()
@@ -377,12 +383,7 @@ def attack_b8(port: int, seconds: float) -> str:
             c.set_value(c.find(label_of(name), "GuiCheckboxMessage"), True)
         c.set_value(c.find("show the design map"), True)
         c.set_value(c.find("Fit"), True)
-        f_t = c.find("wire tension f_t [N]")
-        sent, end = 0, time.monotonic() + seconds
-        while time.monotonic() < end:
-            c.set_value(f_t, round(3.0 + 0.01 * (sent % 500), 2))
-            sent += 1
-            time.sleep(0.05)
+        sent = _drag_tension(c, seconds)
         done = _notified(c, "Fit done", 0) or _notified(c, "Fit stopped", 0)
         bars = [e for e in c.gui.values() if e["type"] == "GuiProgressBarMessage"]
         bar = bars[-1]  # the fit's (the busy indicator comes first)
