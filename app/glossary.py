@@ -53,11 +53,16 @@ TERMS: dict[str, str] = {
 }
 
 
+def _cell(text: str) -> str:
+    """A markdown table cell: a ``|`` inside it (as in ``|F|``) would end the cell."""
+    return text.replace("|", "\\|")
+
+
 def glossary_markdown() -> str:
     """The definitions, as markdown (the Hysteresis tab shows them under the metrics)."""
     rows = ["| metric | what it is | how it is measured | unit |", "|---|---|---|---|"]
-    rows += [f"| {k} | {what} | {how} | {unit} |" for k, (what, how, unit) in
-             METRIC_HINTS.items()]
+    rows += ["| " + " | ".join(_cell(c) for c in (k, *hint)) + " |"
+             for k, hint in METRIC_HINTS.items()]
     terms = "\n".join(f"- **{k}**: {v}." for k, v in TERMS.items())
     return "**What the numbers mean**\n\n" + "\n".join(rows) + "\n\n" + terms
 

@@ -24,6 +24,11 @@ def test_every_metric_on_screen_has_a_hint_with_its_unit():
     for label, unit in shown.items():
         assert glossary.METRIC_HINTS[label][2] == unit
     text = glossary.glossary_markdown()
+    table = [line for line in text.splitlines() if line.startswith("| ")]
+    assert len(table) == 1 + len(glossary.METRIC_HINTS)
+    for line in table:  # four cells a row: a "|" inside a cell (|F|) is escaped
+        assert len(line.replace("\\|", "").split("|")) == 6, line
+    assert "largest \\|F\\| in the cycle" in text
     for term in ("jammed", "unjammed", "break", "elastic / plastic"):
         assert f"**{term}**" in text
 
