@@ -178,6 +178,7 @@ class ArmView:
             else:
                 self.tab.note.content = ("*Arm mode is off: the 3D and the other tabs show "
                                          "one module.*")
+                self.host.display.frame()  # the camera was the arm's
                 self._address()
             if record:
                 self._record()

@@ -84,7 +84,13 @@ class Display:
             self._show_scene(c)
         else:
             self._request_scene()
-        if first:
+        if first and self.view.visible:  # (the arm mode frames its own scene)
+            self.frame()
+
+    def frame(self) -> None:
+        """Aim the camera at the module pair on screen."""
+        c = self._latest()
+        if c is not None:
             self.page.frame(bounds(c.geometry, self.view.offset))
 
     def plot_all(self, c: Computed) -> None:

@@ -17,10 +17,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scalejam_app import arm_model
 from scalejam_app.arm_model import ArmState, parse_arm_query
+from scalejam_app.arm_scene import arm_bounds
 from scalejam_app.links import parse_shared
 from scalejam_app.page import Hello, RecordingPage
 from scalejam_app.plots import pick_indices
-from scalejam_app.scene import SPRING_COLORS
+from scalejam_app.scene import SPRING_COLORS, bounds, frame_camera
 
 from scalejam_core.arm import MAX_MODULES, Arm, ArmRunError, compare_patterns, run_arm
 from scalejam_core.geometry.pose import STATE_COLORS
@@ -223,6 +224,8 @@ def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
         queries = [a[0] for f, a in page.calls if f == "setQuery"]
         assert queries and all("arm=4&jam=2,4&f_t2=3" in q for q in queries)
         assert not [n for n in page.notes if n[0] == "warning"]  # nothing refused
+        geoms = s.arm.latest.geoms  # the camera frames the arm, not the hidden module pair
+        assert page.cameras[-1] == frame_camera(arm_bounds(geoms), 1.6, 1.0)
         s.arm.controls.jam[0].value = True
         settle(s)
         assert s.arm.wait_idle(60)
@@ -235,6 +238,8 @@ def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
         s.arm.controls.mode.value = False  # off: the address is the single module's again
         last = [a[0] for f, a in page.calls if f == "setQuery"][-1]
         assert "arm=" not in last and s.view.visible and not s.arm.scene.visible
+        pair = bounds(s.latest.geometry, s.view.offset)  # and the camera the module pair again
+        assert page.cameras[-1] == frame_camera(pair, 1.6, 1.0)
     finally:
         s.close()
 
