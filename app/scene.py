@@ -42,7 +42,7 @@ BASE_COLORS = {side: _rgb(RUN_COLORS[side]) for side in SIDES}
 SPRING_COLORS = {side: tuple(int(c * 0.8) for c in _rgb(RUN_COLORS[side])) for side in SIDES}
 BASE_THICKNESS = 0.001  # [m]
 MODULE_COLOR = (240, 190, 175)
-WIRE_COLOR = (20, 20, 20)
+WIRE_COLOR = (255, 120, 0)  # orange: near-black was lost among the scales and the module
 # The wire runs inside the scales' bores: the scales are drawn this opaque so that it shows
 # through them (their state colours stay readable), as does the spring inside them.
 SCALE_OPACITY = 0.6
@@ -222,7 +222,7 @@ class SceneView:
                 self._nodes[f"{side}/{part}"] = node
             self._nodes[f"{side}/wire"] = sc.add_line_segments(
                 f"{root}/wire", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
-                thickness=3.0, thickness_units="screen")
+                thickness=4.0, thickness_units="screen")
             self._nodes[f"{side}/pull"] = sc.add_arrows(
                 f"{root}/pull", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
                 shaft_radius=0.0005, head_radius=0.0015, head_length=0.003)
