@@ -22,7 +22,15 @@ import numpy as np
 from scalejam_core.arm import ArmResult
 from scalejam_core.geometry import Geometry, Pose, pose_at
 
-from .scene import ARROW_COLOR, ARROW_M_PER_N, ARROW_MAX, SPRING_COLORS, Bounds, add_parts
+from .scene import (
+    ARROW_COLOR,
+    ARROW_M_PER_N,
+    ARROW_MAX,
+    SPRING_COLORS,
+    Bounds,
+    add_parts,
+    pose_parts,
+)
 
 __all__ = ["ArmScene", "arm_bounds", "module_frames"]
 
@@ -119,13 +127,7 @@ class ArmScene:
         frame = self._nodes[f"{k}/frame"]
         frame.position = tuple(float(v) for v in pos)
         frame.wxyz = _wxyz(turn)
-        sc = self._nodes[f"{k}/scales"]
-        sc.batched_positions = pose.scale_positions.astype(np.float32)
-        sc.batched_wxyzs = pose.scale_wxyzs.astype(np.float32)
-        sc.batched_colors = pose.scale_colors
-        self._nodes[f"{k}/spring"].vertices = pose.spring_vertices.astype(np.float32)
-        if pose.module_vertices is not None and f"{k}/module" in self._nodes:
-            self._nodes[f"{k}/module"].vertices = pose.module_vertices.astype(np.float32)
+        pose_parts(self._nodes, str(k), pose)
 
     def set_visible(self, visible: bool) -> None:
         self.visible = visible

@@ -27,7 +27,7 @@ from scalejam_core.results import ScaleState
 from .plots import RUN_COLORS
 
 __all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_parts", "bounds",
-           "color_key_markdown", "frame_camera"]
+           "color_key_markdown", "frame_camera", "pose_parts"]
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -172,6 +172,17 @@ def add_parts(sc: Any, root: str, geom: Geometry, spring_color: tuple[int, ...],
     return parts
 
 
+def pose_parts(nodes: dict[str, Any], key: str, pose: Pose) -> None:
+    """Move one assembly's parts (:func:`add_parts`'s, kept as ``key/part``) to ``pose``."""
+    sc = nodes[f"{key}/scales"]
+    sc.batched_positions = pose.scale_positions.astype(np.float32)
+    sc.batched_wxyzs = pose.scale_wxyzs.astype(np.float32)
+    sc.batched_colors = pose.scale_colors
+    nodes[f"{key}/spring"].vertices = pose.spring_vertices.astype(np.float32)
+    if pose.module_vertices is not None and f"{key}/module" in nodes:
+        nodes[f"{key}/module"].vertices = pose.module_vertices.astype(np.float32)
+
+
 class SceneView:
     """Owns the scene nodes of both assemblies on one viser ``SceneApi``."""
 
@@ -253,14 +264,7 @@ class SceneView:
             return
         with self._atomic():
             for side, pose, f_t in zip(SIDES, (jammed, unjammed), tensions, strict=True):
-                sc = self._nodes[f"{side}/scales"]
-                sc.batched_positions = pose.scale_positions.astype(np.float32)
-                sc.batched_wxyzs = pose.scale_wxyzs.astype(np.float32)
-                sc.batched_colors = pose.scale_colors
-                self._nodes[f"{side}/spring"].vertices = pose.spring_vertices.astype(np.float32)
-                if pose.module_vertices is not None and f"{side}/module" in self._nodes:
-                    self._nodes[f"{side}/module"].vertices = pose.module_vertices.astype(
-                        np.float32)
+                pose_parts(self._nodes, side, pose)
                 # The wire through every scale's bore (it shows through the scales), and its
                 # free length from the first scale down below the base, where it is pulled.
                 w = pose.wire_points.astype(np.float32)
