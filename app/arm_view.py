@@ -376,9 +376,10 @@ class ArmView:
                 t.metrics.content = arm_metrics_markdown(c)
                 t.modules.content = arm_modules_markdown(c)
                 t.pins.content = arm_pins_markdown(c)
-                self._address()
             self._flush()
-        self._pose(self.host.display.index)
+        if not self.host.display.held_back():  # a held slider's view waits (app.display)
+            self._address()
+            self._pose(self.host.display.index)
 
     def _plot(self, shown: ArmShown, index: int) -> None:
         dark = bool(self.host.w.dark.value)  # the box, already changed when its callbacks run
@@ -387,7 +388,7 @@ class ArmView:
 
     def follow(self, index: int) -> None:
         """The View folder's instant changed: pose the arm there (latest wins)."""
-        if self.on and self.latest is not None:
+        if self.on and self.latest is not None and not self.host.display.held_back():
             self._poser.submit(index)
 
     def _pose(self, index: int) -> None:

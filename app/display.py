@@ -4,7 +4,14 @@ with their markers, playback, the theme and the renderer's detail.
 The scene is paced on the software path (a software rasteriser draws a frame in a fraction
 of a second: poses sent faster only queue frames it cannot draw); plot markers are refreshed
 at most every ``MARKER_PERIOD`` while playing. The session publishes each new result through
-:meth:`Display.publish_time`, :meth:`Display.plot_all` and :meth:`Display.publish_scene`.
+:meth:`Display.publish_time`, :meth:`Display.plot_all` and :meth:`Display.publish_view`.
+
+While the page reports a slider held (:meth:`Display.hold`), the software path sends no view
+batch at all: viser's client applies a batch that touches the scene (or runs a page script)
+only inside a 3D frame, which a software renderer takes 50-200 ms to draw on the page's main
+thread, and every later batch queues behind it. So during a drag the plots follow the slider
+at the speed of a bare plot, and the 3D and the address bar catch up when it is let go. Only
+events order this: the page's report of the release, never a clock.
 """
 
 from __future__ import annotations
@@ -52,6 +59,9 @@ class Display:
         self._scene_lock = threading.Lock()
         self._scene_next = 0.0
         self._scene_deferred = False
+        self._held = False  # the page reports a slider held (the software path waits for it)
+        self._waiting = False  # a view was held back (sent by the next publish)
+        self._query: str | None = None  # the address bar's query (None: the tab's is unread)
         self._closed = threading.Event()
         self._geom_shown: Geometry | None = None
         self._last_marker = 0.0
@@ -71,6 +81,41 @@ class Display:
             if self.w.time.max != n - 1:  # each assignment is a message: send changes only
                 self.w.time.max = n - 1
             self.w.time.value = self.index
+
+    def publish_view(self, c: Computed, first: bool, query: str | None) -> None:
+        """The batch a 3D frame applies: the scene, the address bar's ``query`` (None: not
+        before the tab's own query is read) and the title; held back while a slider is held
+        on the software path, except a tab's first result."""
+        with self.lock:
+            self._query = query if query is not None else self._query
+            if not first and self.held_back():
+                return
+            self._waiting = False
+            with self._atomic():
+                self.publish_scene(c, first)
+                if self._query is not None:
+                    self.page.call("setQuery", self._query)
+                self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
+
+    def held_back(self) -> bool:
+        """True while a slider is held on the software path: the caller's view (the scene,
+        the address bar) waits, and the release submits the state once more."""
+        with self.lock:
+            self._waiting = self._waiting or (self._held and self.fast)
+            return self._held and self.fast
+
+    def hold(self, held: bool) -> bool:
+        """The page reports a slider held (True) or let go. True when it was let go with a
+        view held back: the caller submits the state once more, so that the view sent is the
+        latest result's whichever of the release and the slider's last value the server
+        reads first (a stale result is never published, :class:`app.runner.LatestWins`)."""
+        with self.lock:
+            self._held = held
+            waiting, self._waiting = self._waiting, False
+        if not held and waiting:
+            with self._scene_lock:  # the poses go with the address bar: one frame, not two
+                self._scene_next = 0.0
+        return not held and waiting
 
     def publish_scene(self, c: Computed, first: bool) -> None:
         """A new result's scene: new meshes at once; new poses and labels paced like the
@@ -129,7 +174,9 @@ class Display:
 
     def _request_scene(self) -> None:
         """Send the poses now, or, on the software path, at most every SCENE_PERIOD_FAST; the
-        last request always arrives."""
+        last request always arrives (a held slider's, when it is let go)."""
+        if self.held_back():
+            return
         with self._scene_lock:
             now = time.monotonic()
             wait = self._scene_next - now

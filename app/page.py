@@ -48,17 +48,20 @@ def _uuid(handle: Any) -> str:
     return str(getattr(impl, "uuid", "")) if impl is not None else ""
 
 
-def page_ids(widgets: Iterable[Any], *, undo: Any, redo: Any, map_cell: Any) -> dict[str, Any]:
+def page_ids(widgets: Iterable[Any], *, undo: Any, redo: Any, map_cell: Any, held: Any
+             ) -> dict[str, Any]:
     """The ids the page script finds widgets by (``scalejam.ids``): every box a value is
-    typed into (a slider's box is "number", a text box "text"), Undo, Redo and the design
-    map's "go to cell" box. Never label text: renaming a label breaks nothing."""
+    typed into (a slider's box is "number", a text box "text"), Undo, Redo, the design
+    map's "go to cell" box and the hidden number it reports a held slider to. Never label
+    text: renaming a label breaks nothing."""
     boxes: dict[str, str] = {}
     for h in widgets:
         kind = ("number" if isinstance(h, viser.GuiSliderHandle | viser.GuiNumberHandle)
                 else "text" if isinstance(h, viser.GuiTextHandle) else "")
-        if kind and _uuid(h):
+        if kind and _uuid(h) and h is not held:
             boxes[_uuid(h)] = kind
-    return {"boxes": boxes, "undo": _uuid(undo), "redo": _uuid(redo), "mapCell": _uuid(map_cell)}
+    return {"boxes": boxes, "undo": _uuid(undo), "redo": _uuid(redo), "mapCell": _uuid(map_cell),
+            "held": _uuid(held)}
 
 
 @dataclass(frozen=True)

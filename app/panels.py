@@ -61,6 +61,7 @@ class Widgets(_Handles):
     key: Any
     exports: dict[str, Any]  # key of EXPORTS -> its button
     upload: Any
+    held: Any  # hidden: the page reports a slider held (1) or let go (0), see app.display
 
 
 @dataclass
@@ -131,13 +132,14 @@ def build_panel(g: Any, busy: Any, undo: Any, redo: Any, *, samples: int, fast: 
             hint="Environment map and shadows. Off by default in a software renderer (no GPU), "
                  "where they make every frame about ten times slower.")
         key = g.add_markdown(color_key_markdown())
+        held = g.add_number("slider held", 0, min=0, max=1, step=1, visible=False)
     with g.add_folder("Export", expand_by_default=False):
         exports = {k: g.add_button(label) for k, label in EXPORTS}
         upload = g.add_upload_button(
             "Load parameters (JSON)", hint="A file saved by 'Download parameters' or "
             "`scalejam simulate --save-params`; its pins come with it.")
     return Widgets(busy, undo, redo, pin, pin_pick, pin_name, unpin, pin_3d, link, copy, play,
-                   speed, time, dark, quality, key, exports, upload)
+                   speed, time, dark, quality, key, exports, upload, held)
 
 
 def results_tabs(g: Any) -> Any:

@@ -177,7 +177,8 @@ class Explorer:
             geometry=self.geometry,
             study_slots=TabWork(self.study_slots, gate_of(self.server, client.client_id)))
         self.guard.free.update(session.controls.slider_uuids())
-        self.guard.reports.add(session.layout.width_id)  # the page reports its width there
+        ids = session.ids()  # hidden numbers the page reports to: its width, a held slider
+        self.guard.reports.update((ids["width"], ids["held"]))
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
@@ -193,7 +194,7 @@ class Explorer:
                 self._gone.add(client.client_id)
         if session is not None:
             self.guard.free.difference_update(session.controls.slider_uuids())
-            self.guard.reports.discard(session.layout.width_id)
+            self.guard.reports.difference_update(session.ids()[k] for k in ("width", "held"))
             session.close()
             self._release_soon()
 

@@ -122,7 +122,8 @@ class Session:
     def ids(self) -> dict[str, Any]:
         """The widget ids the page script uses (:func:`app.page.page_ids`)."""
         return {**page_ids(self.widgets(), undo=self.w.undo, redo=self.w.redo,
-                           map_cell=self.studies.controls.map_go), "width": self.layout.width_id}
+                           map_cell=self.studies.controls.map_go, held=self.w.held),
+                "width": self.layout.width_id}
 
     def wait_ready(self, timeout: float) -> bool:
         """Block until the tab has started and its first result is on screen."""
@@ -309,12 +310,8 @@ class Session:
             with self._atomic():
                 self._publish_panel(c, query)
             self._flush()
-            # 2. The scene, in a batch of its own.
-            with self._atomic():
-                self.display.publish_scene(c, first)
-                if self._greeted:  # never before the tab's own query was read
-                    self.page.call("setQuery", query)
-                self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
+            # 2. The scene and the address bar (never before the tab's own query was read).
+            self.display.publish_view(c, first, query if self._greeted else None)
 
     def _publish_panel(self, c: Computed, query: str) -> None:
         r, w = self.results, self.w

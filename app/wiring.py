@@ -37,6 +37,8 @@ class PanelHost(Protocol):
 
     def load_file(self, f: Any, client: Any = None) -> None: ...
 
+    def submit(self) -> None: ...
+
 
 def wire(w: Widgets, d: Display, tab: PanelHost) -> None:
     """Attach each of the panel's widgets to what it does."""
@@ -53,6 +55,11 @@ def wire(w: Widgets, d: Display, tab: PanelHost) -> None:
     w.time.on_update(lambda e: d.scrub(e.target.value))
     w.dark.on_update(lambda e: tab.set_theme(dark=bool(e.target.value)))
     w.quality.on_update(lambda e: tab.set_render(fast=not e.target.value))
+
+    @w.held.on_update
+    def _(e: Any) -> None:  # the page reports a slider held or let go (app.display)
+        if d.hold(bool(e.target.value)):
+            tab.submit()  # let go with the view held back: the latest result's view
     for key, button in w.exports.items():
         button.on_click(lambda e, k=key: tab.export(k, e.client))
     w.upload.on_upload(lambda e: tab.load_file(e.target.value, e.client))

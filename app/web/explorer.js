@@ -11,6 +11,7 @@
 //     its window's width whenever that changes (the server re-fits the panels' layout);
 //   * on viser's one-panel phone layout, puts the results' section before the controls;
 //   * keeps the address bar's query equal to the scenario, so a reload restores it;
+//   * reports a slider held and let go (a software renderer's 3D waits for the release);
 //   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
 //   * makes folders reachable by Tab, labels sliders for screen readers, raises contrast.
 // Everything is idempotent: a second copy of this script does nothing.
@@ -21,7 +22,7 @@
   // --- typed values: held while the box has focus, committed on Enter or on leaving it -----
   // The server names its controls' ids once (``scalejam.ids``); a box is found from its own
   // <label for=id> or the slider's id, never from its label text or a component's class.
-  const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "", width: "" }; // boxes: id -> kind
+  const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "", width: "", held: "" }; // boxes: id -> kind
   const send = Worker.prototype.postMessage;
   let transport = null; // viser's websocket worker (the first worker that sends a message)
   const post = (uuid, value) => {
@@ -392,7 +393,7 @@
     },
     ids(map) { // the server's ids for the page's widgets: {boxes: {id: kind}, undo, redo, ...}
       ids.boxes = new Map(Object.entries(map.boxes || {}));
-      for (const k of ["undo", "redo", "mapCell", "width"]) ids[k] = String(map[k] || "");
+      for (const k of ["undo", "redo", "mapCell", "width", "held"]) ids[k] = String(map[k] || "");
       sentWidth = -1; // a new page of widgets: its layout follows the window from now on
       reportWidth();
       enhance();
@@ -429,6 +430,42 @@
       reportWidth();
     });
   });
+
+  // --- a held slider: on a software renderer the server holds the 3D back until it is let go -
+  // (app/display.py): pressed on a slider's track or thumb, let go anywhere, or the window
+  // loses focus. Reported to the server's hidden "slider held" number. The release is sent
+  // two animation frames after the pointer is let go, so that the plot the drag's last value
+  // brought is painted before the 3D frame the release brings (a software renderer's frame
+  // holds up the page's paint); a new press in between keeps the hold.
+  let holding = false;
+  let presses = 0;
+  const sliderAt = (el) => { // the slider control (its root has the control's id) under el
+    for (let a = el; a && a !== document.body; a = a.parentElement) {
+      if (a.id && ids.boxes.has(a.id)) return a.querySelector("[role=slider]") ? a : null;
+    }
+    return null;
+  };
+  const reportHeld = (held) => {
+    if (held === holding || !ids.held) return;
+    holding = held;
+    post(ids.held, held ? 1 : 0);
+  };
+  window.addEventListener("pointerdown", (e) => {
+    if (e.button === 0 && sliderAt(e.target)) {
+      presses += 1;
+      reportHeld(true);
+    }
+  }, true);
+  const letGo = () => {
+    if (!holding) return;
+    const press = presses;
+    requestAnimationFrame(() => requestAnimationFrame(() => {
+      if (press === presses) reportHeld(false);
+    }));
+  };
+  window.addEventListener("pointerup", letGo, true);
+  window.addEventListener("pointercancel", letGo, true);
+  window.addEventListener("blur", () => reportHeld(false), true); // (no frames may follow)
 
   // --- keyboard: undo / redo ---------------------------------------------------------------
   const clickButton = (uuid) => {

@@ -1,0 +1,124 @@
+"""A held slider on a software renderer (issue 16.5): the plots follow the drag, the 3D and the
+address bar wait for the release, and the release brings the latest result's view.
+
+viser's client applies a batch that touches the scene, or runs a page script, only inside a 3D
+frame; in SwiftShader a frame blocks the page for 50-200 ms and every later batch (the next
+plot) queues behind it. The page reports a slider held and let go to a hidden number
+(``app/web/explorer.js``); the tab is driven here through that number, as the page drives it.
+"""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from harness import hysteresis, open_tab, settle, widget
+from scalejam_app.page import RecordingPage
+
+
+def _label(s) -> str:
+    return s.view._nodes["jammed/label"].text
+
+
+def _queries(page: RecordingPage) -> list[str]:
+    return [a[0] for f, a in page.calls if f == "setQuery"]
+
+
+def _until(check, what: str) -> None:
+    """The scene on the software path is paced by a timer: wait for it (an upper bound on a
+    poll, never a speed claim)."""
+    deadline = time.monotonic() + 60
+    while not check():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.02)
+
+
+def _names(s) -> list[str]:
+    return [t["name"] for t in hysteresis(s)["data"]]
+
+
+@pytest.fixture
+def soft(viser_server):
+    page = RecordingPage()
+    s = open_tab(viser_server, page, fast=True)
+    settle(s)
+    _until(lambda: _label(s) == "jammed (10 N)", "first scene")
+    yield s, page
+    s.close()
+
+
+def test_while_held_the_plots_follow_and_the_3d_and_address_wait(soft):
+    s, page = soft
+    queries = len(_queries(page))
+    widget(s, "held").value = 1
+    for v in (11.0, 12.0, 13.0):
+        widget(s, "f_t").value = v
+        settle(s)
+        assert f"jammed ({v:g} N)" in _names(s)  # the plot shows each value of the drag
+    assert _label(s) == "jammed (10 N)"  # the 3D was not sent one pose of it
+    assert len(_queries(page)) == queries  # nor the address bar one query
+    published = s.runner.published
+    widget(s, "held").value = 0
+    settle(s)
+    _until(lambda: _label(s) == "jammed (13 N)", "the 3D after the release")
+    assert _queries(page)[-1].endswith("f_t=13")
+    assert s.runner.published == published + 1  # the latest state once more, once
+
+
+def test_a_release_with_nothing_held_back_computes_nothing(soft):
+    s, _ = soft
+    widget(s, "held").value = 1
+    published = s.runner.published
+    widget(s, "held").value = 0
+    settle(s)
+    assert s.runner.published == published
+
+
+def test_the_instant_moved_while_held_is_posed_on_release(soft):
+    s, _ = soft
+    widget(s, "held").value = 1
+    positions = s.view.scale_handle.batched_positions.copy()
+    widget(s, "time").value = s.display.samples() // 4  # the scrubber, during a hold
+    assert (s.view.scale_handle.batched_positions == positions).all()
+    widget(s, "held").value = 0
+    settle(s)
+    _until(lambda: bool((s.view.scale_handle.batched_positions != positions).any()),
+           "the instant's poses after the release")
+
+
+def test_a_gpu_tab_is_not_held(viser_server):
+    """With a GPU the 3D follows the drag live: the hold is the software path's only."""
+    s = open_tab(viser_server, fast=False)
+    try:
+        settle(s)
+        widget(s, "held").value = 1
+        widget(s, "f_t").value = 12.0
+        settle(s)
+        assert _label(s) == "jammed (12 N)"
+    finally:
+        s.close()
+
+
+def test_the_page_finds_the_held_report_by_its_id_and_it_is_no_box(soft):
+    s, _ = soft
+    ids = s.ids()
+    held = widget(s, "held")
+    assert ids["held"] == held._impl.uuid
+    assert held._impl.uuid not in ids["boxes"]  # never treated as a box the user types in
+    assert held.visible is False
+
+
+def test_the_arm_mode_is_held_too(soft):
+    """Arm mode's 3D and address wait as the module pair's do, and follow on release."""
+    s, page = soft
+    s.arm.set_mode(True)
+    assert s.arm.wait_idle(120)
+    queries = len(_queries(page))
+    widget(s, "held").value = 1
+    s.arm.change(lambda a: a.with_tension(1, 2.5))
+    assert s.arm.wait_idle(60)
+    assert len(_queries(page)) == queries
+    widget(s, "held").value = 0
+    settle(s)
+    assert s.arm.wait_idle(60)
+    assert "f_t1=2.5" in _queries(page)[-1]
