@@ -37,6 +37,7 @@ bare app.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import subprocess
@@ -57,14 +58,19 @@ from browser import (  # noqa: E402
     MAX_TRIANGLES,
     PLOTS_READY,
     chromium_page,
+    chromium_pages,
     unavailable_reason,
 )
 from scalejam_app import plots  # noqa: E402
-from scalejam_app.compute import Request  # noqa: E402
+from scalejam_app.compute import MapSpec, Request, compute  # noqa: E402
 from scalejam_app.page import RecordingPage  # noqa: E402
+from scalejam_app.scene import FAST_MESH, SceneView  # noqa: E402
 from scalejam_app.server import Explorer  # noqa: E402
 from scalejam_app.session import Session  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
+
+from scalejam_core.geometry import build_geometry, pose_from_result  # noqa: E402
+from scalejam_core.scenario import Scenario  # noqa: E402
 
 
 def p95(xs: list[float]) -> float:
@@ -253,11 +259,29 @@ class BareApp:
 THUMB_VALUE = "(t) => Number(t.getAttribute('aria-valuenow'))"
 NAMED = """([prefix, suffix]) => { const g = document.querySelector('.js-plotly-plot');
   return !!(g && g.data && g.data.length && g.data[0].name === prefix + suffix); }"""
+# In the page: the time of the drag's last move, and, for each redraw of the first plot, its
+# first trace's name and the time the frame that shows it has been painted (a task after the
+# next animation frame), on the page's own clock: no round trip to the test driver counts.
+RECORD = """() => { const r = window.__drag = window.__drag || {move: 0, shown: []};
+  if (!r.hooked) { r.hooked = true; window.addEventListener('pointermove', (e) => {
+    if (e.buttons) r.move = performance.now(); }, true); }
+  const g = document.querySelector('.js-plotly-plot');
+  if (g && g.on && !g.__dragHooked) { g.__dragHooked = true;
+    g.on('plotly_afterplot', () => { const name = g.data && g.data[0] && g.data[0].name;
+      requestAnimationFrame(() => { const ch = new MessageChannel();
+        ch.port1.onmessage = () => r.shown.push([name, performance.now()]);
+        ch.port2.postMessage(0); }); }); }
+  r.shown = []; }"""
+PAINTED = """(name) => { const r = window.__drag; const hit = r.shown.find((s) => s[0] === name);
+  return hit ? hit[1] - r.move : null; }"""
 
 
-def drag_to_plot(page: Any, thumb: Any, sign: int, prefix: str, unit: str) -> float:
-    """Ten 4-px moves of a slider's thumb, then mouse-up: seconds from mouse-up until the
-    first plot holds the thumb's final value."""
+def drag_to_plot(page: Any, thumb: Any, sign: int, prefix: str, unit: str
+                 ) -> tuple[float, float]:
+    """Ten 4-px moves of a slider's thumb, then mouse-up. Seconds from mouse-up until the
+    test driver sees the first plot hold the thumb's final value (the issue's figure); and,
+    on the page's clock, from the last move to the painted frame that shows it."""
+    page.evaluate(RECORD)
     b = thumb.bounding_box()
     assert b is not None
     x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
@@ -269,18 +293,21 @@ def drag_to_plot(page: Any, thumb: Any, sign: int, prefix: str, unit: str) -> fl
     t0 = time.perf_counter()
     v = thumb.evaluate(THUMB_VALUE)
     page.wait_for_function(NAMED, arg=[prefix, f"{v:g}{unit}"], timeout=120_000)
-    return time.perf_counter() - t0
+    seen = time.perf_counter() - t0
+    painted = page.wait_for_function(PAINTED, arg=f"{prefix}{v:g}{unit}", timeout=120_000)
+    return seen, max(0.0, float(painted.json_value()) / 1e3)
 
 
 def bench_drag_against_bare(repeats: int) -> dict[str, list[float]]:
     """Issue 16.5: the same 10-move drag on the bare app's slider and on the explorer's
     wire-tension slider (its fast path, picked by itself under SwiftShader), interleaved in
-    one run, from mouse-up to the plot that shows the drag's last value."""
-    out: dict[str, list[float]] = {"bare": [], "explorer": []}
+    one run, each app in a browser of its own (in one browser the two tabs share a renderer
+    process, and the explorer's 3D frames delayed the bare app's plots)."""
+    out: dict[str, list[float]] = {k: [] for k in ("bare", "explorer", "bare painted",
+                                                   "explorer painted")}
     bare, ex = BareApp(), Explorer(host="127.0.0.1", port=0)
     try:
-        with chromium_page((1600, 1000)) as bp:
-            ep = bp.context.new_page()  # one browser, a tab for each app
+        with chromium_pages(2, (1600, 1000)) as (bp, ep):
             bp.goto(bare.url)
             bp.wait_for_function(PLOTS_READY, timeout=300_000)
             ep.goto(ex.url)
@@ -294,12 +321,52 @@ def bench_drag_against_bare(repeats: int) -> dict[str, list[float]]:
                 "xpath=ancestor::div[.//*[@role='slider']][1]").locator("[role=slider]")
             for i in range(repeats):
                 sign = 1 if i % 2 == 0 else -1
-                out["bare"].append(drag_to_plot(bp, bp.locator("[role=slider]").first, sign,
-                                                "f ", ""))
-                out["explorer"].append(drag_to_plot(ep, thumb.first, sign, "jammed (", " N)"))
+                for who, page, t, prefix, unit in (
+                        ("bare", bp, bp.locator("[role=slider]").first, "f ", ""),
+                        ("explorer", ep, thumb.first, "jammed (", " N)")):
+                    seen, painted = drag_to_plot(page, t, sign, prefix, unit)
+                    out[who].append(seen)
+                    out[f"{who} painted"].append(painted)
     finally:
         bare.stop()
         ex.stop()
+    return out
+
+
+FRAMES = """() => new Promise((res) => { const ts = []; const m = window.__viserMutable;
+  const f = () => { ts.push(performance.now());
+    if (ts.length < 12) { m.requestRender(); requestAnimationFrame(f); } else res(ts); };
+  m.requestRender(); requestAnimationFrame(f); })"""
+# The software path's meshes before issue 16.5 (four vertices per tooth, four slices): the
+# baseline of the frame-time figure.
+OLD_FAST_MESH = dataclasses.replace(FAST_MESH, angular_per_tooth=4, scale_slices=4)
+
+
+def bench_frame_time(repeats: int) -> dict[str, list[float]]:
+    """One 3D frame of the bending preset's module pair (Chromium, SwiftShader, fast path),
+    at the software path's meshes and at the previous ones, alternated in one page [s]."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    c = compute(Request(Scenario.from_preset("bending-bent"), fast_mesh=True))
+    out: dict[str, list[float]] = {"now": [], "before": []}
+    try:
+        with chromium_page((1600, 1000)) as page:
+            page.goto(f"http://127.0.0.1:{server.get_port()}/")
+            page.wait_for_function("() => !!window.__viserMutable", timeout=120_000)
+            for i in range(2 * repeats):
+                which = ("now", "before")[i % 2]
+                mesh = FAST_MESH if which == "now" else OLD_FAST_MESH
+                server.scene.reset()
+                view = SceneView(server.scene, server.atomic, fast=True)
+                geom = build_geometry(c.geometry.design, mesh)
+                view.build(geom, ("jammed", "unjammed"))
+                view.show(pose_from_result(geom, c.comparison.jammed, 500),
+                          pose_from_result(geom, c.comparison.unjammed, 500), (1.0, 0.0))
+                page.wait_for_function(MAX_TRIANGLES, arg=[20_000 if which == "now" else
+                                                           40_000, 60_000], timeout=120_000)
+                ts = page.evaluate(FRAMES)
+                out[which].append(statistics.median(np.diff(ts)) / 1e3)
+    finally:
+        server.stop()
     return out
 
 
@@ -367,10 +434,6 @@ def bench_first_map() -> dict[str, float]:
     """The first design map (25 x 25 over alpha and f_t, with the preset's first run) in a
     fresh Python process, after the server's start-up work (its imports and warm-up) and after
     the imports alone; and again in this process (warm) [s]."""
-    from scalejam_app.compute import MapSpec, compute  # noqa: PLC0415
-
-    from scalejam_core.scenario import Scenario  # noqa: PLC0415
-
     out = {}
     for how in ("warm-up", "imports"):
         r = subprocess.run([sys.executable, "-c", MAP_TIMED, how], capture_output=True,
@@ -402,10 +465,18 @@ def against_bare(repeats: int) -> None:
           f"({med['explorer'] / med['bare']:.2f}x bare; target <= 1.5x); --shared: first "
           f"viewer {med['shared first']:.2f} s, second {med['shared second']:.2f} s "
           f"({med['shared second'] / med['shared first']:.2f}x the first; target <= 1.5x)")
+    f = bench_frame_time(max(3, 2 * repeats))
+    fn, fb = statistics.median(f["now"]), statistics.median(f["before"])
+    print(f"3D frame of the module pair (SwiftShader, fast path), medians of {len(f['now'])}: "
+          f"{fn * 1e3:.0f} ms at the software path's meshes, {fb * 1e3:.0f} ms at the previous "
+          f"ones ({fb / fn:.2f}x)")
     d = bench_drag_against_bare(max(3, 2 * repeats))
     b, e = statistics.median(d["bare"]), statistics.median(d["explorer"])
     print(f"10-move drag, mouse-up to plot (SwiftShader), medians of {len(d['bare'])}: bare "
-          f"viser app {b:.2f} s, explorer {e:.2f} s ({e / b:.2f}x bare; target <= 1.5x)")
+          f"viser app {b:.3f} s, explorer {e:.3f} s ({e / b:.2f}x bare; target <= 1.5x)")
+    b, e = statistics.median(d["bare painted"]), statistics.median(d["explorer painted"])
+    print(f"  the same drags on the page's clock, last move to the painted final plot: bare "
+          f"{b * 1e3:.0f} ms, explorer {e * 1e3:.0f} ms ({e / max(b, 1e-3):.2f}x bare)")
     print(f"load average {os.getloadavg()[0]:.2f} (1 min)")
 
 

@@ -9,7 +9,7 @@ import os
 import shutil
 import tempfile
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from typing import Any
 
 CHROMIUM = os.environ.get("SCALEJAM_CHROMIUM", "/usr/bin/chromium")
@@ -57,13 +57,23 @@ def unavailable_reason() -> str | None:
 
 @contextmanager
 def chromium_page(viewport: tuple[int, int] = (1400, 900)) -> Iterator[Any]:
+    with chromium_pages(1, viewport) as pages:
+        yield pages[0]
+
+
+@contextmanager
+def chromium_pages(count: int, viewport: tuple[int, int] = (1400, 900)) -> Iterator[list[Any]]:
+    """A page in each of ``count`` browsers of their own (processes, profiles): one app's
+    frames never delay another's."""
     from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as p, tempfile.TemporaryDirectory(prefix="scalejam-chromium-") as ud:
-        ctx = p.chromium.launch_persistent_context(
-            ud, executable_path=CHROMIUM, args=ARGS, headless=True,
-            viewport={"width": viewport[0], "height": viewport[1]})
-        try:
-            yield ctx.new_page()
-        finally:
-            ctx.close()
+    with sync_playwright() as p, ExitStack() as stack:
+        pages = []
+        for _ in range(count):
+            ud = stack.enter_context(tempfile.TemporaryDirectory(prefix="scalejam-chromium-"))
+            ctx = p.chromium.launch_persistent_context(
+                ud, executable_path=CHROMIUM, args=ARGS, headless=True,
+                viewport={"width": viewport[0], "height": viewport[1]})
+            stack.callback(ctx.close)
+            pages.append(ctx.new_page())
+        yield pages
