@@ -21,7 +21,7 @@ import viser
 
 from . import headless
 from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS, DEFAULT_TAB_BUDGET
-from .page import SharedPage, TabPage
+from .page import Hello, SharedPage, TabPage
 from .presenter import Presenter
 from .scene import GeometryCache
 from .security import StudySlots, TabWork, gate_of, install
@@ -29,6 +29,7 @@ from .security.gui import guard_gui
 from .security.http import PING_INTERVAL, PING_TIMEOUT, STALL_SECONDS, TOKEN_PATH, AccessPolicy
 from .session import Session
 from .startup import warm_up
+from .viewers import ViewerLighting
 
 __all__ = ["DEFAULT_MAX_SAMPLES", "Explorer"]
 
@@ -67,6 +68,13 @@ def _release_freed_memory() -> None:
     gc.collect()
     if _LIBC is not None:
         _LIBC.malloc_trim(0)
+
+
+def _software_viewer(client: viser.ClientHandle, hello: Hello) -> None:
+    client.add_notification(
+        "Software rendering", f"No GPU found ({hello.renderer or 'unknown'}): this viewer "
+        "draws the shared scene without environment map or shadows. The other viewers are "
+        "not changed.", color="blue", auto_close_seconds=6.0)
 
 
 class Explorer:
@@ -126,9 +134,12 @@ class Explorer:
         self.study_slots = StudySlots(max(1, (os.cpu_count() or 2) - 1))
         self.shared_session: Session | None = None
         self.presenter: Presenter | None = None
+        self.lighting: ViewerLighting | None = None
         if shared:
+            # one scene for every viewer, each lit for its own renderer (app/viewers.py)
+            self.lighting = ViewerLighting(self.server, on_software=_software_viewer)
             self.shared_session = Session(
-                self.server.gui, self.server.scene, self.server.atomic,
+                self.server.gui, self.lighting, self.server.atomic,
                 SharedPage(self.server), flush=self.server.flush, preset=preset,
                 fast_render=fast_render,
                 max_samples=max_samples, budget=tab_budget, geometry=self.geometry,
@@ -137,8 +148,9 @@ class Explorer:
             shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
                                if hasattr(h, "_impl")}
             self.presenter = Presenter(self.server, self.guard, shared_controls)
-            self.server.on_client_connect(self.presenter.attach)
-            self.server.on_client_disconnect(self.presenter.detach)
+            for viewers in (self.lighting, self.presenter):
+                self.server.on_client_connect(viewers.attach)
+                self.server.on_client_disconnect(viewers.detach)
         else:
             self.server.on_client_connect(self._connect)
             self.server.on_client_disconnect(self._disconnect)

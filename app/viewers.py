@@ -1,0 +1,123 @@
+"""Presenter mode's render detail, per viewer: one shared scene, each viewer's own lighting.
+
+Every viewer of ``serve --shared`` sees the same scene nodes, and no tab decides for the
+others; but how a viewer lights them is its own browser's business. An environment map and
+shadow-casting lights cost a software rasteriser (SwiftShader, llvmpipe) about ten times the
+frame time, and viser applies a new viewer's widgets only between 3D frames: a software viewer
+of a high-quality shared scene waited a minute and more for its panel. So the server-wide
+scene carries the cheap lighting (no environment map, no shadows), which every viewer gets
+first and a software one keeps; the lighting the shared session asks for (high quality unless
+its "High-quality rendering" is off) goes to each viewer that reports a GPU, on that viewer's
+own ``client.scene``. No viewer's report changes what another one sees.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import viser
+import viser._messages as vm
+
+from .page import Hello
+
+__all__ = ["REPORT_POLL", "ViewerLighting"]
+
+REPORT_POLL = 0.25  # [s] between reads of a viewer's report while its page script is on its way
+_LIGHTING = ("configure_environment_map", "configure_default_lights")
+
+
+def _ask(client: viser.ClientHandle, nonce: str) -> None:
+    """Ask a viewer's page script for its report. The script comes with the server's
+    broadcast, which viser sends beside this viewer's own messages, not before them: the
+    call waits in the page until the script is there."""
+    source = (f"(function hello() {{ if (window.scalejam) window.scalejam.hello("
+              f"{json.dumps(nonce)}); else setTimeout(hello, 100); }})();")
+    client.gui._websock_interface.queue_message(vm.RunJavascriptMessage(source=source))
+
+
+def report(client: viser.ClientHandle, left: threading.Event) -> Hello | None:
+    """One viewer's report, however late; None once it left (or cannot store it)."""
+    nonce = secrets.token_hex(8)
+    _ask(client, nonce)
+    key = f"scalejam.hello.{nonce}"
+    while not left.is_set():
+        try:
+            text = client.local_storage.get_item(key)
+        except RuntimeError:  # the viewer left, or its browser refuses localStorage
+            return None
+        if text is not None:
+            client.local_storage.remove_item(key)
+            return Hello.parse(text)
+        left.wait(REPORT_POLL)  # not written yet: the page script has not arrived
+    return None
+
+
+class ViewerLighting:
+    """The shared session's scene (stands in for the server's ``SceneApi``): every call goes
+    to the shared scene, except the lighting, which goes to each viewer that reports a GPU.
+
+    ``on_software(client, hello)`` is called for a viewer that reports a software renderer.
+    """
+
+    def __init__(self, server: viser.ViserServer,
+                 on_software: Callable[[viser.ClientHandle, Hello], None] | None = None) -> None:
+        self._scene = server.scene
+        self._on_software = on_software
+        self._lock = threading.Lock()
+        self._wanted: dict[str, tuple[tuple[Any, ...], dict[str, Any]]] = {}
+        self._left: dict[int, threading.Event] = {}  # every viewer: set when it leaves
+        self.gpu: dict[int, viser.ClientHandle] = {}  # the viewers lit as the session asks
+        # what every viewer is lit by until it reports, and a software viewer keeps
+        self._scene.configure_environment_map(None)
+        self._scene.configure_default_lights(enabled=True, cast_shadow=False)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._scene, name)
+
+    def configure_environment_map(self, *args: Any, **kwargs: Any) -> None:
+        self._want("configure_environment_map", args, kwargs)
+
+    def configure_default_lights(self, *args: Any, **kwargs: Any) -> None:
+        self._want("configure_default_lights", args, kwargs)
+
+    def _want(self, method: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
+        with self._lock:  # sent under the lock: a viewer reporting now gets the latest
+            self._wanted[method] = (args, kwargs)
+            for client in self.gpu.values():
+                getattr(client.scene, method)(*args, **kwargs)
+
+    # --- viewers ----------------------------------------------------------------------------
+    def attach(self, client: viser.ClientHandle) -> None:
+        left = threading.Event()
+        with self._lock:
+            self._left[client.client_id] = left
+        threading.Thread(target=self._greet, args=(client, left), name="scalejam-viewer",
+                         daemon=True).start()
+
+    def detach(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            left = self._left.pop(client.client_id, None)
+            self.gpu.pop(client.client_id, None)
+        if left is not None:
+            left.set()
+
+    def _greet(self, client: viser.ClientHandle, left: threading.Event) -> None:
+        hello = report(client, left)
+        if hello is None:
+            return
+        if hello.software:
+            if self._on_software is not None:
+                self._on_software(client, hello)
+            return
+        with self._lock:
+            if left.is_set():
+                return
+            self.gpu[client.client_id] = client
+            for method in _LIGHTING:
+                if method in self._wanted:
+                    args, kwargs = self._wanted[method]
+                    getattr(client.scene, method)(*args, **kwargs)
