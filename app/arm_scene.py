@@ -6,8 +6,10 @@ session's :class:`~app.scene.GeometryCache`) posed by :func:`~scalejam_core.geom
 at its own angle theta_i, in a frame of its own at the tip of the module below it: the chord
 geometry of MODEL.md section 12 (module k turns the frame by theta_k and moves it by its
 chord). A jammed module's spring is in the jammed colour, an unjammed one's in the unjammed
-colour; the scales are coloured by their state, as for one module. Nodes are built once per
-arm, then only moved, inside ``atomic()``.
+colour; the scales are coloured by their state, as for one module, and each module's
+tension wire threads its scales and is pulled below its base with that module's tension, as
+the module pair's (:func:`~app.scene.pose_wire`). Nodes are built once per arm, then only
+moved, inside ``atomic()``.
 """
 
 from __future__ import annotations
@@ -29,7 +31,9 @@ from .scene import (
     SPRING_COLORS,
     Bounds,
     add_parts,
+    add_wire,
     pose_parts,
+    pose_wire,
 )
 
 __all__ = ["ArmScene", "arm_bounds", "module_frames"]
@@ -91,7 +95,8 @@ class ArmScene:
             root = f"{ROOT}/m{i}"
             self._nodes[f"{i}/frame"] = sc.add_frame(root, show_axes=False)
             color = SPRING_COLORS["jammed" if jam else "unjammed"]
-            for part, node in add_parts(sc, root, geom, color, **kw).items():
+            parts = {**add_parts(sc, root, geom, color, **kw), **add_wire(sc, root)}
+            for part, node in parts.items():
                 self._nodes[f"{i}/{part}"] = node
             self._nodes[f"{i}/label"] = sc.add_label(
                 f"{root}/label", f"{i + 1}{' jammed' if jam else ''}",
@@ -116,18 +121,19 @@ class ArmScene:
             if built:
                 self._build(geoms, jammed, fast)
             for k, (pose, (pos, turn)) in enumerate(zip(poses, frames, strict=False)):
-                self._place(k, pose, pos, turn)
+                self._place(k, pose, pos, turn, r.modules[k].f_t_N)
             tip, force = frames[-1][0], float(r.force[i])
             length = max(min(ARROW_MAX, ARROW_M_PER_N * abs(force)), 1e-4)
             end = tip + np.array([math.copysign(length, force), 0.0, 0.0])
             self._nodes["arrow"].points = np.array([[tip, end]], dtype=np.float32)
         return built
 
-    def _place(self, k: int, pose: Pose, pos: np.ndarray, turn: float) -> None:
+    def _place(self, k: int, pose: Pose, pos: np.ndarray, turn: float, f_t: float) -> None:
         frame = self._nodes[f"{k}/frame"]
         frame.position = tuple(float(v) for v in pos)
         frame.wxyz = _wxyz(turn)
         pose_parts(self._nodes, str(k), pose)
+        pose_wire(self._nodes, str(k), pose, f_t)
 
     def set_visible(self, visible: bool) -> None:
         self.visible = visible
@@ -142,6 +148,16 @@ class ArmScene:
     def spring_color(self, k: int) -> tuple[int, ...]:
         """Module ``k``'s spring colour as sent."""
         return tuple(int(v) for v in self._nodes[f"{k}/spring"].color)
+
+    def scale_handle(self, k: int) -> Any:
+        """Module ``k``'s batched scale mesh (tests read its poses)."""
+        return self._nodes[f"{k}/scales"]
+
+    def wire(self, k: int) -> tuple[np.ndarray, bool]:
+        """Module ``k``'s tension wire as sent: its segments (in the module's frame [m]) and
+        whether its pull is shown."""
+        return (np.asarray(self._nodes[f"{k}/wire"].points, float),
+                bool(self._nodes[f"{k}/pull"].visible))
 
     def placement(self, k: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Module ``k``'s frame as sent: its base (position [m], wxyz)."""

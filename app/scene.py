@@ -26,8 +26,8 @@ from scalejam_core.results import ScaleState
 
 from .plots import RUN_COLORS
 
-__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_parts", "bounds",
-           "color_key_markdown", "frame_camera", "pose_parts"]
+__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_parts", "add_wire",
+           "bounds", "color_key_markdown", "frame_camera", "pose_parts", "pose_wire"]
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -183,6 +183,34 @@ def pose_parts(nodes: dict[str, Any], key: str, pose: Pose) -> None:
         nodes[f"{key}/module"].vertices = pose.module_vertices.astype(np.float32)
 
 
+def add_wire(sc: Any, root: str) -> dict[str, Any]:
+    """The tension wire of one assembly under ``root`` (posed later): its nodes by part name
+    (``wire``, the polyline; ``pull``, the arrow of its tension below the base)."""
+    return {
+        "wire": sc.add_line_segments(
+            f"{root}/wire", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
+            thickness=4.0, thickness_units="screen"),
+        "pull": sc.add_arrows(
+            f"{root}/pull", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
+            shaft_radius=0.0005, head_radius=0.0015, head_length=0.003),
+    }
+
+
+def pose_wire(nodes: dict[str, Any], key: str, pose: Pose, f_t: float) -> None:
+    """Move one assembly's wire (:func:`add_wire`'s, kept as ``key/part``) to ``pose``, pulled
+    with ``f_t`` [N]: the wire through every scale's bore (it shows through the scales), and
+    its free length from the first scale down below the base, where it is pulled."""
+    w = pose.wire_points.astype(np.float32)
+    start = w[0]
+    below = np.array([start[0], start[1], -0.004], np.float32)
+    nodes[f"{key}/wire"].points = np.stack(
+        [np.stack([start, below]), *np.stack([w[:-1], w[1:]], axis=1)])
+    pull = min(PULL_MAX, PULL_M_PER_N * max(f_t, 0.0))
+    nodes[f"{key}/pull"].points = np.array(
+        [[below, below - np.array([0.0, 0.0, max(pull, 1e-4)], np.float32)]], dtype=np.float32)
+    nodes[f"{key}/pull"].visible = f_t > 0.0
+
+
 class SceneView:
     """Owns the scene nodes of both assemblies on one viser ``SceneApi``."""
 
@@ -231,12 +259,8 @@ class SceneView:
             add_base(sc, root, geom, side)
             for part, node in add_parts(sc, root, geom, SPRING_COLORS[side], **kw).items():
                 self._nodes[f"{side}/{part}"] = node
-            self._nodes[f"{side}/wire"] = sc.add_line_segments(
-                f"{root}/wire", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
-                thickness=4.0, thickness_units="screen")
-            self._nodes[f"{side}/pull"] = sc.add_arrows(
-                f"{root}/pull", np.zeros((1, 2, 3), np.float32), colors=WIRE_COLOR,
-                shaft_radius=0.0005, head_radius=0.0015, head_length=0.003)
+            for part, node in add_wire(sc, root).items():
+                self._nodes[f"{side}/{part}"] = node
             self._nodes[f"{side}/arrow"] = sc.add_arrows(
                 f"{root}/arrow", np.zeros((1, 2, 3), np.float32), colors=ARROW_COLOR,
                 shaft_radius=0.0008, head_radius=0.002, head_length=0.004)
@@ -265,18 +289,7 @@ class SceneView:
         with self._atomic():
             for side, pose, f_t in zip(SIDES, (jammed, unjammed), tensions, strict=True):
                 pose_parts(self._nodes, side, pose)
-                # The wire through every scale's bore (it shows through the scales), and its
-                # free length from the first scale down below the base, where it is pulled.
-                w = pose.wire_points.astype(np.float32)
-                start = w[0]
-                below = np.array([start[0], start[1], -0.004], np.float32)
-                self._nodes[f"{side}/wire"].points = np.stack(
-                    [np.stack([start, below]), *np.stack([w[:-1], w[1:]], axis=1)])
-                pull = min(PULL_MAX, PULL_M_PER_N * max(f_t, 0.0))
-                self._nodes[f"{side}/pull"].points = np.array(
-                    [[below, below - np.array([0.0, 0.0, max(pull, 1e-4)], np.float32)]],
-                    dtype=np.float32)
-                self._nodes[f"{side}/pull"].visible = f_t > 0.0
+                pose_wire(self._nodes, side, pose, f_t)
                 length = min(ARROW_MAX, ARROW_M_PER_N * pose.force_N)
                 tip = pose.force_origin + pose.force_direction * max(length, 1e-4)
                 self._nodes[f"{side}/arrow"].points = np.array(

@@ -1,7 +1,8 @@
 """The 3D scene in-process. Issue 16.8: the tension wire is drawn threading the scales: the
 wire the scene draws passes through the bore of every scale the scene draws (a void in the
 scale's solid with the scale's material on both sides of it), in order along the spring,
-straight and bent, from the base to the tip; and the scales are see-through, so it shows."""
+straight and bent, from the base to the tip; and the scales are see-through, so it shows.
+So does each module's wire in arm mode."""
 
 from __future__ import annotations
 
@@ -9,9 +10,11 @@ import contextlib
 
 import numpy as np
 import pytest
-from scalejam_app.scene import SceneView
+from scalejam_app.arm_scene import ArmScene
+from scalejam_app.scene import FAST_MESH, SceneView
 
 from scalejam_core import get_preset
+from scalejam_core.arm import Arm, ArmModule, run_arm
 from scalejam_core.geometry import build_geometry, pose_at
 
 
@@ -51,7 +54,12 @@ def test_the_drawn_wire_threads_every_drawn_scales_bore(viser_server, preset, ex
     scales, wire = view.scale_handle, view.wire_handle
     assert scales.opacity is not None and scales.opacity < 1.0  # see-through: the wire shows
     assert wire.visible
-    segs = np.asarray(wire.points, float)
+    _assert_threads(np.asarray(wire.points, float), scales, geom)
+
+
+def _assert_threads(segs: np.ndarray, scales, geom) -> None:
+    """``segs``, a wire as drawn, threads the bore of each scale of ``scales`` (a batched mesh
+    of ``geom``'s scale, in the wire's frame), in order from the base to the tip."""
     # first the free length from the first scale down below the base, where it is pulled
     chain = segs[1:]
     assert np.allclose(segs[0, 0], chain[0, 0])
@@ -77,3 +85,17 @@ def test_the_drawn_wire_threads_every_drawn_scales_bore(viser_server, preset, ex
     step = np.linalg.norm(np.diff(points, axis=0), axis=1)
     assert step.max() <= 0.51 * np.linalg.norm(np.diff(pos, axis=0), axis=1).min()
 
+
+def test_each_arm_modules_wire_threads_its_scales_and_pulls_with_its_tension(viser_server):
+    """Issue 16.8 in arm mode: each module draws its own wire through its own scales' bores,
+    pulled (the arrow below its base) only where its wire is tensioned."""
+    arm = Arm((ArmModule(f_t=2.0), ArmModule(f_t=0.0), ArmModule(f_t=1.5)))
+    r = run_arm(arm)
+    geoms = [build_geometry(arm.design(i), FAST_MESH) for i in range(3)]
+    scene = ArmScene(viser_server.scene, contextlib.nullcontext)
+    for index in (0, r.t.size // 3):  # built at the first instant, then only moved
+        scene.show(geoms, r, index, fast=True)
+        for k, geom in enumerate(geoms):
+            segs, pulled = scene.wire(k)
+            _assert_threads(segs, scene.scale_handle(k), geom)
+            assert pulled == (arm.modules[k].f_t > 0.0)
