@@ -123,9 +123,8 @@ def map_figure(m: DesignMap, metric: str, dark: bool = False) -> dict[str, Any]:
     label = metric_label(metric)
     fig = plots.figure_dict("hysteresis", [heat, here], dark=dark,
                             title=f"Design map: {label}")
-    fig["layout"]["xaxis"] = {"title": {"text": label_of(m.x)}}
-    fig["layout"]["yaxis"] = {"title": {"text": label_of(m.y)}}
-    fig["layout"]["legend"] = {"orientation": "h", "y": -0.25}
+    fig["layout"]["xaxis"]["title"]["text"] = label_of(m.x)
+    fig["layout"]["yaxis"]["title"]["text"] = label_of(m.y)
     return fig
 
 
@@ -169,7 +168,7 @@ def residual_figure(res: FitResult, dark: bool = False) -> dict[str, Any]:
                        "y": (c.residual_N[idx] * 1e3).round(5).tolist(), "name": plain(c.name),
                        "marker": {"size": 4}})
     fig = plots.figure_dict("time", traces, dark=dark, title="Fit residuals (measured - model)")
-    fig["layout"]["yaxis"] = {"title": {"text": "residual [mN]"}}
+    fig["layout"]["yaxis"]["title"]["text"] = "residual [mN]"
     return fig
 
 

@@ -40,7 +40,12 @@ JAMMED, UNJAMMED = RUN_COLORS["jammed"], RUN_COLORS["unjammed"]
 PIN_DASHES = ("dash", "dot", "dashdot", "longdash")  # pins A-D: the run's colour, own dash
 LAYOUT: dict[str, Any] = {
     "margin": {"l": 55, "r": 10, "t": 36, "b": 42},
-    "legend": {"orientation": "h", "y": -0.22, "x": 0.0, "font": {"size": 10}},
+    # Below the x axis' title at every size: a legend placed in the plot area's units (y < 0)
+    # ran into the title as soon as it wrapped to a second row or the plot was small; placed
+    # at the figure's bottom edge, the x axis (automargin, :func:`figure_dict`) makes room
+    # for its ticks and title above it.
+    "legend": {"orientation": "h", "xref": "container", "yref": "container", "x": 0.0,
+               "y": 0.0, "yanchor": "bottom", "font": {"size": 10}, "tracegroupgap": 0},
     "font": {"size": 11},
     "uirevision": "keep",  # keep the user's zoom across updates
 }
@@ -191,7 +196,8 @@ def figure_dict(kind: str, traces: list[dict[str, Any]], *, dark: bool = False,
     default_title, xt, yt = TITLES[kind]
     layout = {**LAYOUT, **_theme(dark),
               "title": {"text": title or default_title, "font": {"size": 13}},
-              "xaxis": {"title": {"text": xt}}, "yaxis": {"title": {"text": yt}}}
+              "xaxis": {"title": {"text": xt}, "automargin": True},
+              "yaxis": {"title": {"text": yt}}}
     return {"data": traces, "layout": layout}
 
 
