@@ -36,7 +36,7 @@ from .limits import MAX_FIT_CURVES, MAX_FIT_EVALUATIONS, MAX_FIT_ROWS, MAX_UPLOA
 from .page import Page
 from .tables import fit_markdown, metric_unit, plain, robust_markdown
 
-__all__ = ["FIT_CANDIDATES", "Host", "StudiesPanel", "StudyControls", "StudyTabs"]
+__all__ = ["FIT_CANDIDATES", "Host", "StudiesPanel", "StudyControls", "StudyTabs", "axis_menu"]
 
 FIT_CANDIDATES = ("mu_s", "mu_c", "v_0", "sigma_s", "alpha", "E_sc", "G_sc", "k_B", "sigma_B",
                   "f_t")
@@ -106,21 +106,31 @@ def metric_menu() -> dict[str, str]:
     return {metric_label(k): k for k in metric_names()}
 
 
+def axis_menu() -> dict[str, str]:
+    """The map's axis menus: each setting as its control is labelled (words, symbol, unit:
+    "flank slope alpha [deg]") -> its key (what the map, the links and the cell box use)."""
+    return {label_of(n): n for n in setting_names()}
+
+
 def map_figure(m: DesignMap, metric: str, dark: bool = False) -> dict[str, Any]:
-    """The design map as a plotly heat map, the current design marked."""
+    """The design map as a plotly heat map, the current design marked; the colour bar says
+    what its colours are: the metric in words, and its unit (a ratio has none)."""
     unit, factor = metric_unit(metric)
+    label = metric_label(metric)
     z = np.where(np.isfinite(m.values[metric]), m.values[metric] * factor, np.nan)
     heat = {"type": "heatmap", "x": m.x_values.tolist(), "y": m.y_values.tolist(),
             "z": [[None if not math.isfinite(v) else round(float(v), 6) for v in row]
                   for row in z],
-            "colorscale": "Viridis", "colorbar": {"title": {"text": unit}},
-            "hovertemplate": f"{m.x} %{{x:.4g}}, {m.y} %{{y:.4g}}: %{{z:.4g}} {unit}"
-                             "<extra>click to go there</extra>", "name": "map"}
+            "colorscale": "Viridis",
+            "colorbar": {"title": {"text": label + (f" [{unit}]" if unit else ""),
+                                   "side": "right"}},
+            "hovertemplate": f"{m.x} %{{x:.4g}}, {m.y} %{{y:.4g}}: %{{z:.4g}}"
+                             f"{' ' + unit if unit else ''}<extra>click to go there</extra>",
+            "name": "map"}
     here = {"type": "scatter", "mode": "markers", "x": [m.current[0]], "y": [m.current[1]],
             "name": "current design", "marker": {"symbol": "x-thin-open", "size": 16,
                                                   "color": "#ffffff" if not dark else "#111111",
                                                   "line": {"width": 3}}}
-    label = metric_label(metric)
     fig = plots.figure_dict("hysteresis", [heat, here], dark=dark,
                             title=f"Design map: {label}")
     fig["layout"]["xaxis"]["title"]["text"] = label_of(m.x)
@@ -192,19 +202,19 @@ class StudiesPanel:
         self._fit_thread: threading.Thread | None = None
         self._cancel = threading.Event()
         self.metrics = metric_menu()  # the map's metric menu: words -> key
+        self.axes = axis_menu()  # the map's axis menus: label -> key
         self.controls: StudyControls
         self.tabs: StudyTabs
 
     # --- building ----------------------------------------------------------------------------
     def build_controls(self, g: Any) -> StudyControls:
-        names = setting_names()
         with g.add_folder("Design map and robustness", expand_by_default=False):
             map_on = g.add_checkbox("show the design map", initial_value=False,
                                     hint=f"A {MAP_SIDE} x {MAP_SIDE} map of one metric over two "
                                          "settings around the current design, recomputed with "
                                          "every change. Click a cell to go there.")
-            map_x = g.add_dropdown("map across", names, initial_value="alpha")
-            map_y = g.add_dropdown("map up", names, initial_value="f_t")
+            map_x = g.add_dropdown("map across", list(self.axes), initial_value=label_of("alpha"))
+            map_y = g.add_dropdown("map up", list(self.axes), initial_value=label_of("f_t"))
             map_metric = g.add_dropdown("map of", list(self.metrics),
                                         initial_value=metric_label("ratio_elastic_stiffness"))
             map_go = g.add_text("go to map cell (x, y)", initial_value="",
@@ -266,7 +276,8 @@ class StudiesPanel:
     # --- what a request carries ----------------------------------------------------------------
     def specs(self) -> tuple[MapSpec | None, RobustSpec | None]:
         c = self.controls
-        m = (MapSpec(c.map_x.value, c.map_y.value, self.metrics[c.map_metric.value])
+        m = (MapSpec(self.axes[c.map_x.value], self.axes[c.map_y.value],
+                     self.metrics[c.map_metric.value])
              if c.map_on.value else None)
         r = RobustSpec(float(c.robust_band.value) / 100.0) if c.robust_on.value else None
         return m, r
@@ -300,7 +311,7 @@ class StudiesPanel:
     # --- the map's cell ------------------------------------------------------------------------
     def go(self, text: str, client: Any = None) -> None:
         """Go to the map cell typed (or clicked) as 'x, y' in the map's units."""
-        x, y = self.controls.map_x.value, self.controls.map_y.value
+        x, y = self.axes[self.controls.map_x.value], self.axes[self.controls.map_y.value]
         parts = [p for p in text.replace(";", ",").split(",") if p.strip()]
         if not parts:
             return

@@ -52,8 +52,11 @@ def _ratio(v: float | None) -> str:
 
 
 def metric_unit(metric: str) -> tuple[str, float]:
-    """The display unit of a study metric and the factor from its SI unit."""
+    """The display unit of a study metric and the factor from its SI unit ("" for a ratio,
+    whose CF unit is "1")."""
     unit = metric_attrs(metric).get("units", "")
+    if unit == "1":
+        return "", 1.0
     for si, (shown, factor) in _SCALE.items():
         if unit == si:
             return shown, factor
@@ -151,7 +154,7 @@ def robust_markdown(r: Robustness) -> str:
         nom = sp["nominal"]
         cells = [f"{v * factor:.4g}" for v in (nom, sp["p5"], sp["p95"])]
         rel = (sp["p95"] - sp["p5"]) / abs(nom) if nom else math.nan
-        rows.append(f"| {metric_attrs(key).get('long_name', key)} [{unit}] | "
+        rows.append(f"| {metric_attrs(key).get('long_name', key)}{f' [{unit}]' if unit else ''} | "
                     + " | ".join(cells) + f" | {rel:.1%} |")
     bounds = ", ".join(f"{k} {lo:.4g} to {hi:.4g}" for k, (lo, hi) in r.bounds.items())
     bad = int((~r.valid).sum())

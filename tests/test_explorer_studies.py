@@ -8,10 +8,11 @@ import threading
 import numpy as np
 import pytest
 from harness import open_tab, settle, upload, widget
+from scalejam_app.controls import label_of
 from scalejam_app.page import RecordingPage
 
 from scalejam_core import simulate
-from scalejam_core.scenario import Scenario
+from scalejam_core.scenario import Scenario, setting_names
 from scalejam_core.studies import design_map
 from scalejam_core.studies.dataset import metric_names
 
@@ -46,8 +47,14 @@ def _measured_csv(scenario: Scenario, mu_s: float, mu_c: float, seed: int = 3) -
 
 def test_the_design_map_is_the_cores_around_the_current_design(tab):
     s, _ = tab
-    widget(s, "map_x").value = "alpha"
-    widget(s, "map_y").value = "f_t"
+    across, up = widget(s, "map_x"), widget(s, "map_y")
+    # 16.11: the axis menus are the controls' labels (words, symbol, unit), never raw keys
+    assert across.value == label_of("alpha") == "flank slope alpha [deg]"
+    assert up.value == label_of("f_t") == "wire tension f_t [N]"
+    assert len(set(across.options)) == len(setting_names())
+    assert set(across.options) == set(up.options) == {label_of(n) for n in setting_names()}
+    assert not set(across.options) & set(setting_names())
+    across.value, up.value = label_of("alpha"), label_of("f_t")
     menu = widget(s, "map_metric")  # 16.11: the menu is in words, as the map's title is
     assert "jammed: peak force" in menu.options and "jammed_peak_force_N" not in menu.options
     assert len(menu.options) == len(set(menu.options)) == len(metric_names())
@@ -63,6 +70,9 @@ def test_the_design_map_is_the_cores_around_the_current_design(tab):
                                   ref.values["ratio_peak_force"])
     fig = json.loads(widget(s, "plot:map")._plotly_json_str)
     assert fig["layout"]["title"]["text"] == "Design map: jammed / unjammed peak force"
+    # the colour bar says what the colours are (it read "1", the ratio's CF unit)
+    assert fig["data"][0]["colorbar"]["title"]["text"] == "jammed / unjammed peak force"
+    assert fig["layout"]["xaxis"]["title"]["text"] == "flank slope alpha [deg]"
     assert fig["data"][1]["x"] == [pytest.approx(50.0)]  # the current design is marked
     # a click on a cell (the page script fills the box) sets the sliders there
     i, j = 3, 17
@@ -74,6 +84,9 @@ def test_the_design_map_is_the_cores_around_the_current_design(tab):
     assert s.latest.map.current == (pytest.approx(x), pytest.approx(y))  # recomputed around it
     widget(s, "map_go").value = "a, b"
     assert "not two numbers" in s.page.notes[-1][2]
+    across.value = label_of("mu_s")  # another axis, picked by its label: mapped by its key
+    _settle(s)
+    assert s.latest.map_spec.x == "mu_s" and s.latest.map.x == "mu_s"
 
 
 def test_the_robustness_band_is_drawn_and_tabulated(tab):
@@ -88,6 +101,7 @@ def test_the_robustness_band_is_drawn_and_tabulated(tab):
     assert "jammed: 5-95% over the friction band" in names
     assert "256 Sobol samples" in widget(s, "robust").content
     assert "peak force" in widget(s, "robust").content
+    assert "| jammed / unjammed peak force |" in widget(s, "robust").content  # was "[1]"
 
 
 def test_a_measurement_overlays_and_a_fit_sets_the_sliders_with_their_errors(tab):
