@@ -13,47 +13,17 @@ own ``client.scene``. No viewer's report changes what another one sees.
 
 from __future__ import annotations
 
-import json
-import secrets
 import threading
 from collections.abc import Callable
 from typing import Any
 
 import viser
-import viser._messages as vm
 
-from .page import Hello
+from .page import Hello, TabPage
 
-__all__ = ["REPORT_POLL", "ViewerLighting"]
+__all__ = ["ViewerLighting"]
 
-REPORT_POLL = 0.25  # [s] between reads of a viewer's report while its page script is on its way
 _LIGHTING = ("configure_environment_map", "configure_default_lights")
-
-
-def _ask(client: viser.ClientHandle, nonce: str) -> None:
-    """Ask a viewer's page script for its report. The script comes with the server's
-    broadcast, which viser sends beside this viewer's own messages, not before them: the
-    call waits in the page until the script is there."""
-    source = (f"(function hello() {{ if (window.scalejam) window.scalejam.hello("
-              f"{json.dumps(nonce)}); else setTimeout(hello, 100); }})();")
-    client.gui._websock_interface.queue_message(vm.RunJavascriptMessage(source=source))
-
-
-def report(client: viser.ClientHandle, left: threading.Event) -> Hello | None:
-    """One viewer's report, however late; None once it left (or cannot store it)."""
-    nonce = secrets.token_hex(8)
-    _ask(client, nonce)
-    key = f"scalejam.hello.{nonce}"
-    while not left.is_set():
-        try:
-            text = client.local_storage.get_item(key)
-        except RuntimeError:  # the viewer left, or its browser refuses localStorage
-            return None
-        if text is not None:
-            client.local_storage.remove_item(key)
-            return Hello.parse(text)
-        left.wait(REPORT_POLL)  # not written yet: the page script has not arrived
-    return None
 
 
 class ViewerLighting:
@@ -69,7 +39,7 @@ class ViewerLighting:
         self._on_software = on_software
         self._lock = threading.Lock()
         self._wanted: dict[str, tuple[tuple[Any, ...], dict[str, Any]]] = {}
-        self._left: dict[int, threading.Event] = {}  # every viewer: set when it leaves
+        self._attached: set[int] = set()  # the viewers still here
         self.gpu: dict[int, viser.ClientHandle] = {}  # the viewers lit as the session asks
         # what every viewer is lit by until it reports, and a software viewer keeps
         self._scene.configure_environment_map(None)
@@ -92,21 +62,20 @@ class ViewerLighting:
 
     # --- viewers ----------------------------------------------------------------------------
     def attach(self, client: viser.ClientHandle) -> None:
-        left = threading.Event()
         with self._lock:
-            self._left[client.client_id] = left
-        threading.Thread(target=self._greet, args=(client, left), name="scalejam-viewer",
+            self._attached.add(client.client_id)
+        threading.Thread(target=self._greet, args=(client,), name="scalejam-viewer",
                          daemon=True).start()
 
     def detach(self, client: viser.ClientHandle) -> None:
         with self._lock:
-            left = self._left.pop(client.client_id, None)
+            self._attached.discard(client.client_id)
             self.gpu.pop(client.client_id, None)
-        if left is not None:
-            left.set()
 
-    def _greet(self, client: viser.ClientHandle, left: threading.Event) -> None:
-        hello = report(client, left)
+    def _greet(self, client: viser.ClientHandle) -> None:
+        # the viewer's own page script and report, as a tab's (in its own ordered stream:
+        # the server-wide copy of the script may reach it after this viewer's messages)
+        hello = TabPage(client).hello()
         if hello is None:
             return
         if hello.software:
@@ -114,7 +83,7 @@ class ViewerLighting:
                 self._on_software(client, hello)
             return
         with self._lock:
-            if left.is_set():
+            if client.client_id not in self._attached:  # it left meanwhile
                 return
             self.gpu[client.client_id] = client
             for method in _LIGHTING:
