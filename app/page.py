@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import secrets
 import threading
+import time
 from collections.abc import Iterable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
@@ -34,6 +35,10 @@ _COLORS: dict[Kind, Literal["red", "yellow", "blue", "green"]] = {
 # [s] between polls of a tab's report; a poll that finds nothing asks again, until the tab
 # answers or leaves: a busy tab's report is late, never lost (nothing here is a deadline)
 HELLO_POLL = 5.0
+# [s] before reading again a report the tab answered as not written (its page script has not
+# run the question: a protocol client runs none): without it the read spun at ~700 round
+# trips a second for the tab's whole life
+HELLO_REREAD = 0.25
 MAX_REPORTED_PINS = 200_000  # [chars] of stored pins a tab's report may carry
 
 
@@ -231,6 +236,7 @@ class TabPage:
             if text is not None:
                 storage.remove_item(key)
                 return Hello.parse(text)
+            time.sleep(HELLO_REREAD)
 
     def store(self, key: str, value: str) -> None:
         self.client.local_storage.set_item(key, value)

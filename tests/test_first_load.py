@@ -124,3 +124,33 @@ def test_on_the_software_path_a_results_labels_wait_for_the_scenes_pace(viser_se
 
 def hysteresis_name(s) -> str:
     return s.display.figures["hysteresis"]["data"][0]["name"]
+
+
+class _LateStorage(_Storage):
+    """A tab whose page script runs the question only after ``late`` reads (a protocol
+    client runs none): those reads find nothing."""
+
+    def __init__(self, log: list[str], report: str, late: int) -> None:
+        super().__init__(log, report)
+        self.late = late
+
+    def get_item(self, key: str, timeout: float | None = None) -> str | None:
+        super().get_item(key, timeout)
+        self.late -= 1
+        return None if self.late >= 0 else self.report
+
+
+def test_a_report_not_yet_written_is_read_again_after_a_pause_not_at_once(monkeypatch):
+    """A read that found nothing was repeated at once: ~700 round trips a second for the
+    life of a tab whose script never answers."""
+    import scalejam_app.page as page_module
+
+    pauses: list[float] = []
+    monkeypatch.setattr(page_module.time, "sleep", pauses.append)
+    log: list[str] = []
+    client = _Client(log, json.dumps({"query": "?f_t=3", "tab": "t9", "pins": None}))
+    client.local_storage = _LateStorage(log, client.local_storage.report, late=3)
+    hello = TabPage(client).hello()  # type: ignore[arg-type]
+    assert hello is not None and hello.query == "?f_t=3"  # late, never lost
+    assert log.count("read hello") == 4
+    assert pauses == [page_module.HELLO_REREAD] * 3  # one pause after each empty read
