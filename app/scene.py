@@ -53,10 +53,11 @@ PULL_M_PER_N = 0.002  # the wire's pull arrow below the base [m/N] (display scal
 PULL_MAX = 0.03  # [m]
 # Coarser meshes for a software rasteriser (SwiftShader, llvmpipe), where a frame's time
 # grows with the triangles drawn and blocks the page (plots included) while it is drawn. A
-# scale keeps its teeth (two vertices per tooth: the tip and the root) in 228 triangles (652
-# at four per tooth and four slices, 1,956 at full detail). The module pair's frame took
-# 146 ms at 652 and 108 ms at 228 (Chromium, SwiftShader, 1600 x 1000, bending preset).
-FAST_MESH = MeshSettings(angular_per_tooth=2, scale_slices=2, spring_per_turn=48,
+# scale keeps its teeth (two vertices per tooth: the tip and the root) and three slices (the
+# middle one keeps the wire's bore around the wire at mid-scale; with two the chord cut it)
+# in 296 triangles (652 at four per tooth and four slices, 1,956 at full detail); the frame
+# against the previous meshes: benchmarks/bench_app.py --against-bare.
+FAST_MESH = MeshSettings(angular_per_tooth=2, scale_slices=3, spring_per_turn=48,
                          module_angular=24, module_slices=12)
 
 
