@@ -34,6 +34,8 @@ from scalejam_core.protocols import SinusoidProtocol, check_sample_budget
 from scalejam_core.results import Ratios
 from scalejam_core.scenario import Scenario, parse_number, quantity
 
+from .nesting import nest, unnest
+
 __all__ = ["ARM_KEY", "ARM_PIN_PREFIX", "DEFAULT_MODULES", "DEFAULT_TENSION", "JAM_KEY",
            "ArmComputed", "ArmState", "arm_pins_query", "arm_price", "check_arm", "compute_arm",
            "is_arm_key", "parse_arm_pins", "parse_arm_query", "tension_key"]
@@ -184,14 +186,14 @@ def parse_arm_pins(query: str, names: tuple[str, ...]) -> tuple[list[tuple[str, 
     for key, text in parse_qsl(query.lstrip("?"), keep_blank_values=True):
         if not key.startswith(ARM_PIN_PREFIX):
             continue
-        name = key[len(ARM_PIN_PREFIX):]
+        name, arm_query = unnest(key[len(ARM_PIN_PREFIX):], text)
         if name not in names or any(n == name for n, _ in pins):
             errors.append(f"arm pin {name[:20]!r} refused: an arm pin is one of "
                           f"{', '.join(names)}, each once")
             continue
-        state, bad = parse_arm_query(text)
+        state, bad = parse_arm_query(arm_query)
         if state is None or bad:
-            why = "; ".join(bad) or f"{text[:60]!r} is not an arm's query (arm=N&jam=...)"
+            why = "; ".join(bad) or f"{arm_query[:60]!r} is not an arm's query (arm=N&jam=...)"
             errors.append(f"arm pin {name} refused: {why}")
             continue
         pins.append((name, state))
@@ -200,7 +202,8 @@ def parse_arm_pins(query: str, names: tuple[str, ...]) -> tuple[list[tuple[str, 
 
 def arm_pins_query(pins: Iterable[tuple[str, ArmState]]) -> str:
     """``armpin.A=<A's query>&...``: what :func:`parse_arm_pins` reads back."""
-    return urlencode([(ARM_PIN_PREFIX + name, p.to_query()) for name, p in pins])
+    return urlencode([(ARM_PIN_PREFIX + n, q) for n, q in (nest(name, p.to_query())
+                                                           for name, p in pins)])
 
 
 @dataclass(frozen=True, eq=False)

@@ -4,7 +4,8 @@ The page's address carries the scenario (``Scenario.to_query``: the preset, the 
 what differs from it, in ``--set`` units), so a link reopens exactly that state and a reload
 restores it; in arm mode it carries the arm's keys too (``arm=3&jam=1``,
 :mod:`app.arm_model`), which :func:`parse_shared` keeps apart. "Copy link" adds the pins
-(``pin.A=<A's own query>``), the pinned arms (``armpin.A=<that arm's query>``) and the
+(``pin.A=<A's own query>``), the pinned arms (``armpin.A=<that arm's query>``), both escaped
+once more (:mod:`app.nesting`: viser's client unescapes the address once on load), and the
 camera (``camera=px,py,pz,lx,ly,lz``), up to :data:`MAX_LINK_CHARS`. The token is never part of it.
 """
 
@@ -21,6 +22,7 @@ from scalejam_core.paramfile import MAX_PINS, Pin
 from scalejam_core.scenario import Scenario
 
 from .arm_model import ArmState, is_arm_key
+from .nesting import nest, unnest
 
 __all__ = ["CAMERA_KEY", "HISTORY_LIMIT", "MAX_LINK_CHARS", "PIN_PREFIX", "VIEWER_KEYS",
            "ArmEntry", "ArmLink", "Camera", "History", "Shared", "camera_of", "copy_link",
@@ -73,7 +75,8 @@ def shared_query(scenario: Scenario, pins: tuple[Pin, ...] = (),
     its keys, "" outside arm mode) and the pinned arms (``arm_pins``: ``armpin.A=...``)."""
     items = parse_qsl(scenario.to_query(), keep_blank_values=True)
     items += parse_qsl(arm, keep_blank_values=True)
-    items += [(PIN_PREFIX + p.name, p.scenario.to_query()) for p in pins]
+    items += [(PIN_PREFIX + n, q) for n, q in (nest(p.name, p.scenario.to_query())
+                                               for p in pins)]
     items += parse_qsl(arm_pins, keep_blank_values=True)
     if camera is not None:
         items.append((CAMERA_KEY, ",".join(f"{v:.5g}" for v in (*camera[0], *camera[1]))))
@@ -109,13 +112,14 @@ def parse_shared(query: str, default_preset: str = "tension") -> Shared:
             if len(pins) >= MAX_PINS:
                 errors.append(f"pin {k[len(PIN_PREFIX):]!r}: at most {MAX_PINS} pins")
                 continue
-            s, bad = Scenario.from_query(v, default_preset=default_preset)
+            name, pin_query = unnest(k[len(PIN_PREFIX):], v)
+            s, bad = Scenario.from_query(pin_query, default_preset=default_preset)
             try:
-                pins.append(Pin(k[len(PIN_PREFIX):], s))
+                pins.append(Pin(name, s))
             except ValueError as e:
                 errors.append(str(e))
                 continue
-            errors += [f"pin {k[len(PIN_PREFIX):]}: {b}" for b in bad]
+            errors += [f"pin {name}: {b}" for b in bad]
         elif is_arm_key(k):
             arm.append((k, v))
         elif k == CAMERA_KEY:

@@ -24,7 +24,11 @@ from browser import (
     chromium_page,
     unavailable_reason,
 )
+from scalejam_app.links import shared_query
 from scalejam_app.server import Explorer
+
+from scalejam_core.paramfile import Pin
+from scalejam_core.scenario import Scenario
 
 ARTIFACTS = Path(os.environ.get("SCALEJAM_ARTIFACTS", Path(__file__).resolve().parents[1]
                                 / "artifacts"))
@@ -343,6 +347,20 @@ def test_a_link_opens_its_scenario_and_the_address_follows(explorer):
         page.reload()
         page.wait_for_function(PLOTS_READY, timeout=WAIT)
         wait_plot(page, "jammed (7 N)")
+        assert not problems, problems
+
+
+def test_a_copied_links_pins_arrive_whole_in_a_fresh_browser(explorer):
+    """A walk: pin A at 3 N, B at 1.2 N, Copy link, open it: both pins were the preset's 1.5 N
+    (viser's client unescapes the address once on load; app/nesting.py)."""
+    base = Scenario.from_preset("bending-bent")
+    pins = (Pin("A", base.with_values({"f_t": 3.0})), Pin("B & co", base.with_values({"f_t": 1.2})))
+    query = shared_query(base.with_values({"f_t": 0.5}), pins)
+    with opened(explorer, "?" + query) as (page, s, problems):
+        wait_plot(page, "jammed (0.5 N)")
+        assert [(p.name, p.scenario.design.load.f_t) for p in s.pins] == [("A", 3.0),
+                                                                          ("B & co", 1.2)]
+        assert s.state.design.load.f_t == 0.5
         assert not problems, problems
 
 

@@ -19,6 +19,7 @@ from scalejam_app import arm_model
 from scalejam_app.arm_model import ArmState, parse_arm_query
 from scalejam_app.arm_scene import arm_bounds
 from scalejam_app.links import parse_shared
+from scalejam_app.nesting import unnest
 from scalejam_app.page import Hello, RecordingPage
 from scalejam_app.plots import pick_indices
 from scalejam_app.scene import SPRING_COLORS, bounds, frame_camera
@@ -430,7 +431,7 @@ def test_copy_link_carries_the_pinned_arms_and_a_link_or_a_reload_restores_them(
         assert [n for n, _ in pinned] == ["A", "B"] and pinned[1][1].tensions[2] == 2.5
         s.copy_link(None)
         query = urlsplit(_copied(page)).query
-        items = dict(parse_qsl(query))
+        items = dict(unnest(k, v) for k, v in parse_qsl(query))
         assert items["armpin.A"] == "arm=3&jam=1" and items["armpin.B"] == "arm=3&jam=3&f_t3=2.5"
         assert "pins arm A, arm B" in page.notes[-1][2]
         stored = dict(page.storage)
@@ -482,7 +483,8 @@ def test_a_copied_link_too_long_for_its_arm_pins_carries_the_arm_alone():
     pins = (("A", ArmState(2)), ("B", ArmState(4, frozenset({1, 4}))))
     origin = "http://127.0.0.1:9"
     link, whole = copy_link(origin, state, (), None, "arm=3&jam=1", arm_pins_query(pins))
-    assert whole and dict(parse_qsl(urlsplit(link).query))["armpin.B"] == "arm=4&jam=1,4"
+    items = dict(unnest(k, v) for k, v in parse_qsl(urlsplit(link).query))
+    assert whole and items["armpin.B"] == "arm=4&jam=1,4"
     long_origin = origin + "/" + "x" * (MAX_LINK_CHARS - len(link) + 10)
     link, whole = copy_link(long_origin, state, (), None, "arm=3&jam=1", arm_pins_query(pins))
     assert not whole and "armpin" not in link and "arm=3&jam=1" in link

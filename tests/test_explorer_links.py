@@ -6,9 +6,11 @@ from __future__ import annotations
 import json
 import threading
 from dataclasses import dataclass, field
+from urllib.parse import parse_qsl
 
 import pytest
 from harness import widget
+from scalejam_app.arm_model import arm_pins_query, parse_arm_pins, parse_arm_query
 from scalejam_app.links import MAX_LINK_CHARS, parse_shared, shared_query
 from scalejam_app.page import Hello, RecordingPage, TabPage
 from scalejam_app.session import Session
@@ -253,3 +255,32 @@ def test_a_value_with_more_decimals_than_the_slider_shows_in_full(server):
         assert "alpha=26.25" in s.state.to_query()
     finally:
         s.close()
+
+
+def _as_viser_rewrites(query: str) -> str:
+    """The address bar after viser's client loads the page: its parameters joined unescaped
+    (client/src/SearchParamsUtils.ts), which is what the tab then reports."""
+    return "&".join(f"{k}={v}" for k, v in parse_qsl(query, keep_blank_values=True))
+
+
+def test_a_links_pins_survive_viser_unescaping_the_address_bar():
+    """A walk opened ``?pin.A=preset%3Dtension%26f_t%3D20``: viser's client rewrote it to
+    ``?pin.A=preset=tension&f_t=20``, so the tab ran at 20 N and pin A was the preset's 10 N.
+    Pins and pinned arms are escaped once more, and read back whether or not that happened."""
+    base = Scenario.from_preset("bending-bent")
+    pins = (Pin("A", base.with_values({"f_t": 3.0})),
+            Pin("my&pin=50% +x", base.with_values({"f_t": 0.7})))
+    arm, _ = parse_arm_query("arm=3&jam=2&f_t2=2.5")
+    assert arm is not None
+    query = shared_query(base.with_values({"f_t": 1.2}), pins, arm="arm=3&jam=1",
+                         arm_pins=arm_pins_query([("A", arm)]))
+    for q in (query, _as_viser_rewrites(query)):
+        got = parse_shared(q)
+        assert parse_arm_pins(got.arm, ("A", "B")) == ([("A", arm)], [])
+        assert Scenario.from_query(got.query)[0].design.load.f_t == 1.2
+        assert [(p.name, p.scenario.design.load.f_t) for p in got.pins] == [
+            ("A", 3.0), ("my&pin=50% +x", 0.7)]
+        assert not got.errors
+    # the old, once-escaped form is what viser's rewrite destroyed
+    old = "pin.A=preset%3Dtension%26f_t%3D20"
+    assert parse_shared(_as_viser_rewrites(old)).pins[0].scenario.design.load.f_t == 10.0
