@@ -228,8 +228,7 @@ class SceneView:
         self.fast = fast
         self.visible = True  # False while the arm mode draws its own scene
         self.configure(fast=fast, dark=False)
-        scene.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01, section_size=0.05,
-                       plane="xy")
+        self._grid: Any = None  # with the first meshes: a tab's first frames draw nothing
 
     def configure(self, *, fast: bool, dark: bool) -> None:
         """Lighting for the renderer: an environment map and shadows cost ~10x in software."""
@@ -254,6 +253,9 @@ class SceneView:
         self._geom = geom
         self.offset = 1.4 * geom.design.spring.d_s
         sc = self._scene
+        if self._grid is None:
+            self._grid = sc.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01,
+                                     section_size=0.05, plane="xy")
         kw = self._mesh_kw()
         for side, sign, label in zip(SIDES, (-1.0, 1.0), labels, strict=True):
             root = f"/{side}"

@@ -154,3 +154,23 @@ def test_a_report_not_yet_written_is_read_again_after_a_pause_not_at_once(monkey
     assert hello is not None and hello.query == "?f_t=3"  # late, never lost
     assert log.count("read hello") == 4
     assert pauses == [page_module.HELLO_REREAD] * 3  # one pause after each empty read
+
+
+def test_a_tabs_scene_starts_empty_and_gets_its_grid_with_the_first_meshes():
+    """A tab's first 3D frames draw nothing until its first result: in SwiftShader the grid
+    alone made the frame that evaluates plotly.js compile shaders first (page to first plot
+    5.5 s against 4.9 s, medians of 8, bench_app's page_to_first_plot)."""
+    from contextlib import nullcontext
+    from unittest.mock import MagicMock
+
+    from scalejam_app.scene import SceneView
+
+    scene = MagicMock()
+    view = SceneView(scene, nullcontext, fast=True)
+    assert not scene.add_grid.called and not scene.add_batched_meshes_simple.called
+    geometry = GeometryCache()
+    design = Scenario.from_preset("tension").design
+    view.build(geometry.get(design, fast=True), ("jammed", "unjammed"))
+    view.build(geometry.get(design, fast=True), ("jammed", "unjammed"))  # a rebuild
+    assert scene.add_grid.call_count == 1
+    assert scene.add_batched_meshes_simple.call_count == 4  # two assemblies, built twice
