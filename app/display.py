@@ -8,7 +8,7 @@ at most every ``MARKER_PERIOD`` while playing. The session publishes each new re
 
 While the page reports a slider held (:meth:`Display.hold`), the software path sends no view
 batch at all: viser's client applies a batch that touches the scene (or runs a page script)
-only inside a 3D frame, which a software renderer takes 50-200 ms to draw on the page's main
+only inside a 3D frame, which a software renderer takes 0.1-0.5 s to draw on the page's main
 thread, and every later batch queues behind it. So during a drag the plots follow the slider
 at the speed of a bare plot, and the 3D and the address bar catch up when it is let go. Only
 events order this: the page's report of the release, never a clock.

@@ -60,6 +60,7 @@ def wire(w: Widgets, d: Display, tab: PanelHost) -> None:
     def _(e: Any) -> None:  # the page reports a slider held or let go (app.display)
         if d.hold(bool(e.target.value)):
             tab.submit()  # let go with the view held back: the latest result's view
+
     for key, button in w.exports.items():
         button.on_click(lambda e, k=key: tab.export(k, e.client))
     w.upload.on_upload(lambda e: tab.load_file(e.target.value, e.client))
