@@ -84,7 +84,7 @@ class Presenter:
                 label, disabled = "Present (lock the controls to this tab)", False
             elif holder == cid:
                 text = (f"**You present** (tab {cid}): the controls are yours; "
-                        f"{n - 1} other viewer{'s' if n != 2 else ''} watch.")
+                        f"{n - 1} other viewer{'s watch' if n != 2 else ' watches'}.")
                 label, disabled = "Stop presenting", False
             else:
                 text = (f"**Tab {holder} presents:** you watch; the controls are locked to "

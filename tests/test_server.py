@@ -69,6 +69,7 @@ def test_presenter_mode_says_who_presents_and_locks_the_controls_to_them():
         assert a.wait_for(lambda: "Open:" in _status(a) and "2 viewers" in _status(a), 20)
         a.set_value(a.find_startswith("Present ("), True)  # a presents
         assert a.wait_for(lambda: "You present" in _status(a), 20)
+        assert "1 other viewer watches." in _status(a)  # (a walk read "1 other viewer watch.")
         assert b.wait_for(lambda: "presents:" in _status(b) and "you watch" in _status(b), 20)
         b.set_value(b.find("wire tension f_t [N]"), 9.0)  # refused: b watches
         assert b.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
