@@ -202,8 +202,7 @@ def parse_arm_pins(query: str, names: tuple[str, ...]) -> tuple[list[tuple[str, 
 
 def arm_pins_query(pins: Iterable[tuple[str, ArmState]]) -> str:
     """``armpin.A=<A's query>&...``: what :func:`parse_arm_pins` reads back."""
-    return urlencode([(ARM_PIN_PREFIX + n, q) for n, q in (nest(name, p.to_query())
-                                                           for name, p in pins)])
+    return urlencode([nest(ARM_PIN_PREFIX, name, p.to_query()) for name, p in pins])
 
 
 @dataclass(frozen=True, eq=False)

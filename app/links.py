@@ -75,8 +75,7 @@ def shared_query(scenario: Scenario, pins: tuple[Pin, ...] = (),
     its keys, "" outside arm mode) and the pinned arms (``arm_pins``: ``armpin.A=...``)."""
     items = parse_qsl(scenario.to_query(), keep_blank_values=True)
     items += parse_qsl(arm, keep_blank_values=True)
-    items += [(PIN_PREFIX + n, q) for n, q in (nest(p.name, p.scenario.to_query())
-                                               for p in pins)]
+    items += [nest(PIN_PREFIX, p.name, p.scenario.to_query()) for p in pins]
     items += parse_qsl(arm_pins, keep_blank_values=True)
     if camera is not None:
         items.append((CAMERA_KEY, ",".join(f"{v:.5g}" for v in (*camera[0], *camera[1]))))

@@ -17,9 +17,10 @@ from urllib.parse import quote, unquote
 __all__ = ["nest", "unnest"]
 
 
-def nest(name: str, query: str) -> tuple[str, str]:
-    """A nested item's name and query, escaped once more (``urlencode`` escapes them again)."""
-    return quote(name, safe=""), quote(query, safe="")
+def nest(prefix: str, name: str, query: str) -> tuple[str, str]:
+    """A nested item's key (``prefix`` and its name) and query, the name and the query escaped
+    once more (``urlencode`` escapes them again)."""
+    return prefix + quote(name, safe=""), quote(query, safe="")
 
 
 def unnest(name: str, value: str) -> tuple[str, str]:
