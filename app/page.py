@@ -27,7 +27,8 @@ import viser._messages as vm
 from .links import Camera
 from .scene import Bounds, frame_camera
 
-__all__ = ["Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_ids", "page_script"]
+__all__ = ["REPORT_IDS", "Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_ids",
+           "page_script"]
 
 Kind = Literal["error", "warning", "info", "success"]
 _COLORS: dict[Kind, Literal["red", "yellow", "blue", "green"]] = {
@@ -39,6 +40,9 @@ HELLO_POLL = 5.0
 # run the question: a protocol client runs none): without it the read spun at ~700 round
 # trips a second for the tab's whole life
 HELLO_REREAD = 0.25
+# The keys of :meth:`Session.ids` naming hidden numbers the page script itself writes to (its
+# window's width, a held slider): app.security.gui lets these take values though hidden.
+REPORT_IDS = ("width", "held")
 MAX_REPORTED_PINS = 200_000  # [chars] of stored pins a tab's report may carry
 
 

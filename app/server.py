@@ -21,7 +21,7 @@ import viser
 
 from . import headless
 from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS, DEFAULT_TAB_BUDGET
-from .page import Hello, SharedPage, TabPage
+from .page import REPORT_IDS, Hello, SharedPage, TabPage
 from .presenter import Presenter
 from .scene import GeometryCache
 from .security import StudySlots, TabWork, gate_of, install
@@ -190,7 +190,7 @@ class Explorer:
             study_slots=TabWork(self.study_slots, gate_of(self.server, client.client_id)))
         self.guard.free.update(session.controls.slider_uuids())
         ids = session.ids()  # hidden numbers the page reports to: its width, a held slider
-        self.guard.reports.update((ids["width"], ids["held"]))
+        self.guard.reports.update(ids[k] for k in REPORT_IDS)
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
@@ -206,7 +206,8 @@ class Explorer:
                 self._gone.add(client.client_id)
         if session is not None:
             self.guard.free.difference_update(session.controls.slider_uuids())
-            self.guard.reports.difference_update(session.ids()[k] for k in ("width", "held"))
+            ids = session.ids()
+            self.guard.reports.difference_update(ids[k] for k in REPORT_IDS)
             session.close()
             self._release_soon()
 
