@@ -30,8 +30,11 @@ from .scene import (
     ARROW_MAX,
     SPRING_COLORS,
     Bounds,
+    add_base,
     add_parts,
     add_wire,
+    base_radius,
+    mesh_style,
     pose_parts,
     pose_wire,
 )
@@ -85,12 +88,10 @@ class ArmScene:
         if "root" in self._nodes:
             self._nodes["root"].remove()  # removing a frame removes its children
         self._nodes.clear()
-        sc, kw = self._scene, {"cast_shadow": not fast, "receive_shadow": not fast}
+        sc, kw = self._scene, mesh_style(fast)
         self._nodes["root"] = sc.add_frame(ROOT, show_axes=False, visible=self.visible)
-        radius = 0.5 * geoms[0].design.spring.d_s + geoms[0].design.scales.r_o + 0.003
-        sc.add_cylinder(f"{ROOT}/base", radius=radius, height=0.001, color=_BASE_COLOR,
-                        radial_segments=48, position=(0.0, 0.0, -0.0007), cast_shadow=False,
-                        receive_shadow=False)
+        add_base(sc, ROOT, geoms[0], _BASE_COLOR, fast)
+        radius = base_radius(geoms[0])
         for i, (geom, jam) in enumerate(zip(geoms, jammed, strict=True)):
             root = f"{ROOT}/m{i}"
             self._nodes[f"{i}/frame"] = sc.add_frame(root, show_axes=False)

@@ -257,6 +257,7 @@ class Display:
             return False
         self.fast = fast
         self.view.configure(fast=fast, dark=self.dark)
+        self.page.call("render", fast)  # a software renderer's page draws the 3D finer, or not
         with self.controls.quiet():
             self.w.quality.value = not fast
         return True

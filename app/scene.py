@@ -26,8 +26,9 @@ from scalejam_core.results import ScaleState
 
 from .plots import RUN_COLORS
 
-__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_parts", "add_wire",
-           "bounds", "color_key_markdown", "frame_camera", "pose_parts", "pose_wire"]
+__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_base", "add_parts",
+           "add_wire", "base_radius", "bounds", "color_key_markdown", "frame_camera", "mesh_style",
+           "pose_parts", "pose_wire"]
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -59,6 +60,16 @@ PULL_MAX = 0.03  # [m]
 # against the previous meshes: benchmarks/bench_app.py --against-bare.
 FAST_MESH = MeshSettings(angular_per_tooth=2, scale_slices=3, spring_per_turn=48,
                          module_angular=24, module_slices=12)
+
+
+def mesh_style(fast: bool) -> dict[str, Any]:
+    """How the meshes are shaded: shadows, except on the software path, which casts none and
+    uses viser's three-tone toon material, whose fragment shader costs a software rasteriser
+    about a third less a frame than the standard (physically based) one, where the frame's
+    time is mostly the filling of pixels (benchmarks/bench_app.py --against-bare)."""
+    if fast:
+        return {"cast_shadow": False, "receive_shadow": False, "material": "toon3"}
+    return {"cast_shadow": True, "receive_shadow": True}
 
 
 class GeometryCache:
@@ -142,21 +153,26 @@ def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, flo
     return ((0.0, -dist * 0.94, z_mid + dist * 0.34), (0.0, 0.0, z_mid))
 
 
-def add_base(scene: Any, root: str, geom: Geometry, side: str) -> Any:
-    """The disc an assembly stands on, in its run's colour."""
-    d = geom.design
-    radius = 0.5 * d.spring.d_s + d.scales.r_o + 0.003
-    return scene.add_cylinder(f"{root}/base", radius=radius, height=BASE_THICKNESS,
-                              color=BASE_COLORS[side], radial_segments=48,
-                              position=(0.0, 0.0, -0.5 * BASE_THICKNESS - 0.0002),
-                              cast_shadow=False, receive_shadow=False)
+def base_radius(geom: Geometry) -> float:
+    """The base's radius: the scales' outer reach, and 3 mm [m]."""
+    return 0.5 * geom.design.spring.d_s + geom.design.scales.r_o + 0.003
+
+
+def add_base(scene: Any, root: str, geom: Geometry, color: tuple[int, ...], fast: bool
+             ) -> Any:
+    """The disc an assembly stands on (in its run's colour); it casts no shadow and takes
+    none."""
+    style = {**mesh_style(fast), "cast_shadow": False, "receive_shadow": False}
+    return scene.add_cylinder(f"{root}/base", radius=base_radius(geom), height=BASE_THICKNESS,
+                              color=color, radial_segments=48,
+                              position=(0.0, 0.0, -0.5 * BASE_THICKNESS - 0.0002), **style)
 
 
 def add_parts(sc: Any, root: str, geom: Geometry, spring_color: tuple[int, ...],
               **kw: Any) -> dict[str, Any]:
     """The scales (posed later, see-through so that the wire shows), the spring and the module
     of one assembly under ``root``: their nodes by part name (``scales``, ``spring``,
-    ``module``). ``kw``: the meshes' shadow flags."""
+    ``module``). ``kw``: the meshes' style (:func:`mesh_style`)."""
     n = geom.n_scales
     parts = {
         "scales": sc.add_batched_meshes_simple(
@@ -241,9 +257,6 @@ class SceneView:
             sc.configure_environment_map("studio", environment_intensity=0.55 if dark else 0.8)
             sc.configure_default_lights(enabled=True, cast_shadow=True)
 
-    def _mesh_kw(self) -> dict[str, Any]:
-        return {"cast_shadow": not self.fast, "receive_shadow": not self.fast}
-
     def build(self, geom: Geometry, labels: tuple[str, str]) -> None:
         """(Re)create every node for a new geometry."""
         for key in ("jammed/root", "unjammed/root"):  # removing a frame removes its children
@@ -256,13 +269,13 @@ class SceneView:
         if self._grid is None:
             self._grid = sc.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01,
                                      section_size=0.05, plane="xy")
-        kw = self._mesh_kw()
+        kw = mesh_style(self.fast)
         for side, sign, label in zip(SIDES, (-1.0, 1.0), labels, strict=True):
             root = f"/{side}"
             self._nodes[f"{side}/root"] = sc.add_frame(
                 root, position=(sign * self.offset / 2, 0.0, 0.0), show_axes=False,
                 visible=self.visible)
-            add_base(sc, root, geom, side)
+            add_base(sc, root, geom, BASE_COLORS[side], self.fast)
             for part, node in add_parts(sc, root, geom, SPRING_COLORS[side], **kw).items():
                 self._nodes[f"{side}/{part}"] = node
             for part, node in add_wire(sc, root).items():

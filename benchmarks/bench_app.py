@@ -39,6 +39,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -46,6 +47,7 @@ import threading
 import time
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
 import numpy as np
 import viser
@@ -61,10 +63,10 @@ from browser import (  # noqa: E402
     chromium_pages,
     unavailable_reason,
 )
-from scalejam_app import plots  # noqa: E402
+from scalejam_app import plots, scene  # noqa: E402
 from scalejam_app.compute import MapSpec, Request, compute  # noqa: E402
-from scalejam_app.page import RecordingPage  # noqa: E402
-from scalejam_app.scene import FAST_MESH, SceneView  # noqa: E402
+from scalejam_app.page import RecordingPage, page_script  # noqa: E402
+from scalejam_app.scene import FAST_MESH, SceneView, bounds, frame_camera  # noqa: E402
 from scalejam_app.server import Explorer  # noqa: E402
 from scalejam_app.session import Session  # noqa: E402
 from viser_client import ViserTestClient  # noqa: E402
@@ -259,12 +261,12 @@ class BareApp:
 THUMB_VALUE = "(t) => Number(t.getAttribute('aria-valuenow'))"
 NAMED = """([prefix, suffix]) => { const g = document.querySelector('.js-plotly-plot');
   return !!(g && g.data && g.data.length && g.data[0].name === prefix + suffix); }"""
-# In the page: the time of the drag's last move, and, for each redraw of the first plot, its
+# In the page: the time of the drag's mouse-up, and, for each redraw of the first plot, its
 # first trace's name and the time the frame that shows it has been painted (a task after the
 # next animation frame), on the page's own clock: no round trip to the test driver counts.
-RECORD = """() => { const r = window.__drag = window.__drag || {move: 0, shown: []};
-  if (!r.hooked) { r.hooked = true; window.addEventListener('pointermove', (e) => {
-    if (e.buttons) r.move = performance.now(); }, true); }
+RECORD = """() => { const r = window.__drag = window.__drag || {up: 0, shown: []};
+  if (!r.hooked) { r.hooked = true; window.addEventListener('pointerup', () => {
+    r.up = performance.now(); }, true); }
   const g = document.querySelector('.js-plotly-plot');
   if (g && g.on && !g.__dragHooked) { g.__dragHooked = true;
     g.on('plotly_afterplot', () => { const name = g.data && g.data[0] && g.data[0].name;
@@ -273,14 +275,15 @@ RECORD = """() => { const r = window.__drag = window.__drag || {move: 0, shown: 
         ch.port2.postMessage(0); }); }); }
   r.shown = []; }"""
 PAINTED = """(name) => { const r = window.__drag; const hit = r.shown.find((s) => s[0] === name);
-  return hit ? hit[1] - r.move : null; }"""
+  return hit ? hit[1] - r.up : null; }"""
 
 
 def drag_to_plot(page: Any, thumb: Any, sign: int, prefix: str, unit: str
                  ) -> tuple[float, float]:
     """Ten 4-px moves of a slider's thumb, then mouse-up. Seconds from mouse-up until the
-    test driver sees the first plot hold the thumb's final value (the issue's figure); and,
-    on the page's clock, from the last move to the painted frame that shows it."""
+    test driver sees the first plot hold the thumb's final value; and, on the page's clock,
+    from the mouse-up to the painted frame that shows it (what a person sees: the driver's
+    figure adds its round trips to the page, each of which waits behind a 3D frame)."""
     page.evaluate(RECORD)
     b = thumb.bounding_box()
     assert b is not None
@@ -337,32 +340,51 @@ FRAMES = """() => new Promise((res) => { const ts = []; const m = window.__viser
   const f = () => { ts.push(performance.now());
     if (ts.length < 12) { m.requestRender(); requestAnimationFrame(f); } else res(ts); };
   m.requestRender(); requestAnimationFrame(f); })"""
-# The software path's meshes before issue 16.5 (four vertices per tooth, four slices): the
-# baseline of the frame-time figure.
+# The page's 3D pixel ratio, as app/web/explorer.js sets it on a software renderer (null: the
+# device's).
+FIXED_DPR = "(dpr) => window.__viserTestpoints.devSettings.set({fixedDpr: dpr})"
+SOFTWARE_RESOLUTION = float(re.search(r"const SOFTWARE_RESOLUTION = ([0-9.]+);",
+                                      page_script()).group(1))  # app/web/explorer.js's
+# The software path before issue 16.5: four vertices per tooth and four slices, the standard
+# material, the device's pixel ratio: the baseline of the frame-time figure.
 OLD_FAST_MESH = dataclasses.replace(FAST_MESH, angular_per_tooth=4, scale_slices=4)
+OLD_STYLE = {"cast_shadow": False, "receive_shadow": False}
 
 
 def bench_frame_time(repeats: int) -> dict[str, list[float]]:
-    """One 3D frame of the bending preset's module pair (Chromium, SwiftShader, fast path),
-    at the software path's meshes and at the previous ones, alternated in one page [s]."""
+    """One 3D frame of the tension preset's module pair framed as the explorer frames it
+    (Chromium, SwiftShader, fast path, a 720 x 875 canvas, the size of the explorer's at
+    1600 x 1000): the software path as it is and as it was before issue 16.5, alternated in
+    one page [s]."""
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    c = compute(Request(Scenario.from_preset("bending-bent"), fast_mesh=True))
+    c = compute(Request(Scenario.from_preset("tension"), fast_mesh=True))
     out: dict[str, list[float]] = {"now": [], "before": []}
+    clients: list[viser.ClientHandle] = []
+    connected = threading.Event()
+    server.on_client_connect(lambda cl: (clients.append(cl), connected.set()))
     try:
-        with chromium_page((1600, 1000)) as page:
+        with chromium_page((720, 875)) as page:
             page.goto(f"http://127.0.0.1:{server.get_port()}/")
-            page.wait_for_function("() => !!window.__viserMutable", timeout=120_000)
+            page.wait_for_function("() => !!window.__viserTestpoints", timeout=120_000)
+            assert connected.wait(120)
+            client = clients[0]
             for i in range(2 * repeats):
                 which = ("now", "before")[i % 2]
-                mesh = FAST_MESH if which == "now" else OLD_FAST_MESH
                 server.scene.reset()
-                view = SceneView(server.scene, server.atomic, fast=True)
-                geom = build_geometry(c.geometry.design, mesh)
-                view.build(geom, ("jammed", "unjammed"))
-                view.show(pose_from_result(geom, c.comparison.jammed, 500),
-                          pose_from_result(geom, c.comparison.unjammed, 500), (1.0, 0.0))
-                page.wait_for_function(MAX_TRIANGLES, arg=[20_000 if which == "now" else
-                                                           40_000, 60_000], timeout=120_000)
+                with mock.patch.object(scene, "mesh_style", scene.mesh_style if which == "now"
+                                       else lambda fast: OLD_STYLE):
+                    view = SceneView(server.scene, server.atomic, fast=True)
+                    geom = build_geometry(c.geometry.design,
+                                          FAST_MESH if which == "now" else OLD_FAST_MESH)
+                    view.build(geom, ("jammed", "unjammed"))
+                view.show(pose_from_result(geom, c.comparison.jammed, 0),
+                          pose_from_result(geom, c.comparison.unjammed, 0), (10.0, 0.0))
+                cam = client.camera
+                cam.position, cam.look_at = frame_camera(bounds(geom, view.offset),
+                                                         720 / 875, cam.fov)
+                page.evaluate(FIXED_DPR, SOFTWARE_RESOLUTION if which == "now" else None)
+                page.wait_for_function(MAX_TRIANGLES, arg=[10_000 if which == "now" else
+                                                           20_000, 60_000], timeout=120_000)
                 ts = page.evaluate(FRAMES)
                 out[which].append(statistics.median(np.diff(ts)) / 1e3)
     finally:
@@ -468,14 +490,15 @@ def against_bare(repeats: int) -> None:
     f = bench_frame_time(max(3, 2 * repeats))
     fn, fb = statistics.median(f["now"]), statistics.median(f["before"])
     print(f"3D frame of the module pair (SwiftShader, fast path), medians of {len(f['now'])}: "
-          f"{fn * 1e3:.0f} ms at the software path's meshes, {fb * 1e3:.0f} ms at the previous "
-          f"ones ({fb / fn:.2f}x)")
+          f"{fn * 1e3:.0f} ms as the software path draws it (coarser meshes, toon shading, "
+          f"{SOFTWARE_RESOLUTION:g} of the pixel ratio), {fb * 1e3:.0f} ms as it drew it before "
+          f"issue 16.5 ({fb / fn:.2f}x)")
     d = bench_drag_against_bare(max(3, 2 * repeats))
     b, e = statistics.median(d["bare"]), statistics.median(d["explorer"])
     print(f"10-move drag, mouse-up to plot (SwiftShader), medians of {len(d['bare'])}: bare "
           f"viser app {b:.3f} s, explorer {e:.3f} s ({e / b:.2f}x bare; target <= 1.5x)")
     b, e = statistics.median(d["bare painted"]), statistics.median(d["explorer painted"])
-    print(f"  the same drags on the page's clock, last move to the painted final plot: bare "
+    print(f"  the same drags on the page's clock, mouse-up to the painted final plot: bare "
           f"{b * 1e3:.0f} ms, explorer {e * 1e3:.0f} ms ({e / max(b, 1e-3):.2f}x bare)")
     print(f"load average {os.getloadavg()[0]:.2f} (1 min)")
 

@@ -40,6 +40,9 @@ MAX_TRIANGLES = """([threshold, ms]) => new Promise(res => {
                  if (m > threshold || performance.now() - t0 > ms) res(m);
                  else requestAnimationFrame(f); }
   requestAnimationFrame(f); })"""
+# The 3D canvas' drawing buffer over its size on the page is within [lo, hi].
+RESOLUTION = """([lo, hi]) => { const c = window.__viserMutable && window.__viserMutable.canvas;
+  const r = c && c.clientWidth ? c.width / c.clientWidth : 0; return lo <= r && r <= hi; }"""
 PLOTS_READY = """() => { const g = document.querySelector('.js-plotly-plot');
   return !!(g && g.data && g.data.length > 0); }"""
 

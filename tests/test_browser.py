@@ -21,6 +21,7 @@ from browser import (
     FIND_INPUT,
     MAX_TRIANGLES,
     PLOTS_READY,
+    RESOLUTION,
     chromium_page,
     unavailable_reason,
 )
@@ -172,8 +173,12 @@ def test_a_software_renderer_switches_the_tab_to_the_fast_path(explorer):
         assert s.w.quality.value is False
         tri = page.evaluate(MAX_TRIANGLES, [1000, 30_000])
         assert 1000 < tri < 60_000  # the coarse meshes are drawn
+        # ... at 0.6 of the pixel ratio (app/web/explorer.js SOFTWARE_RESOLUTION)
+        page.wait_for_function(RESOLUTION, arg=[0.55, 0.65], timeout=WAIT)
         typed(page, "wire tension f_t [N]", "12")
         wait_plot(page, "jammed (12 N)")  # how fast: benchmarks/bench_app.py
+        s.w.quality.value = True  # "High-quality rendering": the full resolution again
+        page.wait_for_function(RESOLUTION, arg=[0.95, 1.05], timeout=WAIT)
         assert not problems, problems
 
 

@@ -222,9 +222,14 @@ def test_a_software_renderer_switches_that_tab_to_the_fast_path(server):
         coarse = s.latest.geometry
         assert coarse.scale.faces.shape[0] < 0.5 * GeometryCache().get(
             s.state.design, fast=False).scale.faces.shape[0]
+        # the cheaper shading, and the page told to draw the 3D coarser (app/web/explorer.js)
+        assert s.display.view.scale_handle.material == "toon3"
+        assert page.calls.count(("render", (True,))) == 1
         widget(s, "quality").value = True
         settle(s)
         assert not s.fast and s.latest.geometry is not coarse
+        assert s.display.view.scale_handle.material == "standard"
+        assert ("render", (False,)) in page.calls
     finally:
         s.close()
     assert FAST_MESH.angular_per_tooth < 8

@@ -5,11 +5,14 @@
 - ``ViserServer.request_share_url`` is looked up on the instance when a client asks for a share
   tunnel, so the instance override refuses it.
 - ``window.__viserTestpoints.rendererInfo`` (browser tests) is checked in test_browser.py.
+- ``window.__viserTestpoints.devSettings`` and its ``fixedDpr``: the page script sets the 3D's
+  pixel ratio on a software renderer.
 """
 
 from __future__ import annotations
 
 import inspect
+from pathlib import Path
 
 import viser
 from scalejam_app.server import Explorer
@@ -70,3 +73,15 @@ def test_a_scripts_redundancy_key_decides_what_new_viewers_replay():
 
     src = inspect.getsource(AsyncMessageBuffer)
     assert "message.redundancy_key()" in src and "id_from_redundancy_key" in src
+
+
+def test_the_client_takes_a_fixed_pixel_ratio_from_its_dev_settings():
+    """app/web/explorer.js draws a software renderer's 3D coarser by setting viser's own
+    ``fixedDpr`` developer setting, through the store the client puts on
+    ``window.__viserTestpoints.devSettings``; the canvas then renders at that ratio."""
+    src = Path(viser.__file__).parent / "client" / "src"
+    app = (src / "App.tsx").read_text()
+    assert "devSettings: viewer.useDevSettings" in app and "w.__viserTestpoints" in app
+    assert "dpr={fixedDpr ?? undefined}" in app
+    assert "fixedDpr: number | null" in (src / "DevSettingsStore.ts").read_text()
+    assert "set: (arg: SetArg<T>) => void" in (src / "store.ts").read_text()

@@ -12,6 +12,7 @@
 //   * on viser's one-panel phone layout, puts the results' section before the controls;
 //   * keeps the address bar's query equal to the scenario, so a reload restores it;
 //   * reports a slider held and let go (a software renderer's 3D waits for the release);
+//   * draws the 3D at a lower resolution on a software renderer, unless asked for quality;
 //   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
 //   * makes folders reachable by Tab, labels sliders for screen readers, raises contrast.
 // Everything is idempotent: a second copy of this script does nothing.
@@ -332,7 +333,9 @@
       return "";
     }
   })();
-  const renderer = () => {
+  let rendererInfo = null; // asked once: each question makes a WebGL context
+  const renderer = () => rendererInfo || (rendererInfo = askRenderer());
+  const askRenderer = () => {
     try {
       const gl = document.createElement("canvas").getContext("webgl");
       if (!gl) return { name: "none", software: true };
@@ -404,12 +407,33 @@
     setTitle(title) {
       document.title = title;
     },
+    render(fast) { // the server's render detail: fast, or high quality (app/display.py)
+      detailed = !fast;
+      applyResolution();
+    },
     link() { // the shareable link: never the /t/<token>/ part of this tab's address
       return location.origin + location.pathname.replace(/^\/t\/[^/]*\/?/, "/") +
         location.search;
     },
     copy,
   };
+
+  // --- the 3D's resolution on a software renderer -------------------------------------------
+  // A software rasteriser (SwiftShader, llvmpipe) spends most of a 3D frame filling pixels, on
+  // the page's main thread, and the plots' paint waits for it. There the 3D is drawn at
+  // SOFTWARE_RESOLUTION of the device's pixel ratio (0.36 of the pixels), through viser's own
+  // fixed-DPR developer setting (the one its ?fixedDpr= parameter and its dev panel set),
+  // unless the server's render detail is high quality. The frame times:
+  // benchmarks/bench_app.py --against-bare.
+  const SOFTWARE_RESOLUTION = 0.6;
+  let detailed = false;
+  function applyResolution() {
+    const points = window.__viserTestpoints;
+    const settings = points && points.devSettings;
+    if (!settings || !renderer().software) return;
+    settings.set({ fixedDpr: detailed ? null : window.devicePixelRatio * SOFTWARE_RESOLUTION });
+  }
+  applyResolution();
 
   // --- the window's width: the server re-fits the panels to it ------------------------------
   // Sent to the server's hidden "window width" number on every resize, at most once per
