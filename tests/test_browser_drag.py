@@ -8,9 +8,12 @@ are checked, through a real drag of the wire-tension slider's thumb.
 
 from __future__ import annotations
 
+import re
 import time
+from pathlib import Path
 
 import pytest
+import scalejam_app
 from scalejam_app.server import Explorer
 from test_browser import WAIT, box, idle, opened, wait_plot
 
@@ -57,4 +60,48 @@ def test_a_drag_is_held_then_let_go_and_everything_shows_its_last_value(explorer
         page.wait_for_function("(v) => location.search.includes(`f_t=${v}`)", arg=f"{last:g}",
                                timeout=WAIT)
         assert s.state.design.load.f_t == last
+        assert not problems
+
+
+# After the pointer is let go, the page's document changes for ``n`` frames (forever: n < 0).
+CHANGING = """(n) => { window.__changes = 0; window.scalejam.released = null;
+  window.addEventListener('pointerup', () => { const d = document.createElement('div');
+    d.hidden = true; document.body.appendChild(d);
+    const f = () => { d.textContent = String(++window.__changes);
+      if (n < 0 ? window.__changes < 1000 : window.__changes < n) requestAnimationFrame(f); };
+    requestAnimationFrame(f); }, {capture: true, once: true}); }"""
+
+
+def _frames(name: str) -> int:
+    text = (Path(scalejam_app.__file__).parent / "web" / "explorer.js").read_text()
+    m = re.search(rf"const {name} = (\d+);", text)
+    assert m is not None, name
+    return int(m.group(1))
+
+
+def test_the_release_waits_for_the_page_to_go_quiet(explorer):
+    """The plot of a drag's last value arrives a few frames after the pointer is let go; the
+    release (and the 3D frames it brings on a software renderer) waits until the page has not
+    changed for QUIET_FRAMES frames, and at most MAX_RELEASE_FRAMES."""
+    quiet, most = _frames("QUIET_FRAMES"), _frames("MAX_RELEASE_FRAMES")
+    with opened(explorer) as (page, s, problems):
+        idle(s)
+        thumb = _thumb(page)
+        b = thumb.bounding_box()
+        assert b is not None
+        x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+        for n, sign in ((12, 1), (-1, -1)):
+            page.evaluate(CHANGING, n)
+            page.mouse.move(x, y)
+            page.mouse.down()
+            for k in range(4):
+                page.mouse.move(x + 5 * sign * (k + 1), y, steps=2)
+            page.mouse.up()
+            page.wait_for_function("() => !!window.scalejam.released", timeout=WAIT)
+            released = page.evaluate("() => window.scalejam.released")
+            if n > 0:  # let go once the changes had stopped, and stayed stopped
+                assert released["frames"] >= n and released["quiet"] == quiet, released
+            else:  # never quiet: let go all the same
+                assert released == {"frames": most, "quiet": 0}, released
+            x += 20 * sign
         assert not problems

@@ -457,10 +457,16 @@
 
   // --- a held slider: on a software renderer the server holds the 3D back until it is let go -
   // (app/display.py): pressed on a slider's track or thumb, let go anywhere, or the window
-  // loses focus. Reported to the server's hidden "slider held" number. The release is sent
-  // two animation frames after the pointer is let go, so that the plot the drag's last value
-  // brought is painted before the 3D frame the release brings (a software renderer's frame
-  // holds up the page's paint); a new press in between keeps the hold.
+  // loses focus. Reported to the server's hidden "slider held" number. The release waits
+  // until the page has gone QUIET_FRAMES animation frames without a change to its document
+  // (the plot of the drag's last value arrives a few frames after the pointer is let go, and
+  // a software renderer's 3D frames, which the release brings for a quarter of a second,
+  // would hold up its paint), and at most MAX_RELEASE_FRAMES frames (playback changes the
+  // page all the time). Frames, never a clock: the wait keeps the page's own pace, and the
+  // view the server sends on release is its latest result's, whenever the release comes. A
+  // new press in between keeps the hold.
+  const QUIET_FRAMES = 4;
+  const MAX_RELEASE_FRAMES = 30;
   let holding = false;
   let presses = 0;
   const sliderAt = (el) => { // the slider control (its root has the control's id) under el
@@ -483,9 +489,29 @@
   const letGo = () => {
     if (!holding) return;
     const press = presses;
-    requestAnimationFrame(() => requestAnimationFrame(() => {
-      if (press === presses) reportHeld(false);
-    }));
+    let frames = 0;
+    let quiet = 0;
+    let changed = false;
+    const watcher = new MutationObserver(() => { changed = true; });
+    watcher.observe(document.body, { subtree: true, childList: true, characterData: true,
+                                     attributes: true });
+    const frame = () => {
+      if (press !== presses || !holding) { // pressed again (still held), or already let go
+        watcher.disconnect();
+        return;
+      }
+      frames += 1;
+      quiet = changed ? 0 : quiet + 1;
+      changed = false;
+      if (quiet < QUIET_FRAMES && frames < MAX_RELEASE_FRAMES) {
+        requestAnimationFrame(frame);
+        return;
+      }
+      watcher.disconnect();
+      window.scalejam.released = { frames, quiet }; // the last release's wait (tests read it)
+      reportHeld(false);
+    };
+    requestAnimationFrame(frame);
   };
   window.addEventListener("pointerup", letGo, true);
   window.addEventListener("pointercancel", letGo, true);
