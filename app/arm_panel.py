@@ -86,7 +86,7 @@ def build_arm_tab(g: Any, tabs: Any) -> ArmTab:
     with tabs.add_tab("Arm"):
         note = g.add_markdown("*Tick 'arm mode' under 'Arm of modules' to run an arm of "
                               "modules in series.*")
-        plot = g.add_plotly(plots.make_figure("hysteresis", []), aspect=0.85, visible=False)
+        plot = g.add_plotly(plots.empty_figure("hysteresis"), aspect=0.85, visible=False)
         metrics = g.add_markdown("")
         modules = g.add_markdown("")
         pins = g.add_markdown(NO_PINS)

@@ -156,16 +156,16 @@ def results_tabs(g: Any) -> Any:
 def build_results(g: Any, tabs: Any) -> Results:
     """The model's result tabs (the studies add theirs after these)."""
     with tabs.add_tab("Hysteresis"):
-        hysteresis = g.add_plotly(plots.make_figure("hysteresis", []), aspect=0.85)
+        hysteresis = g.add_plotly(plots.empty_figure("hysteresis"), aspect=0.85)
         metrics = g.add_markdown("*computing...*")
         paper = glossary.build(g)  # the paper's figures, the colour key, the definitions
     with tabs.add_tab("Force vs time"):
-        time = g.add_plotly(plots.make_figure("time", []), aspect=0.75)
+        time = g.add_plotly(plots.empty_figure("time"), aspect=0.75)
     with tabs.add_tab("Compare"):
         compare = g.add_markdown(NO_PINS)
     with tabs.add_tab("Antagonistic"):
         ant_note = g.add_markdown("")
-        antagonistic = g.add_plotly(plots.make_figure("antagonistic", []), aspect=0.85,
+        antagonistic = g.add_plotly(plots.empty_figure("antagonistic"), aspect=0.85,
                                     visible=False)
     return Results(hysteresis, metrics, time, compare, ant_note, antagonistic, paper,
                    tabs if hasattr(tabs, "dock_right") else None)

@@ -15,6 +15,7 @@ from scalejam_core.paramfile import Pin
 from scalejam_core.paramfile import loads as load_parameter_file
 from scalejam_core.scenario import Scenario
 
+from . import plots
 from .compute import MapSpec, Request, check_budget, compute
 from .links import ArmLink, parse_shared, scenario_query
 from .page import Hello, Page
@@ -59,8 +60,11 @@ class StartHost(Protocol):
 def warm_up(preset: str, geometry: Any) -> None:
     """What a server's first tab would otherwise wait for, done when the server starts (run in
     a thread of its own): the compiled kernels loaded from numba's cache (the series kernel,
-    and the parallel one the design map runs on), and the preset's meshes on both render
-    paths, in the server's shared ``geometry`` cache (:class:`app.scene.GeometryCache`)."""
+    and the parallel one the design map runs on), the preset's meshes on both render paths, in
+    the server's shared ``geometry`` cache (:class:`app.scene.GeometryCache`), and the plots'
+    first, empty figures."""
+    for kind in plots.TITLES:
+        plots.empty_figure(kind)
     state = Scenario.from_preset(preset)
     for fast in (True, False):
         compute(Request(state, fast_mesh=fast), geometry=geometry)

@@ -256,14 +256,14 @@ class StudiesPanel:
         with tabs.add_tab("Design map"):
             map_note = g.add_markdown("*Tick 'show the design map' (panel, Design map and "
                                       "robustness) to compute it.*")
-            map_plot = g.add_plotly(plots.make_figure("hysteresis", []), aspect=0.9,
+            map_plot = g.add_plotly(plots.empty_figure("hysteresis"), aspect=0.9,
                                     visible=False)
         with tabs.add_tab("Robustness"):
             robust = g.add_markdown("*Tick 'show the robustness band' to compute it.*")
         with tabs.add_tab("Fit"):
             fit_table = g.add_markdown("*Upload a measurement, choose the free parameters, and "
                                        "press Fit.*")
-            residuals = g.add_plotly(plots.make_figure("time", []), aspect=0.75, visible=False)
+            residuals = g.add_plotly(plots.empty_figure("time"), aspect=0.75, visible=False)
         self.tabs = StudyTabs(map_note, map_plot, robust, fit_table, residuals)
         return self.tabs
 
