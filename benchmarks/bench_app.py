@@ -240,12 +240,17 @@ class BareApp:
         fig = plots.make_figure("hysteresis", [{"type": "scatter", "x": x.tolist(),
                                                 "y": (10.0 * x).tolist(), "name": "f 10"}])
         plot = self.server.gui.add_plotly(fig)
+        # viser runs callbacks on a thread pool: without the lock, a busy machine let an older
+        # value's figure land after the newer one's, and a drag's last value was never shown
+        lock = threading.Lock()
 
         @slider.on_update
         def _(_: object) -> None:
-            plot.figure = plots.make_figure("hysteresis", [{
-                "type": "scatter", "x": x.tolist(), "y": (slider.value * x).tolist(),
-                "name": f"f {slider.value:g}"}])
+            with lock:  # the latest value is read and drawn last
+                v = slider.value
+                plot.figure = plots.make_figure("hysteresis", [{
+                    "type": "scatter", "x": x.tolist(), "y": (v * x).tolist(),
+                    "name": f"f {v:g}"}])
 
     @property
     def url(self) -> str:
