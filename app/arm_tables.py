@@ -15,6 +15,7 @@ from scalejam_core.results import METRIC_ROWS
 
 from .arm_model import ArmComputed
 from .plots import PIN_DASHES, RUN_COLORS, figure_dict, pick_indices
+from .tables import DIGITS, ratio_text
 
 __all__ = ["EXTENSION_NOTE", "MODULE_HEAD", "NO_PINS", "PIN_HEAD", "TITLE", "arm_figure",
            "arm_metrics_markdown", "arm_modules_markdown", "arm_pins_markdown", "arm_traces",
@@ -74,12 +75,12 @@ def tip_rows(c: ArmComputed) -> list[tuple[str, ...]]:
         for r in (c.result, c.none):
             v = getattr(r.metrics, key)
             vals.append(format_value(v if v is None or isinstance(v, bool) else v * scale,
-                                     ".4g", unit))
+                                     DIGITS, unit))
         ratio = getattr(c.ratios, ratio_key) if ratio_key else None
-        rows.append((label, *vals, "" if ratio is None else f"{ratio:.3g}×"))
+        rows.append((label, *vals, "" if ratio is None else ratio_text(ratio)))
     k, k0 = c.result.tip_stiffness_N_per_m, c.none.tip_stiffness_N_per_m
-    rows.append(("small-deflection tip stiffness", format_value(k, ".4g", "N/m"),
-                 format_value(k0, ".4g", "N/m"), f"{k / k0:.3g}×"))
+    rows.append(("small-deflection tip stiffness", format_value(k, DIGITS, "N/m"),
+                 format_value(k0, DIGITS, "N/m"), ratio_text(k / k0)))
     rows.append(("end force / peak", format_value(c.result.end_drift, ".2g"),
                  format_value(c.none.end_drift, ".2g"), ""))
     return rows
@@ -106,9 +107,9 @@ def module_rows(c: ArmComputed) -> list[tuple[str, ...]]:
     for i, m in enumerate(c.result.modules):
         peak = float(m.angle[int(np.argmax(np.abs(m.angle)))])
         rows.append((str(i + 1), format_value(m.f_t_N > 0.0), format_value(m.f_t_N, ".3g"),
-                     format_value(m.slipped), format_value(m.friction_energy_J * 1e3, ".4g"),
-                     format_value(m.damping_energy_J * 1e3, ".4g"),
-                     format_value(float(np.degrees(peak)), ".4g")))
+                     format_value(m.slipped), format_value(m.friction_energy_J * 1e3, DIGITS),
+                     format_value(m.damping_energy_J * 1e3, DIGITS),
+                     format_value(float(np.degrees(peak)), DIGITS)))
     return rows
 
 
@@ -116,10 +117,6 @@ PIN_HEAD = ("arm", "modules", "pattern", "f_t [N]", "peak [mN]", "× none", "ela
             "× none", "loop [mJ]", "slipped")
 NO_PINS = ("*No pinned arms. \"Pin this arm\" keeps the arm on screen (A to D): its tip "
            "curve overlays the plot and its tip metrics get a row here.*")
-
-
-def _ratio(v: float | None) -> str:
-    return "—" if v is None else f"{v:.3g}×"
 
 
 def pin_rows(c: ArmComputed) -> list[tuple[str, ...]]:
@@ -131,9 +128,9 @@ def pin_rows(c: ArmComputed) -> list[tuple[str, ...]]:
         tensions = ",".join(f"{a.state.tensions[k - 1]:g}" for k in sorted(a.state.jam))
         slipped = ",".join(str(i + 1) for i, mm in enumerate(a.result.modules) if mm.slipped)
         rows.append((name, str(a.state.modules), a.state.pattern, tensions or "—",
-                     format_value(m.peak_force_N * 1e3, ".4g"), _ratio(q.peak_force),
-                     format_value(m.elastic_stiffness_N_per_m, ".4g"),
-                     _ratio(q.elastic_stiffness), format_value(m.loop_energy_J * 1e3, ".4g"),
+                     format_value(m.peak_force_N * 1e3, DIGITS), ratio_text(q.peak_force),
+                     format_value(m.elastic_stiffness_N_per_m, DIGITS),
+                     ratio_text(q.elastic_stiffness), format_value(m.loop_energy_J * 1e3, DIGITS),
                      slipped or "—"))
     return rows
 

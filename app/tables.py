@@ -21,8 +21,8 @@ from scalejam_core.studies.dataset import metric_attrs
 from .compute import ROBUST_N, Computed, spring_softening
 from .controls import label_of
 
-__all__ = ["NO_PINS", "compare_markdown", "fit_markdown", "metric_unit", "metrics_markdown",
-           "plain", "reading_note", "robust_markdown"]
+__all__ = ["DIGITS", "NO_PINS", "compare_markdown", "fit_markdown", "metric_unit",
+           "metrics_markdown", "plain", "ratio_text", "reading_note", "robust_markdown"]
 
 NO_PINS = ("*No pins yet. \"Pin as A\" keeps the current design; change something and its "
            "curves, metrics and ratio to A show here.*")
@@ -37,7 +37,10 @@ def plain(text: str) -> str:
     return html.escape(_MARKDOWN.sub(r"\\\1", one_line), quote=False)
 
 
-def _num(v: float | bool | None, unit: str, spec: str = ".3g") -> str:
+DIGITS = ".3g"  # the significant digits of every table's numbers (metrics, compare, the arm's)
+
+
+def _num(v: float | bool | None, unit: str, spec: str = DIGITS) -> str:
     return format_value(v, spec, unit)
 
 
@@ -47,7 +50,8 @@ def _force(v: float | None) -> str:
     return _num(v * 1e3, "mN") if abs(v) < 1.0 else _num(v, "N")
 
 
-def _ratio(v: float | None) -> str:
+def ratio_text(v: float | None) -> str:
+    """A ratio as every table shows it: three significant digits and ×; "—" for none."""
     return "—" if v is None else f"{v:.3g}×"
 
 
@@ -80,7 +84,7 @@ def metrics_markdown(c: Computed) -> str:
             uv = _force(None if r.unjammed is None else r.unjammed / r.scale)
         else:
             jv, uv = _num(r.jammed, r.unit), _num(r.unjammed, r.unit)
-        rows.append(f"| {r.label} | {jv} | {uv} | {_ratio(r.ratio) if r.ratio_key else ''} |")
+        rows.append(f"| {r.label} | {jv} | {uv} | {ratio_text(r.ratio) if r.ratio_key else ''} |")
     notes = []
     if j.self_locking:
         notes.append("**Self-locking faces** (tan alpha <= mu_s): the scales never slip, so "
@@ -129,7 +133,7 @@ def compare_markdown(c: Computed) -> str:
             else:
                 vals.append(getattr(getattr(cmp, side).metrics, key))
         if side == "ratio":
-            cells = [_ratio(v) for v in vals]
+            cells = [ratio_text(v) for v in vals]
         elif key.endswith("_N"):
             cells = [_force(v) for v in vals]
         elif key == "loop_energy_J":

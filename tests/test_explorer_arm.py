@@ -80,9 +80,9 @@ def test_arm_mode_shows_the_cores_pattern_beside_none(server):
         assert fig["layout"]["title"]["text"].startswith("Arm: tip hysteresis")
         table = s.arm.tab.metrics.content
         ratio = cmp.ratios["proximal"]
-        assert f"| peak force | {prox.metrics.peak_force_N * 1e3:.4g} mN | " \
-               f"{none.metrics.peak_force_N * 1e3:.4g} mN | {ratio.peak_force:.3g}× |" in table
-        assert f"{prox.tip_stiffness_N_per_m:.4g} N/m" in table
+        assert f"| peak force | {prox.metrics.peak_force_N * 1e3:.3g} mN | " \
+               f"{none.metrics.peak_force_N * 1e3:.3g} mN | {ratio.peak_force:.3g}× |" in table
+        assert f"{prox.tip_stiffness_N_per_m:.3g} N/m" in table
         assert "nan" not in table.lower() and "nan" not in s.arm.tab.plot._plotly_json_str
         rows = [r for r in s.arm.tab.modules.content.splitlines() if r.startswith("| ") and
                 r[2].isdigit()]
@@ -91,8 +91,9 @@ def test_arm_mode_shows_the_cores_pattern_beside_none(server):
             cells = [c.strip() for c in row.strip("|").split("|")]
             assert cells[:4] == [str(i + 1), "yes" if i == 0 else "no",
                                  "1.5" if i == 0 else "0", "yes" if m.slipped else "no"]
-            assert float(cells[4]) == pytest.approx(m.friction_energy_J * 1e3, rel=1e-3)
-            assert float(cells[5]) == pytest.approx(m.damping_energy_J * 1e3, rel=1e-3)
+            # shown to three significant digits, as every table (app.tables.DIGITS)
+            assert cells[4] == f"{m.friction_energy_J * 1e3:.3g}"
+            assert cells[5] == f"{m.damping_energy_J * 1e3:.3g}"
         assert prox.modules[0].slipped and not prox.modules[1].slipped  # what the rows say
         assert not s.view.visible and s.arm.scene.visible  # the arm replaces the module in 3D
     finally:
@@ -324,7 +325,7 @@ def test_the_review_in_arm_mode_carries_the_arm_and_the_line_that_reruns_it(serv
         shown = s.arm.latest.computed
         assert "<h2 id='arm'>An arm of 3 modules (extension)</h2>" in text
         peak = shown.result.metrics.peak_force_N * 1e3
-        assert f"<td>peak force</td><td>{peak:.4g} mN</td>" in text
+        assert f"<td>peak force</td><td>{peak:.3g} mN</td>" in text
         assert "<td>3</td><td>yes</td><td>2.5</td>" in text  # module 3's row
         command = "scalejam arm --modules 3 --jam 1,3 --steps 2000 --set 1:f_t=1.5 " \
                   "--set 3:f_t=2.5"
@@ -375,7 +376,7 @@ def test_pinned_arms_compare_their_tip_metrics_with_the_arm_on_screen(server):
         assert list(rows) == ["now", "A", "B"]
         for pin, name in (("A", "proximal"), ("B", "distal")):
             r, ratio = cmp.results[name], cmp.ratios[name]
-            assert rows[pin][:5] == ["3", name, "1.5", f"{r.metrics.peak_force_N * 1e3:.4g}",
+            assert rows[pin][:5] == ["3", name, "1.5", f"{r.metrics.peak_force_N * 1e3:.3g}",
                                      f"{ratio.peak_force:.3g}×"]
         assert rows["now"][:3] == ["3", "all", "1.5,2,1.5"]
         lines = {t["name"]: t for t in _figure(s)["data"] if t["mode"] == "lines"}
