@@ -116,8 +116,8 @@ def greet(host: StartHost, hello: Hello) -> None:
         host.set_render(fast=True)
         host.page.notify("Software rendering", f"No GPU found ({hello.renderer or 'unknown'}): "
                          "the explorer uses its fast path (no environment map or shadows, "
-                         "coarser meshes). 'High-quality rendering' under View turns it back "
-                         "on.", "info")
+                         "coarser meshes, simpler shading, the 3D at a lower resolution). "
+                         "'High-quality rendering' under View turns it back on.", "info")
     if hello.dark:
         host.set_theme(dark=True)
     host.fit_layout(hello.width)
