@@ -83,7 +83,8 @@ class Session:
         self.latest: Computed | None = None
         self.view = SceneView(scene, atomic, fast=fast_render)
         self.arm = ArmView(self, scene, atomic, self._flush, self._geometry)  # the arm mode
-        self._build(fast_render)
+        with atomic():  # one batch: the client mounts the panel once, not widget by widget
+            self._build(fast_render)
         self.runner: LatestWins[Request, Computed] = LatestWins(
             self._compute, self._publish, self._failed)
         self._started = threading.Event()

@@ -174,3 +174,41 @@ def test_a_tabs_scene_starts_empty_and_gets_its_grid_with_the_first_meshes():
     view.build(geometry.get(design, fast=True), ("jammed", "unjammed"))  # a rebuild
     assert scene.add_grid.call_count == 1
     assert scene.add_batched_meshes_simple.call_count == 4  # two assemblies, built twice
+
+
+def test_a_tabs_widgets_are_sent_as_one_batch(viser_server):
+    """Every widget of a new tab is created inside one ``atomic()`` block, so viser's client
+    mounts the panel in one go (page to first plot 1.38x the bare app instead of 1.51x, two
+    A/B runs of three, benchmarks/bench_app.py's page_to_first_plot)."""
+    depth, outside = [0], []
+
+    class Gui:  # the server's GUI, noting each widget made outside the block
+        def __getattr__(self, name):
+            real = getattr(viser_server.gui, name)
+            if name.startswith("add_") and callable(real):
+                def add(*a, **k):
+                    if depth[0] == 0:
+                        outside.append(name)
+                    return real(*a, **k)
+                return add
+            return real
+
+    from contextlib import contextmanager
+
+    @contextmanager
+    def atomic():
+        depth[0] += 1
+        try:
+            with viser_server.atomic():
+                yield
+        finally:
+            depth[0] -= 1
+
+    from scalejam_app.session import Session
+
+    s = Session(Gui(), viser_server.scene, atomic, RecordingPage(), fast_render=True)
+    try:
+        assert s.wait_ready(60)
+        assert len(list(s.widgets())) > 100 and not outside, outside
+    finally:
+        s.close()
