@@ -39,7 +39,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -61,11 +60,12 @@ from browser import (  # noqa: E402
     PLOTS_READY,
     chromium_page,
     chromium_pages,
+    page_constant,
     unavailable_reason,
 )
 from scalejam_app import plots, scene  # noqa: E402
 from scalejam_app.compute import MapSpec, Request, compute  # noqa: E402
-from scalejam_app.page import RecordingPage, page_script  # noqa: E402
+from scalejam_app.page import RecordingPage  # noqa: E402
 from scalejam_app.scene import FAST_MESH, SceneView, bounds, frame_camera  # noqa: E402
 from scalejam_app.server import Explorer  # noqa: E402
 from scalejam_app.session import Session  # noqa: E402
@@ -348,8 +348,7 @@ FRAMES = """() => new Promise((res) => { const ts = []; const m = window.__viser
 # The page's 3D pixel ratio, as app/web/explorer.js sets it on a software renderer (null: the
 # device's).
 FIXED_DPR = "(dpr) => window.__viserTestpoints.devSettings.set({fixedDpr: dpr})"
-SOFTWARE_RESOLUTION = float(re.search(r"const SOFTWARE_RESOLUTION = ([0-9.]+);",
-                                      page_script()).group(1))  # app/web/explorer.js's
+SOFTWARE_RESOLUTION = page_constant("SOFTWARE_RESOLUTION")  # app/web/explorer.js's
 # The software path before issue 16.5: four vertices per tooth and four slices, the standard
 # material, the device's pixel ratio: the baseline of the frame-time figure.
 OLD_FAST_MESH = dataclasses.replace(FAST_MESH, angular_per_tooth=4, scale_slices=4)

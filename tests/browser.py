@@ -6,6 +6,7 @@ Never ``playwright install``: it downloads a browser, which this project's machi
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -45,6 +46,15 @@ RESOLUTION = """([lo, hi]) => { const c = window.__viserMutable && window.__vise
   const r = c && c.clientWidth ? c.width / c.clientWidth : 0; return lo <= r && r <= hi; }"""
 PLOTS_READY = """() => { const g = document.querySelector('.js-plotly-plot');
   return !!(g && g.data && g.data.length > 0); }"""
+
+
+def page_constant(name: str) -> float:
+    """A number the page script declares (``const NAME = 4;`` in app/web/explorer.js)."""
+    from scalejam_app.page import page_script
+
+    m = re.search(rf"const {name} = ([0-9.]+);", page_script())
+    assert m is not None, f"app/web/explorer.js declares no {name}"
+    return float(m.group(1))
 
 
 def unavailable_reason() -> str | None:

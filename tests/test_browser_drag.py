@@ -8,12 +8,10 @@ are checked, through a real drag of the wire-tension slider's thumb.
 
 from __future__ import annotations
 
-import re
 import time
-from pathlib import Path
 
 import pytest
-import scalejam_app
+from browser import page_constant
 from scalejam_app.server import Explorer
 from test_browser import WAIT, box, idle, opened, wait_plot
 
@@ -72,18 +70,12 @@ CHANGING = """(n) => { window.__changes = 0; window.scalejam.released = null;
     requestAnimationFrame(f); }, {capture: true, once: true}); }"""
 
 
-def _frames(name: str) -> int:
-    text = (Path(scalejam_app.__file__).parent / "web" / "explorer.js").read_text()
-    m = re.search(rf"const {name} = (\d+);", text)
-    assert m is not None, name
-    return int(m.group(1))
-
 
 def test_the_release_waits_for_the_page_to_go_quiet(explorer):
     """The plot of a drag's last value arrives a few frames after the pointer is let go; the
     release (and the 3D frames it brings on a software renderer) waits until the page has not
     changed for QUIET_FRAMES frames, and at most MAX_RELEASE_FRAMES."""
-    quiet, most = _frames("QUIET_FRAMES"), _frames("MAX_RELEASE_FRAMES")
+    quiet, most = int(page_constant("QUIET_FRAMES")), int(page_constant("MAX_RELEASE_FRAMES"))
     with opened(explorer) as (page, s, problems):
         idle(s)
         thumb = _thumb(page)
