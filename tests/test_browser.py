@@ -463,6 +463,9 @@ def test_a_click_on_the_design_map_sets_the_sliders_there(explorer):
         assert s.state.value("alpha") == pytest.approx(x)
         assert s.state.value("f_t") == pytest.approx(y)
         wait_plot(page, f"jammed ({s.state.design.load.f_t:g} N)")
+        # the address holds the cell as its hover reads it (73.33, not 73.33333333333334)
+        page.wait_for_function("(a) => new URLSearchParams(location.search).get('alpha') === a",
+                               arg=f"{x:.4g}", timeout=WAIT)
         page.screenshot(path=str(ARTIFACTS / "browser-design-map.png"))
         assert not problems, problems
 

@@ -379,6 +379,21 @@ def test_design_map_around_the_current_design():
         assert math.isnan(got) if want is None else got == pytest.approx(want, rel=1e-12)
 
 
+def test_a_map_cell_reads_the_same_in_its_box_its_link_and_its_hover():
+    # alpha 60-80 deg in 4 columns: linspace gives 66.66666666666667, which a click wrote into
+    # the box and the link; the grid's inner values carry two digits finer than its spacing.
+    s = Scenario.from_preset("bending-bent").with_steps(50)
+    m = design_map(s, "alpha", "E_sc", n=(4, 5), x_range=(60.0, 80.0))
+    assert m.x_values.tolist() == [60.0, 66.67, 73.33, 80.0]
+    # E_sc's default axis is +-50% of 0.8085 GPa: 0.40424999999999994 to 1.2127499999999998
+    lo, hi = map_range(s, "E_sc")
+    assert m.y_values.tolist() == [0.405, 0.606, 0.808, 1.011, 1.212]
+    assert lo <= m.y_values[0] and m.y_values[-1] <= hi
+    assert s.with_values(m.cell_values(0, 2)).value("alpha") == 73.33
+    step = np.diff(m.x_values)  # still evenly spaced to within 1% of a step
+    assert np.ptp(step) <= 0.01 * step.mean()
+
+
 def test_design_map_masks_invalid_cells_and_refuses_bad_axes():
     s = Scenario.from_preset("tension").with_steps(50)
     m = design_map(s, "mu_s", "mu_c", n=6)

@@ -53,6 +53,24 @@ def map_range(scenario: Scenario, name: str) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
+def grid(lo: float, hi: float, m: int) -> np.ndarray:
+    """``m`` evenly spaced values from ``lo`` to ``hi``, rounded to two digits finer than their
+    spacing (alpha 60-80 in 4: 60, 66.67, 73.33, 80), so that a cell's value reads the same in
+    its box, its link and its hover; the ends are rounded inwards, so they stay in [lo, hi]."""
+    vals = np.linspace(lo, hi, m)
+    d = max(0, math.ceil(-math.log10((hi - lo) / (m - 1))) + 2)
+    q = 10.0 ** -d
+    vals[1:-1] = np.round(vals[1:-1], d)
+    first, last = round(lo, d), round(hi, d)
+    if first < lo - 1e-6 * q:
+        first = round(first + q, d)
+    if last > hi + 1e-6 * q:
+        last = round(last - q, d)
+    if first < last:
+        vals[0], vals[-1] = first, last
+    return vals
+
+
 @dataclass(frozen=True, eq=False)
 class DesignMap:
     """Metrics over a grid of two settings around a design.
@@ -107,7 +125,7 @@ def design_map(scenario: Scenario, x: str, y: str, *, n: int | tuple[int, int] =
         lo, hi = map_range(scenario, name) if rng is None else rng
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise ValueError(f"the range of {name} = {rng!r} must be finite with lo < hi")
-        vals = np.linspace(lo, hi, m)
+        vals = grid(lo, hi, m)
         if name == "cycles":
             vals = np.unique(np.round(vals))
         axes.append(vals)
