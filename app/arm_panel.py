@@ -47,6 +47,7 @@ class ArmTab:
     metrics: Any
     modules: Any
     pins: Any
+    tab_id: str = ""  # the tab's container id (the page script brings it to the front by it)
 
     def all(self) -> Iterator[Any]:
         yield from (self.note, self.plot, self.metrics, self.modules, self.pins)
@@ -83,11 +84,11 @@ def build_arm_controls(g: Any, s: ArmState) -> ArmControls:
 
 def build_arm_tab(g: Any, tabs: Any) -> ArmTab:
     """The "Arm" tab, after the model's and the studies' tabs."""
-    with tabs.add_tab("Arm"):
+    with tabs.add_tab("Arm") as tab:
         note = g.add_markdown("*Tick 'arm mode' under 'Arm of modules' to run an arm of "
                               "modules in series.*")
         plot = g.add_plotly(plots.empty_figure("hysteresis"), aspect=0.85, visible=False)
         metrics = g.add_markdown("")
         modules = g.add_markdown("")
         pins = g.add_markdown(NO_PINS)
-    return ArmTab(note, plot, metrics, modules, pins)
+    return ArmTab(note, plot, metrics, modules, pins, str(getattr(tab, "_id", "")))

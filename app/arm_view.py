@@ -168,6 +168,8 @@ class ArmView:
             self._show_controls()
             return
         with self._lock:
+            if on and not self.on and self.tab.tab_id:  # the arm's results, not the module's
+                self.host.page.call("showTab", self.tab.tab_id)
             self.on = on
             self.scene.set_visible(on)
             self.host.view.set_visible(not on)

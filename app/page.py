@@ -166,7 +166,7 @@ def _aim(client: Any, position: tuple[float, float, float],
 
 # Page calls whose latest one is all a viewer needs: viser keeps every server-wide script for
 # new viewers unless its redundancy key repeats (tests/test_viser_internals.py checks the key).
-LATEST_ONLY = frozenset({"setQuery", "setTitle"})
+LATEST_ONLY = frozenset({"setQuery", "setTitle", "showTab"})
 
 @dataclass
 class TabPage:

@@ -1,4 +1,4 @@
-"""The arm mode in Chromium (issue 22): a link with the arm's keys opens it, the Arm tab shows
+"""The arm mode in Chromium (issue 22): a link with the arm's keys opens it on the Arm tab, which shows
 the tip hysteresis of the pattern beside "none" and the per-module table, and ticking a
 module (as a person clicks) reruns it and rewrites the address."""
 
@@ -33,7 +33,10 @@ def test_a_link_opens_the_arm_and_its_tab_shows_the_plot_and_the_tables(explorer
     with opened(explorer, "?preset=bending-straight&arm=3&jam=1") as (page, s, problems):
         _until(page, lambda: s.arm.latest is not None)
         assert s.arm.on and s.arm.state.jam == frozenset({1})
-        page.get_by_role("tab", name="Arm", exact=True).click()
+        # the link brings the Arm tab to the front by itself (it opened on Hysteresis before)
+        page.wait_for_function("() => [...document.querySelectorAll('[role=tab]')].some("
+                               "t => t.textContent.trim() === 'Arm' && "
+                               "t.getAttribute('aria-selected') === 'true')", timeout=WAIT)
         page.wait_for_function(ARM_PLOT, arg="proximal (jammed 1)", timeout=WAIT)
         page.wait_for_function(ARM_PLOT, arg="none jammed", timeout=WAIT)
         page.get_by_text("small-deflection tip stiffness").first.wait_for(timeout=WAIT)

@@ -63,10 +63,12 @@ def _protocol(s, arm: Arm):
 
 
 def test_arm_mode_shows_the_cores_pattern_beside_none(server):
-    s, _ = _open(server)
+    s, page = _open(server)
     try:
         assert s.arm.latest is None and not s.arm.tab.plot.visible  # off until asked for
+        assert not [c for c in page.calls if c[0] == "showTab"]
         _arm_on(s)
+        assert [c for c in page.calls if c[0] == "showTab"] == [("showTab", (s.arm.tab.tab_id,))]
         arm = Arm.stack(3)
         cmp = compare_patterns(arm, ["proximal"], tension=1.5, protocol=_protocol(s, arm))
         prox, none = cmp.results["proximal"], cmp.results["none"]
@@ -223,6 +225,7 @@ def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
         assert s.arm.on and s.arm.latest is not None
         assert s.arm.state == ArmState(4, frozenset({2, 4}), (1.5, 3.0, *(1.5,) * 6))
         assert s.arm.controls.mode.value and s.arm.controls.tension[1].value == 3.0
+        assert s.arm.tab.tab_id and ("showTab", (s.arm.tab.tab_id,)) in page.calls  # its tab
         queries = [a[0] for f, a in page.calls if f == "setQuery"]
         assert queries and all("arm=4&jam=2,4&f_t2=3" in q for q in queries)
         assert not [n for n in page.notes if n[0] == "warning"]  # nothing refused

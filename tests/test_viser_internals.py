@@ -7,6 +7,8 @@
 - ``window.__viserTestpoints.rendererInfo`` (browser tests) is checked in test_browser.py.
 - ``window.__viserTestpoints.devSettings`` and its ``fixedDpr``: the page script sets the 3D's
   pixel ratio on a software renderer.
+- a panel's tab strip names each tab by its container id (``data-dock-tab``) and activates it
+  on Enter: the page script brings the Arm tab to the front that way.
 """
 
 from __future__ import annotations
@@ -85,3 +87,19 @@ def test_the_client_takes_a_fixed_pixel_ratio_from_its_dev_settings():
     assert "dpr={fixedDpr ?? undefined}" in app
     assert "fixedDpr: number | null" in (src / "DevSettingsStore.ts").read_text()
     assert "set: (arg: SetArg<T>) => void" in (src / "store.ts").read_text()
+
+
+def test_a_panels_tab_is_named_by_its_container_id_and_activated_by_enter():
+    """app/web/explorer.js brings a result tab to the front (``scalejam.showTab``, the Arm tab
+    when a link opens arm mode) by finding ``[data-dock-tab=<the tab handle's _id>]`` and
+    pressing Enter on it, as viser's keyboard users do. (The browser side is
+    tests/test_browser_arm.py.)"""
+    src = Path(viser.__file__).parent / "client" / "src"
+    frame = (src / "dock" / "TabGroupFrame.tsx").read_text()
+    assert "data-dock-tab={paneId}" in frame and 'role="tab"' in frame
+    assert "onActivate: (id) => dock.activateTab(group.id, id)" in frame
+    assert 'event.key !== "Enter"' in (src / "dock" / "gestures.ts").read_text()
+    dock = (src / "ControlPanel" / "ControlPanelDock.tsx").read_text()
+    assert "ids: panel.props._tab_container_ids" in dock
+    assert "_id: str  # Used as container ID of children." in inspect.getsource(
+        _gui_handles.GuiTabHandle)

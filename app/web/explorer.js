@@ -378,6 +378,19 @@
       return null;
     }
   };
+  // A result tab the server asked for (arm mode turned on: the "Arm" tab): viser's dock strip
+  // names each tab by its container id (data-dock-tab) and activates it on Enter, as its
+  // keyboard users do; the strip may not be drawn yet, so the ask waits for it.
+  let wantedTab = "";
+  const showWantedTab = () => {
+    if (!wantedTab) return;
+    const tab = document.querySelector(`[role=tab][data-dock-tab="${CSS.escape(wantedTab)}"]`);
+    if (!tab) return;
+    wantedTab = "";
+    if (tab.getAttribute("aria-selected") !== "true") {
+      tab.dispatchEvent(new KeyboardEvent("keydown", { key: "Enter", bubbles: true }));
+    }
+  };
   window.scalejam = {
     // The server reads this back with client.local_storage.get_item("scalejam.hello.<nonce>").
     hello(nonce) {
@@ -406,6 +419,10 @@
     },
     setTitle(title) {
       document.title = title;
+    },
+    showTab(id) { // bring a result tab to the front, by its container id (a tab handle's _id)
+      wantedTab = String(id);
+      showWantedTab();
     },
     render(fast) { // the server's render detail: fast, or high quality (app/display.py)
       detailed = !fast;
@@ -599,6 +616,7 @@
       });
     }
     sheetFirst();
+    showWantedTab();
     for (const el of document.querySelectorAll("[role=alert] div, [role=alert] p")) {
       // viser's upload button says "success" before the server has read the file.
       if (el.childElementCount === 0 && el.textContent === "File uploaded successfully.") {
