@@ -76,5 +76,7 @@ class Layout:
             else:
                 self._results.dock_right()
                 self._results.set_width(WIDE_RESULTS)
+        if want[0] == "stacked":  # one column: both panels say its width (the results' own
+            self._results.set_width(want[1])  # 430 px won over the controls' now and then)
         self.placed = want
         return want[0]

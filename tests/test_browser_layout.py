@@ -7,6 +7,7 @@ artifacts/ for a person to look at."""
 from __future__ import annotations
 
 import pytest
+from scalejam_app.layout import MIN_CONTROLS, WIDE_CONTROLS
 from scalejam_app.server import Explorer
 from test_browser import ARTIFACTS, WAIT, opened
 
@@ -98,6 +99,11 @@ def test_below_1100_px_the_3d_the_plot_and_the_metrics_can_each_be_seen(explorer
         seen = _each_seen(page, f"{size[0]}x{size[1]}")
         assert all(seen[w] >= NEED[w] for w in NEED), seen
         assert not page.evaluate(DOCKED_RIGHT)  # stacked: no right-hand panel over the 3D
+        # one column, as wide as the layout says (the results' own 430 px won now and then)
+        column = max(MIN_CONTROLS, min(WIDE_CONTROLS, size[0] // 3))
+        widths = page.evaluate("() => [...document.querySelectorAll('[data-dock-group]')]"
+                               ".map(g => g.getBoundingClientRect().width)")
+        assert widths and all(w <= column + 2 for w in widths), (column, widths)
         assert not _benign(problems), problems
 
 

@@ -64,7 +64,8 @@ def test_the_page_reports_to_a_hidden_number_and_the_results_open_on_a_phone(gui
 def test_a_narrow_first_report_stacks_the_results_under_the_controls(gui):
     gui.log.clear()
     assert gui.layout.first(800) == "stacked"
-    assert gui.log == [("controls", "width", 266), ("results", "below", "controls")]
+    assert gui.log == [("controls", "width", 266), ("results", "below", "controls"),
+                       ("results", "width", 266)]  # both panels of the column say its width
     gui.log.clear()
     assert gui.layout.first(1400) == "wide" and gui.layout.first(0) == "wide"
     assert gui.log == [("controls", "width", WIDE_CONTROLS), ("results", "right"),
@@ -83,7 +84,8 @@ def test_a_resize_re_fits_both_ways_and_the_same_layout_sends_nothing(gui):
     gui.report(NARROW - 2)  # the same column: nothing moves
     assert gui.log == []
     gui.report(390)  # a phone: viser shows its sheet; the dock is kept for a wider window
-    assert gui.log == [("controls", "width", 260)]  # stays stacked: not re-docked (remount)
+    assert gui.log == [("controls", "width", 260),  # stays stacked: not re-docked (remount)
+                       ("results", "width", 260)]
     gui.log.clear()
     gui.report(1400)
     assert gui.log == [("controls", "width", WIDE_CONTROLS), ("results", "right"),
