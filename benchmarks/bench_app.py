@@ -24,7 +24,8 @@ Figures (medians and 95th percentiles; the machines are shared and noisy):
   forced back to high quality (environment map, shadows, full meshes) in the same run.
 
 * against a bare viser app (one slider, one plotly figure) served in the same run: page to
-  first plot, a second ``--shared`` viewer against the first, and a 10-move drag from
+  first plot, a second ``--shared`` viewer against the first (opened once the first has
+  settled, and again while the first is still loading), and a 10-move drag from
   mouse-up to the plot that shows its last value; the first design map in a fresh process.
 
 Targets (issue 4): round trip median <= 50 ms and p95 <= 100 ms with one client, p95 <= 150 ms
@@ -347,6 +348,17 @@ FRAMES = """() => new Promise((res) => { const ts = []; const m = window.__viser
   m.requestRender(); requestAnimationFrame(f); })"""
 # The page's 3D pixel ratio, as app/web/explorer.js sets it on a software renderer (null: the
 # device's).
+# Resolves once the page's DOM has not changed for ``ms`` (or after ``cap`` ms): its panel is up
+# and its first results are in. (Not "no long task": viser draws a heartbeat frame every second,
+# which on a software renderer is a long task of its own.)
+SETTLED = """([ms, cap]) => new Promise((res) => { const t0 = performance.now();
+  let last = t0; const obs = new MutationObserver(() => { last = performance.now(); });
+  obs.observe(document.body, { childList: true, subtree: true, attributes: true,
+                               characterData: true });
+  const f = () => { const now = performance.now();
+    if (now - last >= ms || now - t0 >= cap) { obs.disconnect(); res(now - t0); }
+    else setTimeout(f, 100); };
+  f(); })"""
 FIXED_DPR = "(dpr) => window.__viserTestpoints.devSettings.set({fixedDpr: dpr})"
 SOFTWARE_RESOLUTION = page_constant("SOFTWARE_RESOLUTION")  # app/web/explorer.js's
 # The software path before issue 16.5: four vertices per tooth and four slices, the standard
@@ -407,9 +419,12 @@ def page_to_first_plot(url: str) -> float:
 
 def bench_against_bare(repeats: int) -> dict[str, list[float]]:
     """Page to first plot: the explorer (one tab, its own session), a second viewer of a
-    ``--shared`` explorer (the first one still open), and the bare app, interleaved."""
+    ``--shared`` explorer, and the bare app, interleaved. The second viewer opens while the
+    first is still open: once the first has settled (its 3D drawn, then a second without a
+    change on its page: the figure of issue 16.4), and again the moment the first shows its
+    plot (two pages loading at once on two cores: shown, no target)."""
     out: dict[str, list[float]] = {"bare": [], "explorer": [], "shared first": [],
-                                   "shared second": []}
+                                   "shared second": [], "second at once": []}
     bare, ex = BareApp(), Explorer(host="127.0.0.1", port=0)
     try:
         for _ in range(repeats):
@@ -419,20 +434,28 @@ def bench_against_bare(repeats: int) -> dict[str, list[float]]:
         bare.stop()
         ex.stop()
     for _ in range(repeats):
-        shared = Explorer(host="127.0.0.1", port=0, shared=True)
-        try:
-            with chromium_page() as first:
-                t0 = time.perf_counter()
-                first.goto(shared.url)
-                first.wait_for_function(PLOTS_READY, timeout=300_000)
-                out["shared first"].append(time.perf_counter() - t0)
-                second = first.context.new_page()  # a second viewer, the first still open
-                t0 = time.perf_counter()
-                second.goto(shared.url)
-                second.wait_for_function(PLOTS_READY, timeout=300_000)
-                out["shared second"].append(time.perf_counter() - t0)
-        finally:
-            shared.stop()
+        for when in ("settled", "at once"):
+            shared = Explorer(host="127.0.0.1", port=0, shared=True)
+            try:
+                with chromium_page() as first:
+                    t0 = time.perf_counter()
+                    first.goto(shared.url)
+                    first.wait_for_function(PLOTS_READY, timeout=300_000)
+                    if when == "settled":
+                        out["shared first"].append(time.perf_counter() - t0)
+                        # the presenter's page is up: its 3D drawn, then a second without a
+                        # change on the page (the audience opens the link after its load)
+                        first.wait_for_function("() => !!window.__viserTestpoints")
+                        first.evaluate(MAX_TRIANGLES, [5_000, 120_000])
+                        first.evaluate(SETTLED, [1000, 60_000])
+                    second = first.context.new_page()  # a second viewer, the first still open
+                    t0 = time.perf_counter()
+                    second.goto(shared.url)
+                    second.wait_for_function(PLOTS_READY, timeout=300_000)
+                    key = "shared second" if when == "settled" else "second at once"
+                    out[key].append(time.perf_counter() - t0)
+            finally:
+                shared.stop()
     return out
 
 
@@ -490,7 +513,9 @@ def against_bare(repeats: int) -> None:
           f"viser app {med['bare']:.2f} s, explorer {med['explorer']:.2f} s "
           f"({med['explorer'] / med['bare']:.2f}x bare; target <= 1.5x); --shared: first "
           f"viewer {med['shared first']:.2f} s, second {med['shared second']:.2f} s "
-          f"({med['shared second'] / med['shared first']:.2f}x the first; target <= 1.5x)")
+          f"({med['shared second'] / med['shared first']:.2f}x the first; target <= 1.5x); a "
+          f"second opened the moment the first shows its plot: {med['second at once']:.2f} s "
+          f"({med['second at once'] / med['shared first']:.2f}x)")
     f = bench_frame_time(max(3, 2 * repeats))
     fn, fb = statistics.median(f["now"]), statistics.median(f["before"])
     print(f"3D frame of the module pair (SwiftShader, fast path), medians of {len(f['now'])}: "
