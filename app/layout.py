@@ -42,6 +42,9 @@ class Layout:
         if self._results is None:
             return
         self._results.expand()  # the mobile sheet's results section starts open
+        # Hidden until the tab's first report has placed it: re-docking a shown panel remounts
+        # its plots, and a plot remounted mid-draw threw plotly's auto-margin error.
+        self._results.visible = False
         # the hidden number the page reports its width to (app.security.gui lets it take values)
         self.reported = gui.add_number("window width", 0.0, min=0.0, max=MAX_WIDTH,
                                        visible=False)
@@ -49,15 +52,29 @@ class Layout:
         self.width_id = str(self.reported._impl.uuid)
 
     def first(self, width: int) -> str:
-        """Fit to the tab's first report (unless a resize has been reported since)."""
+        """Fit to the tab's first report (unless a resize has been reported since), and show
+        the results."""
         with self._lock:
-            return self.placed[0] if self._resized else self._fit(width)
+            placed = self.placed[0] if self._resized else self._fit(width)
+            self._show()
+            return placed
 
     def resized(self, width: Any) -> str:
         """Fit to a width the page reported on a resize."""
         with self._lock:
             self._resized = True
-            return self._fit(width)
+            placed = self._fit(width)
+            self._show()
+            return placed
+
+    def show(self) -> None:
+        """Show the results where they are (a slow tab's preview, before its first report)."""
+        with self._lock:
+            self._show()
+
+    def _show(self) -> None:
+        if self._results is not None and not self._results.visible:
+            self._results.visible = True
 
     def _fit(self, width: Any) -> str:
         if (self._results is None or isinstance(width, bool)

@@ -138,6 +138,7 @@ class Session:
         """The preset on screen while a slow tab's link is awaited (the address bar waits)."""
         with self._state_lock:
             self.controls.show(self.state)
+        self.layout.show()
         self.submit()
 
     def fit_layout(self, width: int) -> None:

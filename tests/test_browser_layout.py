@@ -88,8 +88,8 @@ def _each_seen(page, name: str, need3d: float = NEED["3d"]) -> dict[str, float]:
 
 
 def _benign(problems: list[str]) -> list[str]:
-    # Moving the results panel remounts its plots; plotly's auto-margin timer may then fire
-    # once on the unmounted copy (the plot itself redraws). Anything else fails.
+    # A resize that moves the results panel remounts its plots; plotly's auto-margin timer may
+    # then fire once on the unmounted copy (the plot itself redraws). Anything else fails.
     return [p for p in problems if REMOUNT not in p]
 
 
@@ -104,7 +104,9 @@ def test_below_1100_px_the_3d_the_plot_and_the_metrics_can_each_be_seen(explorer
         widths = page.evaluate("() => [...document.querySelectorAll('[data-dock-group]')]"
                                ".map(g => g.getBoundingClientRect().width)")
         assert widths and all(w <= column + 2 for w in widths), (column, widths)
-        assert not _benign(problems), problems
+        # the results are shown once placed: no plot is remounted mid-draw (2 of 6 loads at
+        # 1024 px threw plotly's auto-margin error when the panel moved after its first draw)
+        assert not problems, problems
 
 
 def test_on_a_phone_the_results_come_first_and_the_3d_shows_above_them(explorer):
@@ -124,7 +126,7 @@ def test_on_a_phone_the_results_come_first_and_the_3d_shows_above_them(explorer)
         title.click()
         page.wait_for_function(f"() => ({SEEN})('3d') >= 0.9", timeout=WAIT)
         page.screenshot(path=str(ARTIFACTS / "explorer-390x844-sheet-folded.png"))
-        assert not _benign(problems), problems
+        assert not problems, problems
 
 
 def test_a_resized_tab_re_fits_its_panels(explorer):

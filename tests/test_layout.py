@@ -15,6 +15,16 @@ class Placed:
 
     def __init__(self, log: list, name: str) -> None:
         self.log, self.name = log, name
+        self._visible = True
+
+    @property
+    def visible(self) -> bool:
+        return self._visible
+
+    @visible.setter
+    def visible(self, v: bool) -> None:
+        self._visible = v
+        self.log.append((self.name, "visible", v))
 
     def set_width(self, w: float) -> None:
         self.log.append((self.name, "width", w))
@@ -58,14 +68,28 @@ def gui():
 def test_the_page_reports_to_a_hidden_number_and_the_results_open_on_a_phone(gui):
     assert gui.layout.width_id == "width-id"
     assert gui.number.kw["visible"] is False and gui.number.kw["max"] >= 10_000
-    assert gui.log == [("results", "expand")]  # viser's phone sheet opens the results
+    # viser's phone sheet opens the results; they are hidden until the tab's report places them
+    assert gui.log == [("results", "expand"), ("results", "visible", False)]
+
+
+@pytest.mark.parametrize("report", ["first", "resized", "preview", "no width"])
+def test_the_results_are_hidden_until_the_tab_has_placed_them(gui, report):
+    results = gui.layout._results
+    assert results.visible is False  # not drawn where a re-dock would remount its plots
+    {"first": lambda: gui.layout.first(800), "resized": lambda: gui.report(800),
+     "preview": gui.layout.show, "no width": lambda: gui.layout.first(0)}[report]()
+    assert results.visible is True
+    if report in ("first", "resized"):  # placed, then shown
+        assert gui.log.index(("results", "below", "controls")) < gui.log.index(
+            ("results", "visible", True))
 
 
 def test_a_narrow_first_report_stacks_the_results_under_the_controls(gui):
     gui.log.clear()
     assert gui.layout.first(800) == "stacked"
     assert gui.log == [("controls", "width", 266), ("results", "below", "controls"),
-                       ("results", "width", 266)]  # both panels of the column say its width
+                       ("results", "width", 266),  # both panels of the column say its width
+                       ("results", "visible", True)]  # placed, then shown
     gui.log.clear()
     assert gui.layout.first(1400) == "wide" and gui.layout.first(0) == "wide"
     assert gui.log == [("controls", "width", WIDE_CONTROLS), ("results", "right"),
@@ -73,6 +97,7 @@ def test_a_narrow_first_report_stacks_the_results_under_the_controls(gui):
 
 
 def test_a_resize_re_fits_both_ways_and_the_same_layout_sends_nothing(gui):
+    gui.layout.show()  # shown already (the first report): the placement is what is checked
     gui.log.clear()
     gui.report(1400)
     assert gui.log == []  # already wide
@@ -100,6 +125,7 @@ def test_a_resize_wins_over_a_first_report_read_after_it(gui):
 
 @pytest.mark.parametrize("bad", [0, -5, float("nan"), float("inf"), 1e9, True, "800", None])
 def test_what_is_not_a_width_changes_nothing(gui, bad):
+    gui.layout.show()
     gui.log.clear()
     assert gui.layout.resized(bad) == "wide"
     assert gui.log == []
