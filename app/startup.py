@@ -85,11 +85,14 @@ def start(host: StartHost) -> None:
             done.set()
 
     threading.Thread(target=ask, name="scalejam-hello-wait", daemon=True).start()
-    if not done.wait(HELLO_FIRST_WAIT):
+    previewed = not done.wait(HELLO_FIRST_WAIT)
+    if previewed:
         host.preview()  # a slow tab: the preset meanwhile
         done.wait()  # the page returns when the tab answers or leaves
     if got and got[0] is not None:
         greet(host, got[0])
+    elif not previewed and not host.closed:  # no report (a browser refusing localStorage):
+        host.preview()  # the preset, in the default layout
 
 
 def _link_state(host: StartHost, query: str, link_errors: list[str]) -> Scenario:

@@ -212,3 +212,35 @@ def test_a_tabs_widgets_are_sent_as_one_batch(viser_server):
         assert len(list(s.widgets())) > 100 and not outside, outside
     finally:
         s.close()
+
+
+class _Host:
+    """What :func:`app.startup.start` needs of a tab: a page whose report is ``reply``."""
+
+    def __init__(self, reply: Hello | None) -> None:
+        self.page = RecordingPage(hello_reply=reply)  # type: ignore[arg-type]
+        self.calls: list[str] = []
+        self.closed = False
+
+    def preview(self) -> None:
+        self.calls.append("preview")
+
+
+def test_a_tab_that_sends_no_report_still_gets_the_preset(monkeypatch):
+    """A browser that refuses localStorage answers the report with nothing, at once: the tab
+    gets the preset in the default layout (it waited on "computing..." for ever, its results
+    panel hidden), not after a timeout; a tab that answers is greeted instead."""
+    from scalejam_app import startup
+
+    greeted: list[Hello] = []
+    monkeypatch.setattr(startup, "greet", lambda host, hello: greeted.append(hello))
+    host = _Host(None)
+    startup.start(host)  # type: ignore[arg-type]
+    assert host.calls == ["preview"] and not greeted
+    host = _Host(Hello(query="?f_t=3"))
+    startup.start(host)  # type: ignore[arg-type]
+    assert host.calls == [] and greeted[0].query == "?f_t=3"
+    host = _Host(None)
+    host.closed = True  # the tab left: nothing to show
+    startup.start(host)  # type: ignore[arg-type]
+    assert host.calls == []
