@@ -168,8 +168,9 @@ class ArmView:
             self._show_controls()
             return
         with self._lock:
-            if on and not self.on and self.tab.tab_id:  # the arm's results, not the module's
-                self.host.page.call("showTab", self.tab.tab_id)
+            if on != self.on and self.tab.tab_id:  # on: the arm's results, not the module's;
+                # off: no tab asked for (a viewer joining a shared tab replays the latest ask)
+                self.host.page.call("showTab", self.tab.tab_id if on else "")
             self.on = on
             self.scene.set_visible(on)
             self.host.view.set_visible(not on)

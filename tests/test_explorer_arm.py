@@ -241,6 +241,7 @@ def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
         copied = [a[0] for f, a in page.calls if f == "copy"][-1]
         assert parse_qsl(urlsplit(copied).query) == parse_qsl(last)
         s.arm.controls.mode.value = False  # off: the address is the single module's again
+        assert [a for f, a in page.calls if f == "showTab"][-1] == ("",)  # no tab asked for
         last = [a[0] for f, a in page.calls if f == "setQuery"][-1]
         assert "arm=" not in last and s.view.visible and not s.arm.scene.visible
         pair = bounds(s.latest.geometry, s.view.offset)  # and the camera the module pair again

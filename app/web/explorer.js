@@ -13,6 +13,7 @@
 //   * keeps the address bar's query equal to the scenario, so a reload restores it;
 //   * reports a slider held and let go (a software renderer's 3D waits for the release);
 //   * draws the 3D at a lower resolution on a software renderer, unless asked for quality;
+//   * brings a result tab to the front when the server asks (arm mode: the "Arm" tab);
 //   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
 //   * makes folders reachable by Tab, labels sliders for screen readers, raises contrast.
 // Everything is idempotent: a second copy of this script does nothing.
@@ -420,7 +421,8 @@
     setTitle(title) {
       document.title = title;
     },
-    showTab(id) { // bring a result tab to the front, by its container id (a tab handle's _id)
+    showTab(id) { // bring a result tab to the front, by its container id (a tab handle's _id;
+      // "": none asked for)
       wantedTab = String(id);
       showWantedTab();
     },
