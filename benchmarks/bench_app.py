@@ -346,8 +346,6 @@ FRAMES = """() => new Promise((res) => { const ts = []; const m = window.__viser
   const f = () => { ts.push(performance.now());
     if (ts.length < 12) { m.requestRender(); requestAnimationFrame(f); } else res(ts); };
   m.requestRender(); requestAnimationFrame(f); })"""
-# The page's 3D pixel ratio, as app/web/explorer.js sets it on a software renderer (null: the
-# device's).
 # Resolves once the page's DOM has not changed for ``ms`` (or after ``cap`` ms): its panel is up
 # and its first results are in. (Not "no long task": viser draws a heartbeat frame every second,
 # which on a software renderer is a long task of its own.)
@@ -359,6 +357,8 @@ SETTLED = """([ms, cap]) => new Promise((res) => { const t0 = performance.now();
     if (now - last >= ms || now - t0 >= cap) { obs.disconnect(); res(now - t0); }
     else setTimeout(f, 100); };
   f(); })"""
+# The page's 3D pixel ratio, as app/web/explorer.js sets it on a software renderer (null: the
+# device's).
 FIXED_DPR = "(dpr) => window.__viserTestpoints.devSettings.set({fixedDpr: dpr})"
 SOFTWARE_RESOLUTION = page_constant("SOFTWARE_RESOLUTION")  # app/web/explorer.js's
 # The software path before issue 16.5: four vertices per tooth and four slices, the standard
