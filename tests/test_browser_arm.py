@@ -1,6 +1,6 @@
-"""The arm mode in Chromium (issue 22): a link with the arm's keys opens it on the Arm tab, which shows
-the tip hysteresis of the pattern beside "none" and the per-module table, and ticking a
-module (as a person clicks) reruns it and rewrites the address."""
+"""The arm mode in Chromium (issue 22): a link with the arm's keys opens it on the Arm tab,
+which shows the tip hysteresis of the pattern beside "none" and the per-module table, and
+ticking a module (as a person clicks) reruns it and rewrites the address."""
 
 from __future__ import annotations
 
