@@ -30,7 +30,7 @@ from .compute import Computed
 from .controls import Controls
 from .page import Page
 from .panels import Results, Widgets
-from .scene import SceneView, bounds
+from .scene import Bounds, SceneView, bounds, framing_poses
 from .studies_panel import StudiesPanel
 from .tables import plain
 
@@ -136,7 +136,11 @@ class Display:
         """Aim the camera at the module pair on screen."""
         c = self._latest()
         if c is not None:
-            self.page.frame(bounds(c.geometry, self.view.offset))
+            self.page.frame(self.framed(c))
+
+    def framed(self, c: Computed) -> Bounds:
+        """What the camera frames of a result: the module pair upright and as bent as it gets."""
+        return bounds(c.geometry, self.view.offset, framing_poses(c.geometry, c.comparison))
 
     def plot_all(self, c: Computed) -> None:
         """The plots at the current instant (pin names escaped: plotly renders tags in a trace

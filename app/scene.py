@@ -13,22 +13,22 @@ import dataclasses
 import math
 import threading
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
 
 from scalejam_core import Design
-from scalejam_core.geometry import Geometry, MeshSettings, Pose, build_geometry
+from scalejam_core.geometry import Geometry, MeshSettings, Pose, build_geometry, pose_from_result
 from scalejam_core.geometry.pose import STATE_COLORS, STICK_HIGH, STICK_LOW
 from scalejam_core.results import ScaleState
 
 from .plots import RUN_COLORS
 
 __all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_base", "add_parts",
-           "add_wire", "base_radius", "bounds", "color_key_markdown", "frame_camera", "mesh_style",
-           "pose_parts", "pose_wire"]
+           "add_wire", "base_radius", "bounds", "color_key_markdown", "frame_camera",
+           "framing_poses", "mesh_style", "pose_parts", "pose_wire"]
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -127,16 +127,36 @@ def color_key_markdown() -> str:
         f"{sw(ARROW_COLOR)} the applied force.")
 
 
-Bounds = tuple[float, float, float]  # (width, height, height of the middle) [m]
+Bounds = tuple[float, float, float, float]  # (width, height, height of the middle, x of the
+# middle) [m]
 
 
-def bounds(geom: Geometry, offset: float) -> Bounds:
-    """What the camera must show: both assemblies side by side, ``offset`` apart."""
+def bounds(geom: Geometry, offset: float,
+           poses: Sequence[tuple[Pose, Pose]] = ()) -> Bounds:
+    """What the camera must show: both assemblies side by side, ``offset`` apart; with
+    ``poses`` (pairs of jammed and unjammed poses: :func:`framing_poses`), as far as they reach
+    bent, too (a bent spring leans toward +x, out of an upright framing)."""
     d = geom.design
     radius = 0.5 * d.spring.d_s + d.scales.r_o
     width = offset + 2.0 * radius
     height = d.spring.l_s0 + (radius if d.load.kind == "bending" else 0.0) + 0.02
-    return width, height, 0.5 * height - 0.005
+    lo, hi = -0.5 * width, 0.5 * width
+    for pair in poses:
+        for sign, pose in zip((-1.0, 1.0), pair, strict=True):
+            x = 0.5 * sign * offset + pose.scale_positions[:, 0]  # each scale: r_o about it
+            lo = min(lo, float(x.min()) - d.scales.r_o)
+            hi = max(hi, float(x.max()) + d.scales.r_o)
+            height = max(height, float(pose.scale_positions[:, 2].max()) + d.scales.r_o + 0.02)
+    return hi - lo, height, 0.5 * height - 0.005, 0.5 * (lo + hi)
+
+
+def framing_poses(geom: Geometry, comparison: Any) -> list[tuple[Pose, Pose]]:
+    """Both assemblies at the start and at their largest stroke: what a framing must hold
+    through a run."""
+    runs = (comparison.jammed, comparison.unjammed)
+    peaks = [int(np.argmax(np.abs(r.displacement))) for r in runs]
+    return [(pose_from_result(geom, runs[0], i), pose_from_result(geom, runs[1], k))
+            for i, k in ((0, 0), tuple(peaks))]
 
 
 def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, float, float],
@@ -145,12 +165,12 @@ def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, flo
 
     ``aspect`` is the canvas' width over height, ``fov`` its vertical field of view [rad].
     """
-    width, height, z_mid = b
+    width, height, z_mid, x_mid = b
     half_v = 0.5 * fov
     half_h = math.atan(math.tan(half_v) * min(max(aspect, 0.2), 5.0))
     dist = 1.12 * max(0.5 * width / math.tan(half_h), 0.5 * height / math.tan(half_v))
     # a little from above and in front, so both the coils and the scales' faces show
-    return ((0.0, -dist * 0.94, z_mid + dist * 0.34), (0.0, 0.0, z_mid))
+    return ((x_mid, -dist * 0.94, z_mid + dist * 0.34), (x_mid, 0.0, z_mid))
 
 
 def base_radius(geom: Geometry) -> float:

@@ -22,7 +22,7 @@ from scalejam_app.links import parse_shared
 from scalejam_app.nesting import unnest
 from scalejam_app.page import Hello, RecordingPage
 from scalejam_app.plots import pick_indices
-from scalejam_app.scene import SPRING_COLORS, bounds, frame_camera
+from scalejam_app.scene import SPRING_COLORS, frame_camera
 
 from scalejam_core.arm import MAX_MODULES, Arm, ArmRunError, compare_patterns, run_arm
 from scalejam_core.geometry.pose import STATE_COLORS
@@ -244,7 +244,7 @@ def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
         assert [a for f, a in page.calls if f == "showTab"][-1] == ("",)  # no tab asked for
         last = [a[0] for f, a in page.calls if f == "setQuery"][-1]
         assert "arm=" not in last and s.view.visible and not s.arm.scene.visible
-        pair = bounds(s.latest.geometry, s.view.offset)  # and the camera the module pair again
+        pair = s.display.framed(s.latest)  # and the camera the module pair again
         assert page.cameras[-1] == frame_camera(pair, 1.6, 1.0)
     finally:
         s.close()
