@@ -267,12 +267,15 @@ class ArmView:
             self.host.page.store(STORAGE_ARM_PINS + self.host.tab, arm_pins_query(self.pins))
         self.submit()
 
-    def _read_pins(self, query: str) -> list[str]:
+    def _read_pins(self, query: str, stored: str | None = None) -> list[str]:
         """The link's pinned arms (what of them was refused, named), else the tab's stored
-        ones; each priced with the ones before it against the tab's budget."""
+        ones (``stored``: as its report carried them; None: read from the tab, one more round
+        trip behind everything sent meanwhile); each priced with the ones before it against
+        the tab's budget."""
         pins, errors = parse_arm_pins(query, PIN_NAMES)
         if not pins and self.host.tab:
-            stored = self.host.page.load(STORAGE_ARM_PINS + self.host.tab)
+            if stored is None:
+                stored = self.host.page.load(STORAGE_ARM_PINS + self.host.tab)
             pins = parse_arm_pins(stored, PIN_NAMES)[0] if stored else []
         kept: list[tuple[str, ArmState]] = []
         for name, p in pins:
@@ -285,16 +288,17 @@ class ArmView:
         self.pins = kept
         return errors
 
-    def open(self, query: str) -> list[str]:
+    def open(self, query: str, stored_pins: str | None = None) -> list[str]:
         """Apply a tab's link: its arm keys (if any) open the arm mode with their values, its
-        pinned arms (else the tab's stored ones) are pinned; returns what of them was refused
-        (the defaults stand for a refused key, a refused pin is dropped)."""
+        pinned arms (else the tab's stored ones, ``stored_pins`` as its report carried them)
+        are pinned; returns what of them was refused (the defaults stand for a refused key, a
+        refused pin is dropped)."""
         state, errors = parse_arm_query(query)
         with self._lock:
             self.greeted = True
             if state is not None:
                 self.state = state
-            errors += self._read_pins(query)
+            errors += self._read_pins(query, stored_pins)
             if self.pins:
                 self._pins_changed()
             if state is not None:  # a step only if the tab was changed while its link was

@@ -66,7 +66,7 @@ class Shared:
 class ArmLink(Protocol):
     """A tab's arm mode, as a link opens it (:class:`app.arm_view.ArmView`)."""
 
-    def open(self, query: str) -> list[str]: ...
+    def open(self, query: str, stored_pins: str | None = None) -> list[str]: ...
 
 
 def shared_query(scenario: Scenario, pins: tuple[Pin, ...] = (),

@@ -87,6 +87,7 @@ class Hello:
     # the tab's stored pins, read with the report ("": none stored; None: not reported, then
     # the session reads them itself, one more round trip behind everything sent meanwhile)
     pins: str | None = None
+    arm_pins: str | None = None  # the tab's stored pinned arms, the same way
 
     @classmethod
     def parse(cls, text: str | None) -> Hello:
@@ -103,15 +104,16 @@ class Hello:
                    renderer=as_str(r.get("name"))[:200], software=r.get("software") is True,
                    dark=d.get("dark") is True,
                    width=w if isinstance(w := d.get("width"), int) and 0 < w < 100_000 else 0,
-                   pins=_stored(d))
+                   pins=_stored(d), arm_pins=_stored(d, "armPins"))
 
 
-def _stored(d: dict[str, Any]) -> str | None:
-    """The report's stored pins: the text, "" when the tab has none, None when not reported
-    (an older page script, or a text too long to trust here: the session reads it then)."""
-    if "pins" not in d:
+def _stored(d: dict[str, Any], key: str = "pins") -> str | None:
+    """The report's stored pins (or pinned arms): the text, "" when the tab has none, None when
+    not reported (an older page script, or a text too long to trust here: the session reads it
+    then)."""
+    if key not in d:
         return None
-    v = d["pins"]
+    v = d[key]
     if v is None:
         return ""
     return v if isinstance(v, str) and len(v) <= MAX_REPORTED_PINS else None

@@ -344,8 +344,8 @@ class Session:
         self.display.set_theme(dark=dark)
 
     def set_render(self, *, fast: bool) -> None:
-        if self.display.set_render(fast=fast):
-            self.submit()  # meshes of the new detail
+        if self.display.set_render(fast=fast) and self._greeted:
+            self.submit()  # meshes of the new detail (before the greeting, its restart does)
 
     @property
     def dark(self) -> bool:

@@ -144,6 +144,7 @@ def greet(host: StartHost, hello: Hello) -> None:
     pins = linked or pins  # a link's pins win over the tab's stored ones
     if link.camera is not None:
         host.page.aim(link.camera)
-    errors += host.arm.open(link.arm)  # before the restart: its first address has the arm
+    # before the restart: its first address has the arm
+    errors += host.arm.open(link.arm, hello.arm_pins)
     state = _link_state(host, link.query, errors) if link.query or errors else host.state
     host.restart(state, pins)

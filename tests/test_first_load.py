@@ -244,3 +244,36 @@ def test_a_tab_that_sends_no_report_still_gets_the_preset(monkeypatch):
     host.closed = True  # the tab left: nothing to show
     startup.start(host)  # type: ignore[arg-type]
     assert host.calls == []
+
+
+def test_the_report_carries_the_stored_arm_pins_and_the_first_result_is_computed_once(
+        viser_server, monkeypatch):
+    """The pinned arms came with a read of their own, made while the page mounted its panel:
+    the tab's first result waited 1.9 s for it (/tmp/probe/loadtl2.py: ArmView.open took
+    1917 ms). And a software renderer's report, switching the tab to the fast path, submitted
+    one more computation before the link's."""
+    from scalejam_app.arm_model import ArmState, arm_pins_query
+    from scalejam_app.page import Hello as H
+
+    reported = arm_pins_query([("A", ArmState(3, frozenset({1}), (2.0,) * 8))])
+    stored = arm_pins_query([("A", ArmState(2, frozenset({2}), (1.0,) * 8))])
+    assert H.parse(json.dumps({"tab": "t1", "armPins": reported})).arm_pins == reported
+    assert H.parse(json.dumps({"tab": "t1", "armPins": None})).arm_pins == ""
+    assert H.parse(json.dumps({"tab": "t1"})).arm_pins is None  # then the tab is read
+    page = RecordingPage(
+        hello_reply=Hello.parse(json.dumps({"tab": "t1", "armPins": reported,
+                                            "renderer": {"name": "SwiftShader",
+                                                         "software": True}})),
+        storage={"scalejam.armpins.t1": stored})
+    from scalejam_app.session import Session
+
+    submitted: list[bool] = []
+    submit = Session.submit
+    monkeypatch.setattr(Session, "submit",
+                        lambda self: (submitted.append(self.fast), submit(self))[1])
+    s = open_tab(viser_server, page, fast=False)
+    try:  # the report's pinned arms, not the storage's
+        assert [(n, p.modules) for n, p in s.arm.pins] == [("A", 3)]
+        assert submitted == [True]  # one computation: the link's, on the fast path
+    finally:
+        s.close()

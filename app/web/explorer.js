@@ -372,9 +372,9 @@
   };
   // The tab's stored pins (app/startup.py STORAGE_PINS), sent with the report: one round trip
   // fewer before the first result. null: none stored.
-  const storedPins = () => {
+  const storedPins = (kind) => { // "pins", or "armpins" (app/arm_view.py STORAGE_ARM_PINS)
     try {
-      return localStorage.getItem(`${PREFIX}scalejam.pins.${tabId}`);
+      return localStorage.getItem(`${PREFIX}scalejam.${kind}.${tabId}`);
     } catch (err) {
       return null;
     }
@@ -397,7 +397,8 @@
     hello(nonce) {
       const info = { query: location.search, origin: location.origin, tab: tabId,
                      renderer: renderer(), dark: matchMedia("(prefers-color-scheme: dark)").matches,
-                     width: Math.round(window.innerWidth), pins: storedPins() };
+                     width: Math.round(window.innerWidth), pins: storedPins("pins"),
+                     armPins: storedPins("armpins") };
       try {
         localStorage.setItem(`${PREFIX}scalejam.hello.${nonce}`, JSON.stringify(info));
       } catch (err) {
