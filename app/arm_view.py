@@ -267,16 +267,12 @@ class ArmView:
             self.host.page.store(STORAGE_ARM_PINS + self.host.tab, arm_pins_query(self.pins))
         self.submit()
 
-    def _read_pins(self, query: str, stored: str | None = None) -> list[str]:
+    def _read_pins(self, query: str, stored: str | None) -> list[str]:
         """The link's pinned arms (what of them was refused, named), else the tab's stored
-        ones (``stored``: as its report carried them; None: read from the tab, one more round
-        trip behind everything sent meanwhile); each priced with the ones before it against
-        the tab's budget."""
+        ones (``stored``); each priced with the ones before it against the tab's budget."""
         pins, errors = parse_arm_pins(query, PIN_NAMES)
-        if not pins and self.host.tab:
-            if stored is None:
-                stored = self.host.page.load(STORAGE_ARM_PINS + self.host.tab)
-            pins = parse_arm_pins(stored, PIN_NAMES)[0] if stored else []
+        if not pins and stored:
+            pins = parse_arm_pins(stored, PIN_NAMES)[0]
         kept: list[tuple[str, ArmState]] = []
         for name, p in pins:
             try:
@@ -290,9 +286,9 @@ class ArmView:
 
     def open(self, query: str, stored_pins: str | None = None) -> list[str]:
         """Apply a tab's link: its arm keys (if any) open the arm mode with their values, its
-        pinned arms (else the tab's stored ones, ``stored_pins`` as its report carried them)
-        are pinned; returns what of them was refused (the defaults stand for a refused key, a
-        refused pin is dropped)."""
+        pinned arms (else the tab's stored ones, ``stored_pins``: app.startup reads them with
+        the tab's report) are pinned; returns what of them was refused (the defaults stand for
+        a refused key, a refused pin is dropped)."""
         state, errors = parse_arm_query(query)
         with self._lock:
             self.greeted = True

@@ -16,6 +16,7 @@ from scalejam_core.paramfile import loads as load_parameter_file
 from scalejam_core.scenario import Scenario
 
 from . import plots
+from .arm_view import STORAGE_ARM_PINS
 from .compute import MapSpec, Request, check_budget, compute
 from .links import ArmLink, parse_shared, scenario_query
 from .page import Hello, Page
@@ -109,6 +110,14 @@ def _link_state(host: StartHost, query: str, link_errors: list[str]) -> Scenario
     return state
 
 
+def _stored(host: StartHost, reported: str | None, key: str) -> str | None:
+    """What the tab stores under ``key`` (+ its id): as its report carried it, else read from
+    the tab (one more round trip, behind everything sent meanwhile)."""
+    if reported is not None:
+        return reported
+    return host.page.load(key + host.tab) if host.tab else None
+
+
 def greet(host: StartHost, hello: Hello) -> None:
     """Apply a page's answer: renderer, theme, the tab's stored pins and its link's state."""
     if host.closed:  # the tab left while it was being asked
@@ -125,8 +134,7 @@ def greet(host: StartHost, hello: Hello) -> None:
         host.set_theme(dark=True)
     host.fit_layout(hello.width)
     pins: list[Pin] = []
-    stored: Any = (hello.pins if hello.pins is not None  # the report carried them
-                   else host.page.load(STORAGE_PINS + hello.tab) if hello.tab else None)
+    stored = _stored(host, hello.pins, STORAGE_PINS)
     if stored:
         try:
             pins = list(load_parameter_file(stored).pins)
@@ -145,6 +153,6 @@ def greet(host: StartHost, hello: Hello) -> None:
     if link.camera is not None:
         host.page.aim(link.camera)
     # before the restart: its first address has the arm
-    errors += host.arm.open(link.arm, hello.arm_pins)
+    errors += host.arm.open(link.arm, _stored(host, hello.arm_pins, STORAGE_ARM_PINS))
     state = _link_state(host, link.query, errors) if link.query or errors else host.state
     host.restart(state, pins)
