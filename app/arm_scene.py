@@ -71,7 +71,7 @@ def arm_bounds(geoms: Sequence[Geometry]) -> Bounds:
     """What the camera must show: the stacked arm and its sideways stroke."""
     radius = max(0.5 * g.design.spring.d_s + g.design.scales.r_o for g in geoms)
     height = sum(g.design.spring.l_s0 for g in geoms) + radius + 0.02
-    return 2.0 * (radius + 0.4 * height), height, 0.5 * height - 0.005, 0.0
+    return Bounds(2.0 * (radius + 0.4 * height), height, 0.5 * height - 0.005, 0.0, radius)
 
 
 class ArmScene:

@@ -15,7 +15,7 @@ import threading
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -26,9 +26,9 @@ from scalejam_core.results import ScaleState
 
 from .plots import RUN_COLORS
 
-__all__ = ["FAST_MESH", "SIDES", "Bounds", "GeometryCache", "SceneView", "add_base", "add_parts",
-           "add_wire", "base_radius", "bounds", "color_key_markdown", "frame_camera",
-           "framing_poses", "mesh_style", "pose_parts", "pose_wire"]
+__all__ = ["FAST_MESH", "FRAME_MARGIN", "SIDES", "Bounds", "GeometryCache", "SceneView",
+           "add_base", "add_parts", "add_wire", "base_radius", "bounds", "color_key_markdown",
+           "frame_camera", "framing_poses", "mesh_style", "pose_parts", "pose_wire"]
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -127,8 +127,16 @@ def color_key_markdown() -> str:
         f"{sw(ARROW_COLOR)} the applied force.")
 
 
-Bounds = tuple[float, float, float, float]  # (width, height, height of the middle, x of the
-# middle) [m]
+class Bounds(NamedTuple):
+    """The box the camera must show [m]: ``width`` (x) and ``height`` (z, from the base) about
+    its middle at (``x_mid``, 0, ``z_mid``), and ``depth``, its half-extent in y (toward the
+    camera: the nearest scales look the largest)."""
+
+    width: float
+    height: float
+    z_mid: float
+    x_mid: float
+    depth: float = 0.0
 
 
 def bounds(geom: Geometry, offset: float,
@@ -140,14 +148,15 @@ def bounds(geom: Geometry, offset: float,
     radius = 0.5 * d.spring.d_s + d.scales.r_o
     width = offset + 2.0 * radius
     height = d.spring.l_s0 + (radius if d.load.kind == "bending" else 0.0) + 0.02
-    lo, hi = -0.5 * width, 0.5 * width
+    lo, hi, depth = -0.5 * width, 0.5 * width, radius
     for pair in poses:
         for sign, pose in zip((-1.0, 1.0), pair, strict=True):
             x = 0.5 * sign * offset + pose.scale_positions[:, 0]  # each scale: r_o about it
             lo = min(lo, float(x.min()) - d.scales.r_o)
             hi = max(hi, float(x.max()) + d.scales.r_o)
             height = max(height, float(pose.scale_positions[:, 2].max()) + d.scales.r_o + 0.02)
-    return hi - lo, height, 0.5 * height - 0.005, 0.5 * (lo + hi)
+            depth = max(depth, float(np.abs(pose.scale_positions[:, 1]).max()) + d.scales.r_o)
+    return Bounds(hi - lo, height, 0.5 * height - 0.005, 0.5 * (lo + hi), depth)
 
 
 def framing_poses(geom: Geometry, comparison: Any) -> list[tuple[Pose, Pose]]:
@@ -159,18 +168,35 @@ def framing_poses(geom: Geometry, comparison: Any) -> list[tuple[Pose, Pose]]:
             for i, k in ((0, 0), tuple(peaks))]
 
 
+# From the look-at toward the camera: a little from above and in front, so that both the
+# coils and the scales' faces show
+_VIEW = np.array([0.0, -0.94, 0.34]) / math.hypot(0.94, 0.34)
+_RIGHT = np.array([1.0, 0.0, 0.0])  # the canvas' x (the view has no yaw)
+_UP = np.cross(_RIGHT, -_VIEW)  # the canvas' y (+z tilted toward the camera)
+FRAME_MARGIN = 1.12  # the box's projection spans 1/1.12 of the canvas at most
+
+
 def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, float, float],
                                                                tuple[float, float, float]]:
-    """A camera (position, look-at) that shows the bounds whole, with a margin.
+    """A camera (position, look-at) that shows the box ``b`` whole, with a margin.
 
     ``aspect`` is the canvas' width over height, ``fov`` its vertical field of view [rad].
+    The distance is the least at which each corner of the box's outline projects inside the
+    canvas (with :data:`FRAME_MARGIN`): a corner ``q`` from the look-at lies ``dist - q.v``
+    in front of the camera, so it fits when ``dist >= q.v + margin |q.right| / tan(half_h)``
+    (and so for up). Its nearest corners decide on wide canvases, its sides on narrow ones.
     """
-    width, height, z_mid, x_mid = b
-    half_v = 0.5 * fov
-    half_h = math.atan(math.tan(half_v) * min(max(aspect, 0.2), 5.0))
-    dist = 1.12 * max(0.5 * width / math.tan(half_h), 0.5 * height / math.tan(half_v))
-    # a little from above and in front, so both the coils and the scales' faces show
-    return ((x_mid, -dist * 0.94, z_mid + dist * 0.34), (x_mid, 0.0, z_mid))
+    look = np.array([b.x_mid, 0.0, b.z_mid])
+    tan_v = math.tan(0.5 * fov)
+    tan_h = tan_v * min(max(aspect, 0.2), 5.0)
+    # the box's outline at y = 0, and its front and back, narrower by the depth: round
+    # assemblies reach their sides at their middle, their front and back at their axes
+    corners = np.array([[i * (0.5 * b.width - abs(j) * b.depth), j * b.depth, k * 0.5 * b.height]
+                        for i in (-1, 1) for j in (-1, 0, 1) for k in (-1, 1)])
+    need = (corners @ _VIEW + FRAME_MARGIN * np.maximum(np.abs(corners @ _RIGHT) / tan_h,
+                                                       np.abs(corners @ _UP) / tan_v))
+    pos = look + float(need.max()) * _VIEW
+    return (tuple(float(v) for v in pos), tuple(float(v) for v in look))
 
 
 def base_radius(geom: Geometry) -> float:
