@@ -27,8 +27,8 @@ import viser._messages as vm
 from .links import Camera
 from .scene import Bounds, frame_camera
 
-__all__ = ["REPORT_IDS", "Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "page_ids",
-           "page_script"]
+__all__ = ["REPORT_IDS", "Hello", "Page", "RecordingPage", "SharedPage", "TabPage", "call_on",
+           "page_ids", "page_script"]
 
 Kind = Literal["error", "warning", "info", "success"]
 _COLORS: dict[Kind, Literal["red", "yellow", "blue", "green"]] = {
@@ -152,6 +152,16 @@ def _js_call(function: str, args: tuple[Any, ...]) -> str:
     return f"window.scalejam && window.scalejam.{function}({params});"
 
 
+def call_on(client: viser.ClientHandle, function: str, *args: Any) -> None:
+    """Run the page script's ``function`` in one viewer's tab (in its own ordered stream)."""
+    _run_on(client, _js_call(function, args))
+
+
+def _run_on(client: viser.ClientHandle, source: str) -> None:
+    # viser's own channel for plotly.js; tests/test_viser_internals.py checks it exists
+    client.gui._websock_interface.queue_message(vm.RunJavascriptMessage(source=source))
+
+
 def _theme(gui: Any, dark: bool) -> None:
     gui.configure_theme(show_share_button=False, control_width="large", dark_mode=dark,
                         show_logo=False)
@@ -194,8 +204,7 @@ class TabPage:
                          name="scalejam-hello-read", daemon=True).start()
 
     def _run(self, source: str) -> None:
-        # viser's own channel for plotly.js; tests/test_viser_internals.py checks it exists
-        self.client.gui._websock_interface.queue_message(vm.RunJavascriptMessage(source=source))
+        _run_on(self.client, source)
 
     def notify(self, title: str, body: str, kind: Kind = "error", client: Any = None) -> None:
         self.client.add_notification(title, body, color=_COLORS[kind],

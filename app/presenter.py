@@ -2,8 +2,8 @@
 
 Every viewer shares one session. Each tab sees, at the top of the panel, who presents and a
 button of its own: "Present" locks the shared controls to that tab (the others still see every
-change, and are told so if they try one); "Stop presenting" opens them to everyone again. A
-presenter who closes the tab releases the lock.
+change, see the controls greyed out, and are told so if they try one anyway); "Stop
+presenting" opens them to everyone again. A presenter who closes the tab releases the lock.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from typing import Any
 import viser
 import viser._messages as vm
 
+from .page import call_on
 from .security.gui import GuiGuard
 
 __all__ = ["Presenter"]
@@ -25,6 +26,7 @@ class _Viewer:
     client: viser.ClientHandle
     status: Any  # a markdown handle only this tab sees
     button: Any
+    locked: bool = False  # its page greys out the shared controls (another tab presents)
 
 
 class Presenter:
@@ -43,6 +45,8 @@ class Presenter:
 
     # --- tabs -------------------------------------------------------------------------------
     def attach(self, client: viser.ClientHandle) -> None:
+        """A new viewer (after :class:`app.viewers.ViewerLighting` has sent it the page
+        script, which greys out the controls this sends it)."""
         with self.folder:  # elements only this tab sees, inside the shared folder
             status = client.gui.add_markdown("")
             button = client.gui.add_button("Present (lock the controls to this tab)")
@@ -99,6 +103,14 @@ class Presenter:
                     v.button.disabled = disabled
             except Exception:
                 continue
+        with self._lock:  # the latest holder's, whichever refresh runs last
+            holder = self.holder
+            shared = sorted(self._shared)
+            for cid, v in self.viewers.items():
+                locked = holder is not None and holder != cid
+                if v.locked != locked:
+                    v.locked = locked
+                    call_on(v.client, "lock", shared if locked else [])
 
     # --- the guard's questions ---------------------------------------------------------------
     def _locked(self, client_id: Any, handle: Any) -> bool:

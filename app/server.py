@@ -148,6 +148,7 @@ class Explorer:
             shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
                                if hasattr(h, "_impl")}
             self.presenter = Presenter(self.server, self.guard, shared_controls)
+            # the lighting first: it sends each viewer the page script the presenter calls
             for viewers in (self.lighting, self.presenter):
                 self.server.on_client_connect(viewers.attach)
                 self.server.on_client_disconnect(viewers.detach)

@@ -62,9 +62,14 @@ class ViewerLighting:
 
     # --- viewers ----------------------------------------------------------------------------
     def attach(self, client: viser.ClientHandle) -> None:
+        """A new viewer: its own page script and report question are queued here, before any
+        later call to its page (app/presenter.py's), and its report is awaited on a thread."""
         with self._lock:
             self._attached.add(client.client_id)
-        threading.Thread(target=self._greet, args=(client,), name="scalejam-viewer",
+        # the viewer's own copy (in its own ordered stream: the server-wide copy of the
+        # script may reach it after this viewer's messages)
+        page = TabPage(client)
+        threading.Thread(target=self._greet, args=(client, page), name="scalejam-viewer",
                          daemon=True).start()
 
     def detach(self, client: viser.ClientHandle) -> None:
@@ -72,10 +77,8 @@ class ViewerLighting:
             self._attached.discard(client.client_id)
             self.gpu.pop(client.client_id, None)
 
-    def _greet(self, client: viser.ClientHandle) -> None:
-        # the viewer's own page script and report, as a tab's (in its own ordered stream:
-        # the server-wide copy of the script may reach it after this viewer's messages)
-        hello = TabPage(client).hello()
+    def _greet(self, client: viser.ClientHandle, page: TabPage) -> None:
+        hello = page.hello()
         if hello is None:
             return
         if hello.software:

@@ -498,6 +498,14 @@ def test_a_measurement_is_overlaid_and_fitted(explorer, tmp_path):
         assert not problems, problems
 
 
+# Whether a box's row is greyed out and a click at the box's middle misses it (``want``).
+LOCKED = """([label, want]) => { const b = document.querySelector(`[data-test='${label}']`);
+  if (!b) return false; const r = b.getBoundingClientRect();
+  const hit = document.elementFromPoint(r.x + r.width / 2, r.y + r.height / 2);
+  const locked = !!b.closest('[data-scalejam-locked]') && hit !== b;
+  return locked === want; }"""
+
+
 def test_presenter_mode_shows_who_presents_and_locks_the_others_out():
     """Issue 10.10: --shared had no presenter indicator and no way to lock the controls."""
     ex = Explorer(host="127.0.0.1", port=0, fast_render=True, shared=True)
@@ -512,7 +520,19 @@ def test_presenter_mode_shows_who_presents_and_locks_the_others_out():
             a.get_by_text("Present (lock the controls to this tab)").click()
             a.get_by_text("You present").first.wait_for(timeout=WAIT)
             b.get_by_text(re.compile(r"Tab \d+ presents")).first.wait_for(timeout=WAIT)
-            typed(b, "wire tension f_t [N]", "9")
+            # the viewer's controls look and act disabled (its Undo looked enabled): a click
+            # on the box lands on something else, and the presenter's are untouched
+            f_t = box(b, "wire tension f_t [N]")
+            box(a, "wire tension f_t [N]")
+            b.wait_for_function(LOCKED, arg=["wire tension f_t [N]", True], timeout=WAIT)
+            assert b.evaluate(LOCKED, ["wire tension f_t [N]", True])
+            assert a.evaluate(LOCKED, ["wire tension f_t [N]", False])
+            assert b.locator("[data-scalejam-locked][aria-disabled=true]").count() >= 10
+            # typed all the same (the keyboard reaches it): the server refuses it and says so
+            f_t.focus()
+            f_t.press("Control+a")
+            f_t.type("9", delay=60)
+            f_t.press("Enter")
             seen(b, "Controls locked")
             assert ex.shared_session.state.design.load.f_t == 10.0
             b.wait_for_function("(l) => document.querySelector(`[data-test='${l}']`).value "
@@ -520,5 +540,9 @@ def test_presenter_mode_shows_who_presents_and_locks_the_others_out():
             typed(a, "wire tension f_t [N]", "8")
             wait_plot(b, "jammed (8 N)")  # the presenter's change reaches the viewer
             b.screenshot(path=str(ARTIFACTS / "browser-presenter-viewer.png"))
+            a.get_by_text("Stop presenting").click()
+            b.get_by_text("Open:").first.wait_for(timeout=WAIT)
+            b.wait_for_function(LOCKED, arg=["wire tension f_t [N]", False], timeout=WAIT)
+            assert b.locator("[data-scalejam-locked][aria-disabled=true]").count() == 0
     finally:
         ex.stop()

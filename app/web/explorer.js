@@ -14,6 +14,7 @@
 //   * reports a slider held and let go (a software renderer's 3D waits for the release);
 //   * draws the 3D at a lower resolution on a software renderer, unless asked for quality;
 //   * brings a result tab to the front when the server asks (arm mode: the "Arm" tab);
+//   * greys out the controls another tab presents with (presenter mode: app/presenter.py);
 //   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
 //   * makes folders reachable by Tab, labels sliders for screen readers, raises contrast.
 // Everything is idempotent: a second copy of this script does nothing.
@@ -427,6 +428,10 @@
       wantedTab = String(id);
       showWantedTab();
     },
+    lock(uuids) { // presenter mode: the controls another tab presents with ([]: none)
+      locked = new Set((uuids || []).map(String));
+      markLocked();
+    },
     render(fast) { // the server's render detail: fast, or high quality (app/display.py)
       detailed = !fast;
       applyResolution();
@@ -564,6 +569,9 @@
     ":root[data-mantine-color-scheme=dark]{--mantine-color-dimmed:#ced4da!important}",
     ".mantine-Slider-markLabel{font-size:11px!important}",
     "[data-scalejam-folder]:focus-visible{outline:2px solid #1c7ed6;outline-offset:1px}",
+    // presenter mode: a control another tab presents with looks and acts disabled here (the
+    // server refuses it anyway, and says so)
+    "[data-scalejam-locked]{opacity:.45;pointer-events:none}",
     // viser's own "Software WebGL rendering detected" toast never closes and covers the
     // tabs; the explorer says the same once, in a notification that closes.
     "#webgl-software-rendering{display:none!important}",
@@ -580,7 +588,34 @@
     const lab = id ? document.querySelector(`label[for="${CSS.escape(id)}"]`) : null;
     return lab ? lab.textContent.trim() : "";
   };
+  // --- presenter mode: the controls another tab holds ----------------------------------------
+  // Each one's row (the control with its label[for], else the control alone) is marked, and
+  // marked again when viser mounts it anew (a folder opened): enhance() runs on every mount.
+  let locked = new Set();
+  const rowOf = (el, uuid) => {
+    const label = `label[for="${CSS.escape(uuid)}"]`;
+    for (let a = el, i = 0; a && a !== document.body && i <= 6; a = a.parentElement, i++) {
+      if (a.querySelector(label)) return a;
+    }
+    return el;
+  };
+  const markLocked = () => {
+    for (const row of document.querySelectorAll("[data-scalejam-locked]")) {
+      if (locked.has(row.dataset.scalejamLocked)) continue;
+      delete row.dataset.scalejamLocked;
+      row.removeAttribute("aria-disabled");
+    }
+    for (const uuid of locked) {
+      const el = document.getElementById(uuid) || inputOf(uuid);
+      if (!el) continue; // not mounted (a closed folder): marked when it is
+      const row = rowOf(el, uuid);
+      if (row.dataset.scalejamLocked === uuid) continue;
+      row.dataset.scalejamLocked = uuid;
+      row.setAttribute("aria-disabled", "true");
+    }
+  };
   const enhance = () => {
+    if (locked.size) markLocked();
     for (const [uuid, kind] of ids.boxes) { // sliders and their boxes: named for screen readers
       if (kind !== "number") continue;
       const name = labelFor(uuid);
