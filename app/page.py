@@ -41,8 +41,9 @@ HELLO_POLL = 5.0
 # trips a second for the tab's whole life
 HELLO_REREAD = 0.25
 # The keys of :meth:`Session.ids` naming hidden numbers the page script itself writes to (its
-# window's width, a held slider): app.security.gui lets these take values though hidden.
-REPORT_IDS = ("width", "held")
+# window's width, a held slider, its first plot drawn): app.security.gui lets these take values
+# though hidden.
+REPORT_IDS = ("width", "held", "ready")
 MAX_REPORTED_PINS = 200_000  # [chars] of stored pins a tab's report may carry
 
 

@@ -188,9 +188,10 @@ class Explorer:
             preset=self._preset,
             fast_render=self._fast, max_samples=self.max_samples, budget=self.tab_budget,
             geometry=self.geometry,
-            study_slots=TabWork(self.study_slots, gate_of(self.server, client.client_id)))
+            study_slots=TabWork(self.study_slots, gate_of(self.server, client.client_id)),
+            lazy=True)
         self.guard.free.update(session.controls.slider_uuids())
-        ids = session.ids()  # hidden numbers the page reports to: its width, a held slider
+        ids = session.ids()  # hidden numbers the page reports to (app.page.REPORT_IDS)
         self.guard.reports.update(ids[k] for k in REPORT_IDS)
         with self._lock:
             gone = client.client_id in self._gone

@@ -28,6 +28,7 @@ from .controls import Controls
 from .display import Display
 from .edits import Edits
 from .exports import export_file, export_once, read_parameter_upload
+from .lazy import LazyGui
 from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_TAB_BUDGET
 from .links import History, link_for
 from .page import Page, page_ids
@@ -60,7 +61,7 @@ class Session:
                  max_samples: int = DEFAULT_MAX_SAMPLES, budget: int = DEFAULT_TAB_BUDGET,
                  geometry: GeometryCache | None = None,
                  allowed: Callable[[Any], bool] | None = None,
-                 study_slots: Any = None) -> None:
+                 study_slots: Any = None, lazy: bool = False) -> None:
         self._gui = gui
         self.page = page
         self._atomic = atomic
@@ -84,6 +85,8 @@ class Session:
         self.view = SceneView(scene, atomic, fast=fast_render)
         self.arm = ArmView(self, scene, atomic, self._flush, self._geometry)  # the arm mode
         with atomic():  # one batch: the client mounts the panel once, not widget by widget
+            # a tab's collapsed folders mount their controls after its first plot (app.lazy)
+            self._lazy = LazyGui(gui, atomic) if lazy else None
             self._build(fast_render)
         self.runner: LatestWins[Request, Computed] = LatestWins(
             self._compute, self._publish, self._failed)
@@ -94,7 +97,7 @@ class Session:
 
     # --- layout ------------------------------------------------------------------------------
     def _build(self, fast: bool) -> None:
-        g = self._gui
+        g = self._lazy if self._lazy is not None else self._gui
         busy, undo, redo = edit_folder(g)
         self.controls = Controls(g, Edits(self), self.state)
         self.studies = StudiesPanel(self)
@@ -124,7 +127,8 @@ class Session:
         """The widget ids the page script uses (:func:`app.page.page_ids`)."""
         return {**page_ids(self.widgets(), undo=self.w.undo, redo=self.w.redo,
                            map_cell=self.studies.controls.map_go, held=self.w.held),
-                "width": self.layout.width_id}
+                "width": self.layout.width_id,
+                "ready": self._lazy.ready._impl.uuid if self._lazy is not None else ""}
 
     def wait_ready(self, timeout: float) -> bool:
         """Block until the tab has started and its first result is on screen."""

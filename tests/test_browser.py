@@ -67,6 +67,15 @@ SEEN = """(() => { const seen = window.scalejamSeen = [];
   .observe(document, {childList: true, subtree: true}); })();"""
 
 
+# How many inputs the page holds the moment its first plot has its data (before any frame):
+# ``window.scalejamFirstInputs``.
+FIRST_INPUTS = """(() => { window.scalejamFirstInputs = null;
+  new MutationObserver((_, obs) => { const g = document.querySelector('.js-plotly-plot');
+    if (g && g.data && g.data.length) { obs.disconnect();
+      window.scalejamFirstInputs = document.querySelectorAll('input').length; } })
+  .observe(document, {childList: true, subtree: true}); })();"""
+
+
 def seen(page, text: str) -> None:
     """Wait until ``text`` has been on the page (it may have gone since)."""
     page.wait_for_function("(t) => window.scalejamSeen.some((s) => s.includes(t))", arg=text,
@@ -79,6 +88,7 @@ def opened(ex: Explorer, query: str = "", size=(1600, 1000)):
     problems: list[str] = []
     with chromium_page(size) as page:
         page.add_init_script(SEEN)
+        page.add_init_script(FIRST_INPUTS)
         page.on("console", lambda m: problems.append(f"{m.type}: {m.text}")
                 if m.type == "error" and not any(b in m.text for b in BENIGN) else None)
         page.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
@@ -162,6 +172,25 @@ def test_typing_commits_exactly_what_was_typed(explorer):
         page.wait_for_function("(l) => document.querySelector(`[data-test='${l}']`).value "
                                "=== '0.02'", arg="static friction mu_s", timeout=WAIT)
         assert s.state.design.friction.mu_s == 0.02
+        assert not problems, problems
+
+
+def test_the_collapsed_folders_controls_mount_after_the_first_plot(explorer):
+    """Issue 16.4: every folder's controls were mounted before the first plot, collapsed or
+    not (140 inputs, 0.8 s of the page's main thread in SwiftShader). Now only the open
+    folders' are; the rest come once the page reports its plot, and work as before."""
+    with opened(explorer) as (page, s, problems):
+        page.wait_for_function("() => window.scalejamFirstInputs !== null", timeout=WAIT)
+        first = page.evaluate("window.scalejamFirstInputs")
+        assert 0 < first <= 40, first  # Case and Actuation: 22 in viser 1.1.1
+        page.wait_for_function("() => document.querySelectorAll('input').length > 100",
+                               timeout=WAIT)
+        page.get_by_text("Friction", exact=True).click()
+        typed(page, "static friction mu_s", "0.05")
+        page.wait_for_function("(l) => document.querySelector(`[data-test='${l}']`).value "
+                               "=== '0.05'", arg="static friction mu_s", timeout=WAIT)
+        idle(s)
+        assert s.state.design.friction.mu_s == 0.05
         assert not problems, problems
 
 

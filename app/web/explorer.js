@@ -15,6 +15,7 @@
 //   * draws the 3D at a lower resolution on a software renderer, unless asked for quality;
 //   * brings a result tab to the front when the server asks (arm mode: the "Arm" tab);
 //   * greys out the controls another tab presents with (presenter mode: app/presenter.py);
+//   * reports its first plot drawn (the collapsed folders' controls mount then: app/lazy.py);
 //   * names the tab, copies links, gives Ctrl+Z / Ctrl+Shift+Z to Undo / Redo;
 //   * makes folders reachable by Tab, labels sliders for screen readers, raises contrast.
 // Everything is idempotent: a second copy of this script does nothing.
@@ -25,7 +26,8 @@
   // --- typed values: held while the box has focus, committed on Enter or on leaving it -----
   // The server names its controls' ids once (``scalejam.ids``); a box is found from its own
   // <label for=id> or the slider's id, never from its label text or a component's class.
-  const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "", width: "", held: "" }; // boxes: id -> kind
+  const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "", width: "", held: "",
+                ready: "" }; // boxes: id -> kind
   const send = Worker.prototype.postMessage;
   let transport = null; // viser's websocket worker (the first worker that sends a message)
   const post = (uuid, value) => {
@@ -412,7 +414,9 @@
     },
     ids(map) { // the server's ids for the page's widgets: {boxes: {id: kind}, undo, redo, ...}
       ids.boxes = new Map(Object.entries(map.boxes || {}));
-      for (const k of ["undo", "redo", "mapCell", "width", "held"]) ids[k] = String(map[k] || "");
+      for (const k of ["undo", "redo", "mapCell", "width", "held", "ready"]) {
+        ids[k] = String(map[k] || "");
+      }
       sentWidth = -1; // a new page of widgets: its layout follows the window from now on
       reportWidth();
       enhance();
@@ -614,8 +618,20 @@
       row.setAttribute("aria-disabled", "true");
     }
   };
+  // --- the first plot drawn: the collapsed folders' controls may mount (app/lazy.py) --------
+  // Reported to the server's hidden "page ready" number once the first plot has its data and
+  // two animation frames have passed (so the 3D's first frame is not held up either).
+  let readySent = false;
+  const reportReady = () => {
+    if (readySent || !ids.ready || transport === null) return;
+    const g = document.querySelector(".js-plotly-plot");
+    if (!(g && g.data && g.data.length)) return;
+    readySent = true;
+    requestAnimationFrame(() => requestAnimationFrame(() => post(ids.ready, 1)));
+  };
   const enhance = () => {
     if (locked.size) markLocked();
+    reportReady();
     for (const [uuid, kind] of ids.boxes) { // sliders and their boxes: named for screen readers
       if (kind !== "number") continue;
       const name = labelFor(uuid);
