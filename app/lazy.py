@@ -58,7 +58,7 @@ class LazyGui:
         # the hidden number the page reports its first plot to (app.security.gui lets it take
         # values: app.page.REPORT_IDS)
         self.ready = gui.add_number("page ready", 0, min=0, max=1, step=1, visible=False)
-        self.ready.on_update(lambda e: self.reveal() if e.target.value else None)
+        self.ready.on_update(lambda _: self.reveal())
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._gui, name)

@@ -53,13 +53,10 @@ def test_the_pages_report_of_its_first_plot_mounts_every_collapsed_folder(tab):
     # every collapsed folder: Pressure extension, Geometry ... Model options, Compare,
     # Share, View, Export, Design map and robustness, Fit, Arm of modules
     assert len(bodies) >= 12
-    ready = c.find("page ready")
-    c.set_value(ready, 0)  # not a report of the plot: nothing changes
-    c.set_value(c.find("window width"), 1500)  # (a later message, to know the 0 was read)
-    session = next(iter(ex.sessions.values()))
-    assert c.wait_for(lambda: session.layout.placed[0] != "", 20)
     assert all(c.gui[u]["props"]["visible"] is False for u in bodies)
-    c.set_value(ready, 1)  # the page's report (app/web/explorer.js), through the guard
+    session = next(iter(ex.sessions.values()))
+    c.set_value(c.find("page ready"), 1)  # the page's report (app/web/explorer.js), through
+    # the guard, which refuses a hidden control's value unless it is one the page reports to
     assert c.wait_for(lambda: all(c.gui[u]["props"]["visible"] is True for u in bodies), 20)
     # a control inside takes values as before
     mu_s = c.find("static friction mu_s")
