@@ -29,7 +29,8 @@ class _LazyFolder:
     """``with``: the labelled folder, and inside it the hidden one its controls go into."""
 
     def __init__(self, owner: LazyGui, outer: Any) -> None:
-        self._owner, self._outer, self._body = owner, outer, None
+        self._owner, self._outer = owner, outer
+        self._body: Any = None
 
     def __enter__(self) -> Any:
         self._outer.__enter__()

@@ -195,8 +195,8 @@ def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, flo
                         for i in (-1, 1) for j in (-1, 0, 1) for k in (-1, 1)])
     need = (corners @ _VIEW + FRAME_MARGIN * np.maximum(np.abs(corners @ _RIGHT) / tan_h,
                                                        np.abs(corners @ _UP) / tan_v))
-    pos = look + float(need.max()) * _VIEW
-    return (tuple(float(v) for v in pos), tuple(float(v) for v in look))
+    x, y, z = (float(v) for v in look + float(need.max()) * _VIEW)
+    return (x, y, z), (b.x_mid, 0.0, b.z_mid)
 
 
 def base_radius(geom: Geometry) -> float:
