@@ -8,6 +8,8 @@ through :class:`LazyGui`: each collapsed folder holds its controls in an unlabel
 inside it, hidden (viser's client renders no part of a hidden element), and every such folder
 is shown once the page reports its first plot drawn (the hidden "page ready" number, which
 ``app/web/explorer.js`` writes to). A folder opened before then fills in when they come.
+viser narrows a label column by a step per folder, the unlabelled one too; the page script
+gives those labels the width of the labelled folders around them.
 
 Only the mounting waits: every handle exists from the start, takes values and publishes as
 before, and the client has each one's latest state when it mounts it. A client that runs no

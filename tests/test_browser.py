@@ -191,7 +191,17 @@ def test_the_collapsed_folders_controls_mount_after_the_first_plot(explorer):
                                "=== '0.05'", arg="static friction mu_s", timeout=WAIT)
         idle(s)
         assert s.state.design.friction.mu_s == 0.05
+        # a lazy folder's label column is as wide as an open folder's at the same depth
+        # (viser narrows it per folder, the hidden unlabelled one too: 5.975 against 6.6125 em)
+        widths = page.evaluate(LABEL_WIDTHS, ["static friction mu_s", "wire tension f_t [N]"])
+        assert widths[0] == widths[1] and widths[0] > 0, widths
         assert not problems, problems
+
+
+# The label column's width in px of each control named (label text -> LabeledInput's box).
+LABEL_WIDTHS = """(names) => names.map((n) => { const lab = [...document.querySelectorAll(
+  'label[for]')].find((l) => l.textContent.trim() === n);
+  return lab ? lab.parentElement.parentElement.getBoundingClientRect().width : -1; })"""
 
 
 def test_a_software_renderer_switches_the_tab_to_the_fast_path(explorer):

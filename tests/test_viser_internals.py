@@ -9,6 +9,8 @@
   pixel ratio on a software renderer.
 - a panel's tab strip names each tab by its container id (``data-dock-tab``) and activates it
   on Enter: the page script brings the Arm tab to the front that way.
+- a label's column narrows by 0.6375 em per folder, an unlabelled folder too: the page script
+  gives a collapsed folder's labels (app/lazy.py) their labelled folders' width.
 """
 
 from __future__ import annotations
@@ -103,3 +105,16 @@ def test_a_panels_tab_is_named_by_its_container_id_and_activated_by_enter():
     assert "ids: panel.props._tab_container_ids" in dock
     assert "_id: str  # Used as container ID of children." in inspect.getsource(
         _gui_handles.GuiTabHandle)
+
+
+def test_a_label_column_narrows_per_folder_unlabelled_ones_too():
+    """app/web/explorer.js widens the labels of a collapsed folder's controls (held in a hidden
+    unlabelled folder, app/lazy.py) to their labelled folders' depth, by the client's own
+    rule; the browser side is tests/test_browser.py's lazy-folder test."""
+    src = Path(viser.__file__).parent / "client" / "src" / "components"
+    common = (src / "common.tsx").read_text()
+    assert "width: `${7.25 - props.folderDepth * 0.6375}em`" in common
+    assert "<label htmlFor={props.uuid}>" in common
+    folder = (src / "Folder.tsx").read_text()
+    unlabelled = folder[folder.index("if (label === null)"):folder.index("const ToggleIcon")]
+    assert "folderDepth: guiContext.folderDepth + 1" in unlabelled

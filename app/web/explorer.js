@@ -657,6 +657,23 @@
         }
       });
     }
+    // A collapsed folder holds its controls in a hidden unlabelled folder (app/lazy.py), and
+    // viser narrows the label column by one step per folder, unlabelled ones too
+    // (LabeledInput: `7.25 - folderDepth * 0.6375` em), so those labels came out a step
+    // narrower than the open folders'. Each label's column gets the width of the labelled
+    // folders around it (a marked folder's header is the first child of its frame).
+    for (const lab of document.querySelectorAll("label[for]:not([data-scalejam-depth])")) {
+      const col = lab.parentElement && lab.parentElement.parentElement;
+      if (!col || !col.style.width.endsWith("em")) continue;
+      let depth = 0;
+      for (let a = col.parentElement; a && a !== document.body; a = a.parentElement) {
+        const head = a.firstElementChild;
+        if (head && head.dataset.scalejamFolder) depth++;
+      }
+      lab.dataset.scalejamDepth = String(depth);
+      const want = `${7.25 - depth * 0.6375}em`;
+      if (col.style.width !== want) col.style.width = want;
+    }
     // The design map (the explorer's one heatmap): a click on a cell fills in the map's "go to
     // cell" box and commits it (neither viser nor plotly tells the server about plot clicks).
     for (const gd of document.querySelectorAll(".js-plotly-plot")) {
