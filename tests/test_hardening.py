@@ -8,6 +8,7 @@ import http.client
 import math
 import os
 import random
+import re
 import threading
 import time
 
@@ -281,7 +282,10 @@ def drive_load(clients: list[ViserTestClient], plots: list[str], seconds: float,
             t0 = time.perf_counter()
             c.set_value(slider, v)
             if not c.wait_for(lambda v=v: f'"jammed ({v:g} N)"' in c.plot_json(h), 60):
-                errors.append(TimeoutError(f"client {k} value {v}"))
+                shown = re.findall(r'"jammed \(([^)]*)\)"', c.plot_json(h))
+                errors.append(TimeoutError(f"client {k} value {v}: {c.why_closed()}, "
+                                           f"{(time.perf_counter() - t0):.1f} s, the plot "
+                                           f"shows {shown}; told {c.notifications()[-3:]}"))
                 return
             times.append(time.perf_counter() - t0)
             last[k] = v

@@ -100,6 +100,20 @@ class ViserTestClient:
     def closed(self) -> bool:
         return self._closed
 
+    def notifications(self) -> list[str]:
+        """The notifications the server showed this client ("title: body"), oldest first."""
+        with self._cv:
+            shown = [m.get("props", {}) for _, m in self.received
+                     if m.get("type") == "NotificationShowMessage"]
+        return [f"{p.get('title', '')}: {p.get('body', '')}" for p in shown]
+
+    def why_closed(self) -> str:
+        """How the connection ended ("open" if it has not): the server's close code and reason
+        (the explorer's guard names its reason: a stalled reader, a missed pong, ...)."""
+        if not self._closed:
+            return "open"
+        return f"closed ({self.ws.close_code} {self.ws.close_reason!r})"
+
     def wait_for(self, predicate: Callable[[], bool], timeout: float = 20.0) -> bool:
         with self._cv:
             return self._cv.wait_for(lambda: predicate() or self._closed, timeout) and predicate()
