@@ -19,7 +19,7 @@ from typing import Any
 
 import viser
 
-from . import headless
+from . import headless, wakeup
 from .limits import DEFAULT_MAX_SAMPLES, DEFAULT_MAX_SESSIONS, DEFAULT_TAB_BUDGET
 from .page import REPORT_IDS, Hello, SharedPage, TabPage
 from .presenter import Presenter
@@ -112,6 +112,7 @@ class Explorer:
         # token that URL answers 403, so unless asked for, the banner goes nowhere (the CLI
         # prints the URL that works).
         quiet = contextlib.nullcontext() if verbose else contextlib.redirect_stdout(io.StringIO())
+        wakeup.install()  # before the server makes its message buffers (app/wakeup.py)
         with quiet:
             self.server, self.guard = install(self.policy, lambda: viser.ViserServer(
                 host=host, port=port, label="scalejam", verbose=verbose))

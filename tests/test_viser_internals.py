@@ -11,6 +11,8 @@
   on Enter: the page script brings the Arm tab to the front that way.
 - a label's column narrows by 0.6375 em per folder, an unlabelled folder too: the page script
   gives a collapsed folder's labels (app/lazy.py) their labelled folders' width.
+- a message buffer's ``message_event`` is set from the queuing thread: app/wakeup.py makes
+  that safe.
 """
 
 from __future__ import annotations
@@ -118,3 +120,26 @@ def test_a_label_column_narrows_per_folder_unlabelled_ones_too():
     folder = (src / "Folder.tsx").read_text()
     unlabelled = folder[folder.index("if (label === null)"):folder.index("const ToggleIcon")]
     assert "folderDepth: guiContext.folderDepth + 1" in unlabelled
+
+
+def test_a_message_buffer_wakes_its_sender_as_app_wakeup_expects():
+    """app/wakeup.py swaps each buffer's ``message_event`` for one that may be set from any
+    thread. It relies on viser making it in ``__init__`` (an ``asyncio.Event`` field), setting
+    it from the queuing thread and then again through ``call_soon_threadsafe``, and reading
+    it nowhere but its own sender (``wait``, ``clear``)."""
+    from viser.infra import _async_message_buffer as amb
+
+    src = inspect.getsource(amb)
+    assert "message_event: asyncio.Event = dataclasses.field(default_factory=asyncio.Event)" in src
+    push = inspect.getsource(amb.AsyncMessageBuffer.push)
+    assert "self.message_event.set()" in push
+    assert "call_soon_threadsafe(self.message_event.set)" in push
+    uses = {line.strip() for line in src.splitlines() if "message_event." in line}
+    assert uses <= {"self.message_event.set()", "await self.message_event.wait()",
+                    "self.message_event.clear()",
+                    "self.event_loop.call_soon_threadsafe(self.message_event.set)"}, uses
+    root = Path(viser.__file__).parent
+    elsewhere = [p for p in root.rglob("*.py") if p.name != "_async_message_buffer.py"
+                 and any("message_event." in line.split("#", 1)[0]
+                         for line in p.read_text().splitlines())]
+    assert not elsewhere, elsewhere
