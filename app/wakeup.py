@@ -12,9 +12,10 @@ driving their tabs at 5 Hz, a value was never shown in about 1 run in 7 on a 2-c
 setter).
 
 :func:`install` gives each buffer an event that, set from another thread, sets itself on its
-loop's thread. The wake-up is no later than before: viser follows each such ``set()`` with a
-``call_soon_threadsafe(event.set)`` of its own, or sends the batch at the end of an atomic
-block. viser reads the event nowhere else (``tests/test_viser_internals.py`` checks both).
+loop's thread, one wake-up on its way at a time. The wake-up is no later than before: viser
+follows each such ``set()`` with a ``call_soon_threadsafe(event.set)`` of its own, or sends
+the batch at the end of an atomic block. viser reads the event nowhere else
+(``tests/test_viser_internals.py`` checks both).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class AnyThreadEvent(asyncio.Event):
     def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
         super().__init__()
         self.home = loop
+        self._queued = False  # a set on the loop's thread is on its way
 
     def set(self) -> None:
         try:
@@ -43,8 +45,18 @@ class AnyThreadEvent(asyncio.Event):
         if here is self.home:
             super().set()
             return
+        # One wake-up on its way serves every set made before it runs (a batch queues
+        # hundreds of messages): it is cleared on the loop before it sets, so a set after that
+        # queues another.
+        if self._queued:
+            return
+        self._queued = True
         with contextlib.suppress(RuntimeError):  # the loop is closed: nothing waits any more
-            self.home.call_soon_threadsafe(super().set)
+            self.home.call_soon_threadsafe(self._set_here)
+
+    def _set_here(self) -> None:
+        self._queued = False
+        super().set()
 
 
 def install() -> None:

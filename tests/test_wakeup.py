@@ -91,3 +91,27 @@ def test_an_event_of_a_closed_loop_is_set_quietly():
     lp = asyncio.new_event_loop()
     lp.close()
     wakeup.AnyThreadEvent(lp).set()  # nothing waits any more: no error
+
+
+class _Recorder:
+    """A loop that only records what is handed to it from another thread."""
+
+    def __init__(self) -> None:
+        self.handed: list = []
+
+    def call_soon_threadsafe(self, fn, *args):  # type: ignore[no-untyped-def]
+        self.handed.append(fn)
+
+
+def test_sets_from_another_thread_share_one_wake_up_until_it_runs():
+    """A batch of messages is one wake-up of the sender, not one per message."""
+    home = _Recorder()
+    event = wakeup.AnyThreadEvent(home)  # type: ignore[arg-type]
+    for _ in range(100):
+        event.set()
+    assert len(home.handed) == 1 and not event.is_set()
+    home.handed[0]()  # the loop runs it: the event is set, and a later set queues anew
+    assert event.is_set()
+    event.clear()
+    event.set()
+    assert len(home.handed) == 2
