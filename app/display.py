@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from scalejam_core.geometry import Geometry, pose_from_result
+from scalejam_core.geometry import Geometry
 from scalejam_core.scenario import Scenario
 
 from . import plots, theme
@@ -208,11 +208,8 @@ class Display:
 
     def _show_scene(self, c: Computed) -> None:
         with self.lock:
-            j = pose_from_result(c.geometry, c.comparison.jammed, self.index)
-            u = pose_from_result(c.geometry, c.comparison.unjammed, self.index)
             self.view.set_labels(_labels(c.state))  # sends only a label that changed
-            self.view.show(j, u, tensions=(c.comparison.jammed.wire_tension_N,
-                                           c.comparison.unjammed.wire_tension_N))
+            self.view.show_at(c.geometry, c.comparison, self.index)
 
     # --- playback ----------------------------------------------------------------------------
     def samples(self) -> int:

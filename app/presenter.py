@@ -45,7 +45,7 @@ class Presenter:
 
     # --- tabs -------------------------------------------------------------------------------
     def attach(self, client: viser.ClientHandle) -> None:
-        """A new viewer (after :class:`app.viewers.ViewerLighting` has sent it the page
+        """A new viewer (after :class:`app.viewers.ViewerScenes` has sent it the page
         script, which greys out the controls this sends it)."""
         with self.folder:  # elements only this tab sees, inside the shared folder
             status = client.gui.add_markdown("")

@@ -56,6 +56,7 @@ from .scene import (
     bounds,
     color_key_markdown,
     frame_camera,
+    pair_offset,
 )
 
 __all__ = ["Review", "build_review", "record_scene", "review_camera"]
@@ -258,7 +259,7 @@ def _explore(r: Review, figs: list[tuple[str, dict[str, Any]]], fixed_bytes: int
 
     s = r.scenario
     geom = GeometryCache(size=1).get(s.design, fast=True)
-    offset = 1.4 * s.design.spring.d_s
+    offset = pair_offset(s.design)
     position, look_at = review_camera(geom, offset)
 
     def figures(state: Scenario, cmp: Comparison) -> list[tuple[str, dict[str, Any]]]:

@@ -28,7 +28,7 @@ from .plots import RUN_COLORS
 
 __all__ = ["FAST_MESH", "FRAME_MARGIN", "SIDES", "Bounds", "GeometryCache", "SceneView",
            "add_base", "add_parts", "add_wire", "base_radius", "bounds", "color_key_markdown",
-           "frame_camera", "framing_poses", "mesh_style", "pose_parts", "pose_wire"]
+           "frame_camera", "framing_poses", "mesh_style", "pair_offset", "pose_parts", "pose_wire"]
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -199,6 +199,11 @@ def frame_camera(b: Bounds, aspect: float, fov: float) -> tuple[tuple[float, flo
     return (x, y, z), (b.x_mid, 0.0, b.z_mid)
 
 
+def pair_offset(design: Design) -> float:
+    """How far apart the jammed and unjammed assemblies stand, axis to axis [m]."""
+    return 1.4 * design.spring.d_s
+
+
 def base_radius(geom: Geometry) -> float:
     """The base's radius: the scales' outer reach, and 3 mm [m]."""
     return 0.5 * geom.design.spring.d_s + geom.design.scales.r_o + 0.003
@@ -310,7 +315,7 @@ class SceneView:
                 self._nodes[key].remove()
         self._nodes.clear()
         self._geom = geom
-        self.offset = 1.4 * geom.design.spring.d_s
+        self.offset = pair_offset(geom.design)
         sc = self._scene
         if self._grid is None:
             self._grid = sc.add_grid("/grid", width=0.3, height=0.3, cell_size=0.01,
@@ -359,6 +364,13 @@ class SceneView:
                 tip = pose.force_origin + pose.force_direction * max(length, 1e-4)
                 self._nodes[f"{side}/arrow"].points = np.array(
                     [[pose.force_origin, tip]], dtype=np.float32)
+
+    def show_at(self, geom: Geometry, comparison: Any, index: int) -> None:
+        """Both assemblies at sample ``index`` of ``comparison``'s runs, posed on ``geom``
+        (the meshes this view was built with), each wire pulled with its run's tension."""
+        runs = (comparison.jammed, comparison.unjammed)
+        j, u = (pose_from_result(geom, r, index) for r in runs)
+        self.show(j, u, tensions=(runs[0].wire_tension_N, runs[1].wire_tension_N))
 
     @property
     def scale_handle(self) -> Any:

@@ -29,7 +29,7 @@ from .security.gui import guard_gui
 from .security.http import PING_INTERVAL, PING_TIMEOUT, STALL_SECONDS, TOKEN_PATH, AccessPolicy
 from .session import Session
 from .startup import warm_up
-from .viewers import ViewerLighting
+from .viewers import ViewerScenes
 
 __all__ = ["DEFAULT_MAX_SAMPLES", "Explorer"]
 
@@ -73,8 +73,8 @@ def _release_freed_memory() -> None:
 def _software_viewer(client: viser.ClientHandle, hello: Hello) -> None:
     client.add_notification(
         "Software rendering", f"No GPU found ({hello.renderer or 'unknown'}): this viewer "
-        "draws the shared scene without environment map or shadows. The other viewers are "
-        "not changed.", color="blue", auto_close_seconds=6.0)
+        "draws the shared scene with coarser meshes, without environment map or shadows. The "
+        "other viewers are not changed.", color="blue", auto_close_seconds=6.0)
 
 
 class Explorer:
@@ -135,22 +135,24 @@ class Explorer:
         self.study_slots = StudySlots(max(1, (os.cpu_count() or 2) - 1))
         self.shared_session: Session | None = None
         self.presenter: Presenter | None = None
-        self.lighting: ViewerLighting | None = None
+        self.viewers: ViewerScenes | None = None
         if shared:
-            # one scene for every viewer, each lit for its own renderer (app/viewers.py)
-            self.lighting = ViewerLighting(self.server, on_software=_software_viewer)
+            # one state for every viewer, each drawn at its own renderer's detail
+            self.viewers = ViewerScenes(self.server, self.geometry, fast=fast_render,
+                                        on_software=_software_viewer)
             self.shared_session = Session(
-                self.server.gui, self.lighting, self.server.atomic,
+                self.server.gui, self.server.scene, self.server.atomic,
                 SharedPage(self.server), flush=self.server.flush, preset=preset,
                 fast_render=fast_render,
                 max_samples=max_samples, budget=tab_budget, geometry=self.geometry,
-                allowed=self._may_change, study_slots=TabWork(self.study_slots))
+                allowed=self._may_change, study_slots=TabWork(self.study_slots),
+                view=self.viewers)
             self.guard.free.update(self.shared_session.controls.slider_uuids())
             shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
                                if hasattr(h, "_impl")}
             self.presenter = Presenter(self.server, self.guard, shared_controls)
-            # the lighting first: it sends each viewer the page script the presenter calls
-            for viewers in (self.lighting, self.presenter):
+            # the scenes first: they send each viewer the page script the presenter calls
+            for viewers in (self.viewers, self.presenter):
                 self.server.on_client_connect(viewers.attach)
                 self.server.on_client_disconnect(viewers.detach)
         else:

@@ -61,7 +61,7 @@ class Session:
                  max_samples: int = DEFAULT_MAX_SAMPLES, budget: int = DEFAULT_TAB_BUDGET,
                  geometry: GeometryCache | None = None,
                  allowed: Callable[[Any], bool] | None = None,
-                 study_slots: Any = None, lazy: bool = False) -> None:
+                 study_slots: Any = None, lazy: bool = False, view: Any = None) -> None:
         self._gui = gui
         self.page = page
         self._atomic = atomic
@@ -82,7 +82,8 @@ class Session:
         self.tab = ""
         self.origin = ""
         self.latest: Computed | None = None
-        self.view = SceneView(scene, atomic, fast=fast_render)
+        # the module pair's 3D (presenter mode: each viewer's own, app.viewers.ViewerScenes)
+        self.view = view if view is not None else SceneView(scene, atomic, fast=fast_render)
         self.arm = ArmView(self, scene, atomic, self._flush, self._geometry)  # the arm mode
         with atomic():  # one batch: the client mounts the panel once, not widget by widget
             # a tab's collapsed folders mount their controls after its first plot (app.lazy)

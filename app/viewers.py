@@ -1,14 +1,22 @@
-"""Presenter mode's render detail, per viewer: one shared scene, each viewer's own lighting.
+"""Presenter mode's 3D, per viewer: one shared state, each viewer's meshes and lighting its own.
 
-Every viewer of ``serve --shared`` sees the same scene nodes, and no tab decides for the
-others; but how a viewer lights them is its own browser's business. An environment map and
-shadow-casting lights cost a software rasteriser (SwiftShader, llvmpipe) about ten times the
-frame time, and viser applies a new viewer's widgets only between 3D frames: a software viewer
-of a high-quality shared scene waited a minute and more for its panel. So the server-wide
-scene carries the cheap lighting (no environment map, no shadows), which every viewer gets
-first and a software one keeps; the lighting the shared session asks for (high quality unless
-its "High-quality rendering" is off) goes to each viewer that reports a GPU, on that viewer's
-own ``client.scene``. No viewer's report changes what another one sees.
+Every viewer of ``serve --shared`` sees the same result at the same instant, and no tab decides
+for the others; but how finely a viewer's browser draws it is that browser's business. An
+environment map and shadow-casting lights cost a software rasteriser (SwiftShader, llvmpipe)
+about ten times the frame time, and the full-detail meshes (223k triangles for the tension
+preset) 234-460 ms a frame; viser's client draws a frame every second even when nothing
+moves, and applies a new viewer's widgets only between frames. A software viewer of a
+high-quality scene held a core for its frames, and a second viewer opened beside it took
+1.64x the first's time to its first plot (0.92x with coarse meshes for both, same run,
+``benchmarks/bench_app.py --against-bare``).
+
+So the module pair is not on the server-wide scene: each viewer has a :class:`SceneView` of
+its own on its ``client.scene``, built with the coarse meshes and the cheap lighting (no
+environment map, no shadows) when it connects, which a software viewer, or one that never
+reports, keeps. A viewer that reports a GPU is rebuilt at the detail and lit with the
+lighting the shared session asks for (high quality unless its "High-quality rendering" is
+off). Every viewer's poses come from the same result and instant, each on its own meshes.
+No viewer's report changes what another one sees.
 """
 
 from __future__ import annotations
@@ -19,53 +27,105 @@ from typing import Any
 
 import viser
 
+from scalejam_core.geometry import Geometry
+
 from .page import Hello, TabPage
+from .scene import GeometryCache, SceneView, pair_offset
 
-__all__ = ["ViewerLighting"]
-
-_LIGHTING = ("configure_environment_map", "configure_default_lights")
+__all__ = ["ViewerScenes"]
 
 
-class ViewerLighting:
-    """The shared session's scene (stands in for the server's ``SceneApi``): every call goes
-    to the shared scene, except the lighting, which goes to each viewer that reports a GPU.
+class _Viewer:
+    """One viewer's module pair: its view, and the meshes it was last built with."""
 
+    def __init__(self, client: viser.ClientHandle) -> None:
+        self.client = client
+        self.view = SceneView(client.scene, client.atomic, fast=True)
+        self.built: Geometry | None = None
+        self.gpu = False  # the viewer reported a GPU
+
+
+class ViewerScenes:
+    """The shared session's module pair (stands in for its :class:`SceneView`): each call goes
+    to every viewer's own view, at that viewer's detail.
+
+    ``fast`` is the shared session's detail (True: the software path for everyone);
     ``on_software(client, hello)`` is called for a viewer that reports a software renderer.
     """
 
-    def __init__(self, server: viser.ViserServer,
+    def __init__(self, server: viser.ViserServer, geometry: GeometryCache, *, fast: bool,
                  on_software: Callable[[viser.ClientHandle, Hello], None] | None = None) -> None:
-        self._scene = server.scene
+        self._geometry = geometry
         self._on_software = on_software
-        self._lock = threading.Lock()
-        self._wanted: dict[str, tuple[tuple[Any, ...], dict[str, Any]]] = {}
-        self._attached: set[int] = set()  # the viewers still here
-        self.gpu: dict[int, viser.ClientHandle] = {}  # the viewers lit as the session asks
-        # what every viewer is lit by until it reports, and a software viewer keeps
-        self._scene.configure_environment_map(None)
-        self._scene.configure_default_lights(enabled=True, cast_shadow=False)
+        self._lock = threading.RLock()  # a viewer's arrival is applied between two updates
+        self._viewers: dict[int, _Viewer] = {}
+        self.fast = fast
+        self.dark = False
+        self.visible = True  # False while the arm mode draws its own scene
+        self.offset = 0.0
+        self._shown: tuple[Geometry, tuple[str, str]] | None = None  # the session's meshes
+        # the instant on screen: (the session's meshes it is posed on, comparison, index)
+        self._instant: tuple[Geometry, Any, int] | None = None
+        # the server-wide scene (the arm mode's, the grid of a viewer not yet built) is lit
+        # cheaply for every viewer; each viewer's own lighting comes with its view
+        server.scene.configure_environment_map(None)
+        server.scene.configure_default_lights(enabled=True, cast_shadow=False)
 
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._scene, name)
+    @property
+    def gpu(self) -> list[int]:
+        """The viewers drawn at the shared session's detail (they reported a GPU)."""
+        with self._lock:
+            return [cid for cid, v in self._viewers.items() if v.gpu]
 
-    def configure_environment_map(self, *args: Any, **kwargs: Any) -> None:
-        self._want("configure_environment_map", args, kwargs)
+    def meshes(self) -> dict[int, Geometry | None]:
+        """Each viewer's meshes, by client id (None: none built yet)."""
+        with self._lock:
+            return {cid: v.built for cid, v in self._viewers.items()}
 
-    def configure_default_lights(self, *args: Any, **kwargs: Any) -> None:
-        self._want("configure_default_lights", args, kwargs)
+    # --- the SceneView surface the session's Display uses --------------------------------------
+    def configure(self, *, fast: bool, dark: bool) -> None:
+        """The shared session's detail and theme: each viewer at its own detail; one whose
+        detail changed is rebuilt now (the session's next result then only moves it)."""
+        with self._lock:
+            self.fast, self.dark = fast, dark
+            for v in self._viewers.values():
+                self._refresh(v)
 
-    def _want(self, method: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
-        with self._lock:  # sent under the lock: a viewer reporting now gets the latest
-            self._wanted[method] = (args, kwargs)
-            for client in self.gpu.values():
-                getattr(client.scene, method)(*args, **kwargs)
+    def build(self, geom: Geometry, labels: tuple[str, str]) -> None:
+        with self._lock:
+            self._shown = (geom, labels)
+            self.offset = pair_offset(geom.design)
+            for v in self._viewers.values():
+                self._build(v)
+
+    def set_labels(self, labels: tuple[str, str]) -> None:
+        with self._lock:
+            if self._shown is not None:
+                self._shown = (self._shown[0], labels)
+            for v in self._viewers.values():
+                v.view.set_labels(labels)
+
+    def set_visible(self, visible: bool) -> None:
+        with self._lock:
+            self.visible = visible
+            for v in self._viewers.values():
+                v.view.set_visible(visible)
+
+    def show_at(self, geom: Geometry, comparison: Any, index: int) -> None:
+        with self._lock:
+            self._instant = (geom, comparison, index)
+            for v in self._viewers.values():
+                self._pose(v)
 
     # --- viewers ----------------------------------------------------------------------------
     def attach(self, client: viser.ClientHandle) -> None:
-        """A new viewer: its own page script and report question are queued here, before any
-        later call to its page (app/presenter.py's), and its report is awaited on a thread."""
+        """A new viewer: its module pair at once, coarse and cheaply lit; its own page script
+        and report question are queued here, before any later call to its page (app/presenter.py's),
+        and its report is awaited on a thread."""
         with self._lock:
-            self._attached.add(client.client_id)
+            v = self._viewers[client.client_id] = _Viewer(client)  # (its view lights it)
+            v.view.set_visible(self.visible)
+            self._build(v)
         # the viewer's own copy (in its own ordered stream: the server-wide copy of the
         # script may reach it after this viewer's messages)
         page = TabPage(client)
@@ -74,8 +134,7 @@ class ViewerLighting:
 
     def detach(self, client: viser.ClientHandle) -> None:
         with self._lock:
-            self._attached.discard(client.client_id)
-            self.gpu.pop(client.client_id, None)
+            self._viewers.pop(client.client_id, None)
 
     def _greet(self, client: viser.ClientHandle, page: TabPage) -> None:
         hello = page.hello()
@@ -86,10 +145,36 @@ class ViewerLighting:
                 self._on_software(client, hello)
             return
         with self._lock:
-            if client.client_id not in self._attached:  # it left meanwhile
+            v = self._viewers.get(client.client_id)
+            if v is None:  # it left meanwhile
                 return
-            self.gpu[client.client_id] = client
-            for method in _LIGHTING:
-                if method in self._wanted:
-                    args, kwargs = self._wanted[method]
-                    getattr(client.scene, method)(*args, **kwargs)
+            v.gpu = True
+            self._refresh(v)
+
+    # --- one viewer ---------------------------------------------------------------------------
+    def _refresh(self, v: _Viewer) -> None:
+        """``v`` at its detail (the session's, or coarse on a software renderer), lit for it,
+        built and posed as every other viewer is."""
+        v.view.configure(fast=self.fast or not v.gpu, dark=self.dark)
+        self._build(v)
+
+    def _build(self, v: _Viewer) -> None:
+        if self._shown is None:
+            return
+        geom, labels = self._shown
+        mine = self._geometry.get(geom.design, fast=v.view.fast)
+        if mine is not v.built:
+            v.view.build(mine, labels)
+            v.built = mine
+            self._pose(v)
+        else:
+            v.view.set_labels(labels)
+
+    def _pose(self, v: _Viewer) -> None:
+        """``v`` at the instant on screen, unless that instant is of other meshes than the
+        session's latest (a new geometry is built before its first instant is shown)."""
+        if self._instant is None or self._shown is None or v.built is None:
+            return
+        geom, comparison, index = self._instant
+        if geom is self._shown[0]:
+            v.view.show_at(v.built, comparison, index)

@@ -1,9 +1,10 @@
-"""Presenter mode in Chromium: each viewer lights the shared scene for its own renderer.
+"""Presenter mode in Chromium: each viewer draws the shared scene for its own renderer.
 
 Two tabs of one ``--shared`` explorer (high quality, the GPU path): one on SwiftShader as it
-is, one whose WebGL reports a GPU's name. The software tab draws without an environment map
-or shadow-casting lights and is told why; the GPU tab gets both (issue 16.4: the software
-viewer's panel waited behind high-quality frames). The page's own report is what decides.
+is, one whose WebGL reports a GPU's name. The software tab draws the coarse meshes without
+an environment map or shadow-casting lights and is told why; the GPU tab gets the full meshes
+and both (issue 16.4: the software viewer's panel waited behind high-quality frames). The
+page's own report is what decides.
 """
 
 from __future__ import annotations
@@ -38,6 +39,10 @@ LIT = """() => { const s = window.__viserMutable && window.__viserMutable.scene;
   return {env: s.environment !== null, shadows}; }"""
 HAS_MAP = f"() => {{ const l = ({LIT})(); return !!(l && l.env && l.shadows > 0); }}"
 TOLD = "() => window.scalejamSeen.some((s) => s.includes('Software rendering'))"
+# the triangles of the page's last 3D frame (the tension preset's module pair: 23,608 at the
+# coarse detail, 220,888 at the full; the bases, wires and arrows add a few hundred)
+DRAWN = "() => window.__viserTestpoints.rendererInfo.render.triangles"
+COARSE_MAX, FULL_MIN = 30_000, 200_000
 
 
 def test_a_software_tab_draws_the_shared_scene_cheaply_and_a_gpu_tab_in_high_quality():
@@ -55,6 +60,11 @@ def test_a_software_tab_draws_the_shared_scene_cheaply_and_a_gpu_tab_in_high_qua
             sw.wait_for_function(TOLD, timeout=WAIT)  # its report has been read
             assert sw.evaluate(LIT) == {"env": False, "shadows": 0}  # and changed nothing
             assert not gpu.evaluate(TOLD)
-            assert ex.lighting is not None and len(ex.lighting.gpu) == 1
+            # and each draws the module pair at its own detail (issue 16.4: the software tab
+            # drew the full meshes, and held a core for them beside a second viewer's load)
+            gpu.wait_for_function(f"() => ({DRAWN})() > {FULL_MIN}", timeout=WAIT)
+            sw.wait_for_function(f"() => ({DRAWN})() > 0", timeout=WAIT)
+            assert sw.evaluate(DRAWN) < COARSE_MAX
+            assert ex.viewers is not None and len(ex.viewers.gpu) == 1
     finally:
         ex.stop()

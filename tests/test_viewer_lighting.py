@@ -14,8 +14,11 @@ import re
 from typing import Any
 
 import viser._messages as vm
+from scalejam_app.scene import GeometryCache
 from scalejam_app.server import Explorer
 from viser_client import ViserTestClient
+
+from scalejam_core.scenario import Scenario
 
 HELLO = re.compile(r'scalejam\.hello\("([0-9a-f]+)"\)')
 
@@ -88,7 +91,7 @@ def test_a_software_viewer_gets_the_cheap_lighting_and_a_gpu_viewer_the_high_qua
             assert _lit_fast(c)
         assert sw.wait_for(lambda: sw.notified("Software rendering"), 60)  # and it is told
         assert not gpu.notified("Software rendering")
-        assert ex.lighting is not None and len(ex.lighting.gpu) == 1  # the GPU viewer alone
+        assert ex.viewers is not None and len(ex.viewers.gpu) == 1  # the GPU viewer alone
     finally:
         for c in (sw, gpu, silent):
             if c is not None:
@@ -115,6 +118,82 @@ def test_the_shared_sessions_lighting_choices_reach_the_gpu_viewers_only():
         assert ("env", True) not in lighting(sw) and ("shadow", True) not in lighting(sw)
     finally:
         for c in (sw, gpu):
+            if c is not None:
+                c.close()
+        ex.stop()
+
+
+def _triangles(geom: Any) -> int:
+    return int(geom.scale.faces.shape[0])
+
+
+COARSE = GeometryCache().get(Scenario.from_preset("tension").design, fast=True)
+FULL = GeometryCache().get(Scenario.from_preset("tension").design, fast=False)
+
+
+def _scale_builds(c: ViserTestClient) -> int:
+    """How many times ``c`` was sent the jammed assembly's scale meshes."""
+    return sum(1 for _, m in list(c.received) if m.get("type") == "BatchedMeshesMessage"
+               and m["name"] == "/jammed/scales")
+
+
+def _posed(c: ViserTestClient, label: str) -> bool:
+    """``c`` was sent the jammed label ``label``, and the instant after it (the wire's pull
+    below the base, which follows the tension; viser sends only what changed, and at the
+    run's first sample the scales stand where they stood)."""
+    seen = False
+    for _, m in list(c.received):
+        if m.get("type") != "SceneNodeUpdateMessage":
+            continue
+        if m["name"] == "/jammed/label" and m["updates"].get("text") == label:
+            seen = True
+        elif seen and m["name"] == "/jammed/pull" and "points" in m["updates"]:
+            return True
+    return False
+
+
+def test_each_viewer_draws_the_shared_module_pair_at_its_own_detail():
+    """The meshes too, not only the lighting: a software viewer (or one that never reports)
+    is sent the coarse meshes only, a GPU viewer the full detail, and every one of them is
+    posed at the same result (issue 16.4: a software viewer drew the full 220k triangles, and
+    a second viewer opened beside it took 1.64x the first's time to its first plot)."""
+    assert _triangles(COARSE) < _triangles(FULL)  # the two details differ
+    ex = Explorer(host="127.0.0.1", port=0, shared=True)  # high quality: the GPU path
+    sw = gpu = silent = None
+    try:
+        sw = ReportingClient(ex.port, software=True)
+        gpu = ReportingClient(ex.port, software=False)
+        silent = ViserTestClient(ex.port)
+        sw.wait_ready(120), gpu.wait_ready(120), silent.wait_ready(120)
+        assert ex.viewers is not None
+        assert sw.wait_for(lambda: sw.notified("Software rendering"), 60)
+        assert gpu.wait_for(lambda: len(ex.viewers.gpu) == 1, 60)
+        meshes = ex.viewers.meshes()
+        assert len(meshes) == 3
+        for cid, geom in meshes.items():
+            assert geom is not None
+            assert _triangles(geom) == _triangles(FULL if cid in ex.viewers.gpu else COARSE)
+        builds = _scale_builds(sw)
+        assert builds == 1  # the software viewer was never sent the full detail
+        gpu.set_value(gpu.find("wire tension f_t [N]"), 7.0)
+        for c in (sw, gpu, silent):
+            assert c.wait_for(lambda c=c: _posed(c, "jammed (7 N)"), 60)
+        # the session's high quality off: the GPU viewer too is drawn coarse; on again: full,
+        # and the software viewer's meshes are never rebuilt
+        gpu.set_value(gpu.find("high-quality rendering"), False)
+        assert gpu.wait_for(lambda: all(
+            g is not None and _triangles(g) == _triangles(COARSE)
+            for g in ex.viewers.meshes().values()), 60)
+        gpu.set_value(gpu.find("high-quality rendering"), True)
+        assert gpu.wait_for(lambda: sorted(
+            _triangles(g) for g in ex.viewers.meshes().values() if g is not None)
+            == sorted([_triangles(COARSE)] * 2 + [_triangles(FULL)]), 60)
+        gpu.set_value(gpu.find("wire tension f_t [N]"), 8.0)
+        for c in (sw, gpu, silent):
+            assert c.wait_for(lambda c=c: _posed(c, "jammed (8 N)"), 60)
+        assert _scale_builds(sw) == builds
+    finally:
+        for c in (sw, gpu, silent):
             if c is not None:
                 c.close()
         ex.stop()
