@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from browser import ENABLE_HINT, PLOTS_READY, chromium_page, unavailable_reason
+from browser import ENABLE_HINT, MAX_TRIANGLES, PLOTS_READY, chromium_page, unavailable_reason
 from scalejam_app.server import Explorer
 
 WAIT = 180_000  # [ms] generous: the GPU tab draws high-quality frames under SwiftShader
@@ -40,9 +40,9 @@ LIT = """() => { const s = window.__viserMutable && window.__viserMutable.scene;
 HAS_MAP = f"() => {{ const l = ({LIT})(); return !!(l && l.env && l.shadows > 0); }}"
 TOLD = "() => window.scalejamSeen.some((s) => s.includes('Software rendering'))"
 # the triangles of the page's last 3D frame (the tension preset's module pair: 23,608 at the
-# coarse detail, 220,888 at the full; the bases, wires and arrows add a few hundred)
+# coarse detail, 220,888 at the full; the bases, wires, arrows and grid add about 2,000)
 DRAWN = "() => window.__viserTestpoints.rendererInfo.render.triangles"
-COARSE_MAX, FULL_MIN = 30_000, 200_000
+COARSE_MAX, FULL_MIN = 60_000, 200_000
 
 
 def test_a_software_tab_draws_the_shared_scene_cheaply_and_a_gpu_tab_in_high_quality():
@@ -64,7 +64,9 @@ def test_a_software_tab_draws_the_shared_scene_cheaply_and_a_gpu_tab_in_high_qua
             # drew the full meshes, and held a core for them beside a second viewer's load)
             gpu.wait_for_function(f"() => ({DRAWN})() > {FULL_MIN}", timeout=WAIT)
             sw.wait_for_function(f"() => ({DRAWN})() > 0", timeout=WAIT)
-            assert sw.evaluate(DRAWN) < COARSE_MAX
+            # the most any of its frames draws over a few of them (a frame's last render call
+            # may be the axes gizmo's; a slow machine samples fewer frames, never a wrong one)
+            assert 0 < sw.evaluate(MAX_TRIANGLES, [COARSE_MAX, 3000]) < COARSE_MAX
             assert ex.viewers is not None and len(ex.viewers.gpu) == 1
     finally:
         ex.stop()
