@@ -49,7 +49,7 @@ from .display import Display
 from .links import ArmEntry, History, link_for
 from .page import Page
 from .panels import PIN_NAMES, Widgets
-from .runner import LatestWins
+from .runner import LatestWins, failure_note
 from .scene import GeometryCache, SceneView
 
 __all__ = ["STORAGE_ARM_PINS", "ArmHost", "ArmShown", "ArmView"]
@@ -362,8 +362,7 @@ class ArmView:
         return ArmShown(c, geoms)
 
     def _failed(self, error: BaseException) -> None:
-        self.host.page.notify("Arm not computed", f"{error}. The last good result stays on "
-                              "screen.", "error")
+        self.host.page.notify(*failure_note(error, "arm "), "error")
 
     def _publish(self, shown: ArmShown) -> None:
         with self._lock:

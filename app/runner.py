@@ -3,7 +3,9 @@
 viser runs ordinary callbacks on a thread pool, so slider events arrive concurrently and out of
 step with the model. A session hands every new state to :meth:`LatestWins.submit`; the worker
 always computes the newest request, and a result is published only if no newer request arrived
-while it was being computed. A failure is reported (``on_error``) only for the newest request.
+while it was being computed. A failure is reported (``on_error``) only for the newest request;
+a result that could not be published is reported too, as a :class:`PublishFailed` (its
+``__cause__`` the error), and the worker goes on with the next request.
 """
 
 from __future__ import annotations
@@ -13,10 +15,22 @@ import traceback
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
-__all__ = ["LatestWins"]
+__all__ = ["LatestWins", "PublishFailed", "failure_note"]
 
 Req = TypeVar("Req")
 Res = TypeVar("Res")
+
+
+class PublishFailed(RuntimeError):
+    """A result was computed but publishing it raised (its ``__cause__``)."""
+
+
+def failure_note(error: BaseException, what: str = "") -> tuple[str, str]:
+    """The title and text that tell the user of a failed request (``what``: whose result,
+    "arm " for the arm mode's)."""
+    if isinstance(error, PublishFailed):  # computed, but not (all) shown
+        return f"{what}not shown".capitalize(), f"The result {error}. Change a value to try again."
+    return f"{what}not computed".capitalize(), f"{error}. The last good result stays on screen."
 
 
 class LatestWins(Generic[Req, Res]):
@@ -70,8 +84,12 @@ class LatestWins(Generic[Req, Res]):
                 try:
                     self._on_result(result)
                     self.published += 1
-                except Exception:  # publishing failed (a closed connection, say): keep going
+                except Exception as e:  # the server's log has the traceback; the user is told
                     traceback.print_exc()
+                    self.failed += 1
+                    failure = PublishFailed(f"could not be shown: {e}")
+                    failure.__cause__ = e
+                    self._on_error(failure)
             finally:
                 with self._cv:
                     self._busy = False

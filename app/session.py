@@ -41,7 +41,7 @@ from .panels import (
     results_tabs,
     show_pins,
 )
-from .runner import LatestWins
+from .runner import LatestWins, failure_note
 from .scene import GeometryCache, SceneView
 from .share import copy_shared_link
 from .startup import STORAGE_PINS, start
@@ -302,8 +302,7 @@ class Session:
             return
         if not self.runner.pending:
             self.w.busy.visible = False
-        self.page.notify("Not computed", f"{error}. The last good result stays on screen.",
-                         "error")
+        self.page.notify(*failure_note(error), "error")
 
     def _publish(self, c: Computed) -> None:
         if self._closed.is_set():  # the tab is gone: nothing to show it on

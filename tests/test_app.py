@@ -16,7 +16,7 @@ from harness import hysteresis, open_tab, settle, upload, widget
 from scalejam_app import plots
 from scalejam_app.controls import label_of
 from scalejam_app.page import RecordingPage
-from scalejam_app.runner import LatestWins
+from scalejam_app.runner import LatestWins, PublishFailed, failure_note
 
 from scalejam_core.geometry import pose_from_result
 from scalejam_core.paramfile import dumps
@@ -87,6 +87,30 @@ def test_a_state_the_model_refuses_keeps_the_last_good_result(session):
     assert session.rec.notes[-1][1] == "Not computed"
     assert "amplitude must be in" in session.rec.notes[-1][2]
     assert "NaN" not in widget(session, "plot:hysteresis")._plotly_json_str
+
+
+def test_a_result_that_cannot_be_shown_is_said_and_the_next_one_shows(session, monkeypatch):
+    """Publishing raised (viser's transport did, in issue 16's load test): the user is told,
+    not only the server's log, and the tab goes on with the next change."""
+    publish = session._publish_panel
+    calls = {"n": 0}
+
+    def once(c, query):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise RuntimeError("deque mutated during iteration")
+        publish(c, query)
+
+    monkeypatch.setattr(session, "_publish_panel", once)
+    widget(session, "f_t").value = 12.0
+    settle(session)
+    assert session.rec.notes[-1][1] == "Not shown"
+    assert "could not be shown: deque mutated during iteration" in session.rec.notes[-1][2]
+    assert not session.w.busy.visible  # the busy bar does not spin on for good
+    widget(session, "f_t").value = 13.0
+    settle(session)
+    assert calls["n"] == 2
+    assert hysteresis(session)["data"][0]["name"] == "jammed (13 N)"
 
 
 def test_presets_options_reset_and_antagonistic_plot(session):
@@ -184,6 +208,29 @@ def test_animation_advances_and_wraps(session):
     n = session.latest.comparison.jammed.t.size
     d.advance(n)  # a whole cycle comes back to the same instant
     assert 0 <= d.index < n
+
+
+def test_latest_wins_reports_a_result_it_could_not_publish_and_goes_on():
+    shown: list[int] = []
+    errors: list[BaseException] = []
+
+    def show(x: int) -> None:
+        if x == 1:
+            raise ValueError("the connection closed")
+        shown.append(x)
+
+    lw = LatestWins(lambda x: x, show, errors.append)
+    lw.submit(1)
+    assert lw.wait_idle(10)
+    lw.submit(2)
+    assert lw.wait_idle(10)
+    lw.close()
+    assert shown == [2] and lw.published == 1 and lw.failed == 1
+    assert len(errors) == 1 and isinstance(errors[0], PublishFailed)
+    assert isinstance(errors[0].__cause__, ValueError)
+    assert failure_note(errors[0])[0] == "Not shown"
+    assert failure_note(ValueError("f_t = -1"), "arm ") == (
+        "Arm not computed", "f_t = -1. The last good result stays on screen.")
 
 
 def test_latest_wins_drops_stale_requests_and_never_shows_them_late():
