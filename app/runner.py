@@ -74,7 +74,7 @@ class LatestWins(Generic[Req, Res]):
                         latest = version == self._version
                     if latest:
                         self.failed += 1
-                        self._on_error(e)
+                        self._report(e)
                     continue
                 with self._cv:
                     stale = version != self._version
@@ -89,11 +89,17 @@ class LatestWins(Generic[Req, Res]):
                     self.failed += 1
                     failure = PublishFailed(f"could not be shown: {e}")
                     failure.__cause__ = e
-                    self._on_error(failure)
+                    self._report(failure)
             finally:
                 with self._cv:
                     self._busy = False
                     self._cv.notify_all()
+
+    def _report(self, error: BaseException) -> None:
+        try:
+            self._on_error(error)
+        except Exception:  # telling the tab failed too (it has gone, say): the worker goes on
+            traceback.print_exc()
 
     @property
     def pending(self) -> bool:

@@ -39,7 +39,6 @@ class _Viewer:
     """One viewer's module pair: its view, and the meshes it was last built with."""
 
     def __init__(self, client: viser.ClientHandle) -> None:
-        self.client = client
         self.view = SceneView(client.scene, client.atomic, fast=True)
         self.built: Geometry | None = None
         self.gpu = False  # the viewer reported a GPU

@@ -229,6 +229,18 @@ def test_latest_wins_reports_a_result_it_could_not_publish_and_goes_on():
     assert len(errors) == 1 and isinstance(errors[0], PublishFailed)
     assert isinstance(errors[0].__cause__, ValueError)
     assert failure_note(errors[0])[0] == "Not shown"
+    # nor does a report that raises stop the worker
+    def report(e: BaseException) -> None:
+        raise RuntimeError("the tab has gone")
+
+    shown.clear()
+    lw = LatestWins(lambda x: x, show, report)
+    lw.submit(1)
+    assert lw.wait_idle(10)
+    lw.submit(2)
+    assert lw.wait_idle(10)
+    lw.close()
+    assert shown == [2]
     assert failure_note(ValueError("f_t = -1"), "arm ") == (
         "Arm not computed", "f_t = -1. The last good result stays on screen.")
 
