@@ -180,6 +180,11 @@ def _aim(client: Any, position: tuple[float, float, float],
 # Page calls whose latest one is all a viewer needs: viser keeps every server-wide script for
 # new viewers unless its redundancy key repeats (tests/test_viser_internals.py checks the key).
 LATEST_ONLY = frozenset({"setQuery", "setTitle", "showTab"})
+# Presenter mode leaves these to each viewer's page: the 3D's resolution on a software renderer
+# follows that viewer's own detail, which is always the coarse one (app.viewers), never the
+# shared session's (its "High-quality rendering" on had a software viewer draw the coarse
+# meshes at its full pixel ratio).
+PER_VIEWER = frozenset({"render"})
 
 @dataclass
 class TabPage:
@@ -331,6 +336,8 @@ class SharedPage:
             client.send_file_download(name, data, save_immediately=True)
 
     def call(self, function: str, *args: Any) -> None:
+        if function in PER_VIEWER:
+            return
         message = vm.RunJavascriptMessage(source=_js_call(function, args))
         if function in LATEST_ONLY:  # a new viewer replays the latest one, not every one
             key = f"scalejam.{function}"

@@ -192,6 +192,12 @@ def test_each_viewer_draws_the_shared_module_pair_at_its_own_detail():
         for c in (sw, gpu, silent):
             assert c.wait_for(lambda c=c: _posed(c, "jammed (8 N)"), 60)
         assert _scale_builds(sw) == builds
+        # nor is any page told the session's detail: a software page keeps its own lower
+        # resolution (app.page.PER_VIEWER)
+        for c in (sw, gpu, silent):
+            assert not any(m.get("type") == "RunJavascriptMessage"
+                           and "scalejam.render(" in str(m.get("source", ""))
+                           for _, m in list(c.received))
     finally:
         for c in (sw, gpu, silent):
             if c is not None:
