@@ -195,9 +195,9 @@ class Display:
                     t.daemon = True
                     t.start()
         if send:
-            c = self._latest()
-            if c is not None:
-                with self.lock, self._atomic():
+            with self.lock, self._atomic():  # the latest result read under the publish's lock
+                c = self._latest()
+                if c is not None:
                     self._show_scene(c)
 
     def _deferred_scene(self) -> None:
@@ -209,7 +209,7 @@ class Display:
     def _show_scene(self, c: Computed) -> None:
         with self.lock:
             self.view.set_labels(_labels(c.state))  # sends only a label that changed
-            self.view.show_at(c.geometry, c.comparison, self.index)
+            self.view.show_at(c.geometry, c.comparison, self.index, c.state.design)
 
     # --- playback ----------------------------------------------------------------------------
     def samples(self) -> int:

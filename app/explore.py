@@ -26,14 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from scalejam_core import Comparison
+from scalejam_core import Comparison, Design
 from scalejam_core.batch import run_columns
 from scalejam_core.geometry import Geometry, pose_from_result
 from scalejam_core.results import METRIC_ROWS, metric_rows
 from scalejam_core.scenario import Scenario, parse_number, quantity, setting_names
 from scalejam_core.validate import CLAIM_METRICS, Claim, state_verdicts
 
-from .scene import GeometryCache
+from .scene import GeometryCache, pair_offset
 
 __all__ = ["MAX_AXES", "MAX_REVIEW_BYTES", "Axis", "changed_name", "explore_data", "export_axes",
            "geometry_data", "metrics_rows", "paper_rows", "parse_axis"]
@@ -146,7 +146,7 @@ POSITION_UNIT = 1e-5  # [m]: scale positions are stored as int16 multiples of 10
 QUATERNION_UNIT = 1.0 / 32767.0  # orientations as int16
 
 
-def _poses(geom: Geometry, cmp: Comparison, frames: int) -> str:
+def _poses(geom: Geometry, cmp: Comparison, frames: int, design: Design) -> str:
     """A state's pose track (deflated, base64), per frame and side: the module's axis length
     and bending angle (float32 [m], [rad]), then every scale's position (int16, 10 µm),
     orientation (int16 w, x, y, z) and colour (uint8 RGB), each block after the other."""
@@ -158,7 +158,7 @@ def _poses(geom: Geometry, cmp: Comparison, frames: int) -> str:
     idx = np.linspace(0, cmp.jammed.t.size - 1, frames).round().astype(int)
     for f, i in enumerate(idx):
         for s, run in enumerate((cmp.jammed, cmp.unjammed)):
-            p = pose_from_result(geom, run, int(i))
+            p = pose_from_result(geom, run, int(i), design=design)
             bend[f, s] = p.axis_length, p.bending_angle
             pos[f, s], wxyz[f, s], rgb[f, s] = p.scale_positions, p.scale_wxyzs, p.scale_colors
     if np.abs(pos).max() >= 32767 * POSITION_UNIT:
@@ -225,7 +225,7 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
         key = GeometryCache.key(s.design, True)
         if key not in geometries:  # a geometry parameter explored: its meshes, once each
             geometries[key] = len(meshes)
-            meshes.append(geometry_data(geom, 1.4 * s.design.spring.d_s))
+            meshes.append(geometry_data(geom, pair_offset(s.design)))
         traces.append([[[t.get("x", []), t.get("y", []), t.get("name", "")] for t in f["data"]]
                        for _, f in figs])
         out_states.append({
@@ -235,7 +235,7 @@ def explore_data(base: Scenario, axes: Sequence[Axis], *, frames: int,
             "warnings": list(cmp.warnings),
             "command": "scalejam simulate " + shlex.join(s.cli_args()),
             "geometry": geometries[key],
-            "poses": _poses(geom, cmp, frames)})
+            "poses": _poses(geom, cmp, frames, s.design)})
         if i == 0:
             per_state = len(str(out_states[0])) + len(str(traces[0]))
             would = fixed_bytes + per_state * len(grid)

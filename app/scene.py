@@ -365,11 +365,15 @@ class SceneView:
                 self._nodes[f"{side}/arrow"].points = np.array(
                     [[pose.force_origin, tip]], dtype=np.float32)
 
-    def show_at(self, geom: Geometry, comparison: Any, index: int) -> None:
-        """Both assemblies at sample ``index`` of ``comparison``'s runs, posed on ``geom``
-        (the meshes this view was built with), each wire pulled with its run's tension."""
+    def show_at(self, geom: Geometry, comparison: Any, index: int,
+                design: Design | None = None) -> None:
+        """Both assemblies at sample ``index`` of ``comparison``'s runs (of ``design``),
+        posed on ``geom``, each wire pulled with its run's tension; nothing if this view's
+        meshes are not ``geom``'s (a late request: its instant would not fit them)."""
+        if geom is not self._geom:
+            return
         runs = (comparison.jammed, comparison.unjammed)
-        j, u = (pose_from_result(geom, r, index) for r in runs)
+        j, u = (pose_from_result(geom, r, index, design=design) for r in runs)
         self.show(j, u, tensions=(runs[0].wire_tension_N, runs[1].wire_tension_N))
 
     @property

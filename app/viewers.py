@@ -27,6 +27,7 @@ from typing import Any
 
 import viser
 
+from scalejam_core import Design
 from scalejam_core.geometry import Geometry
 
 from .page import Hello, TabPage
@@ -58,13 +59,17 @@ class ViewerScenes:
         self._on_software = on_software
         self._lock = threading.RLock()  # a viewer's arrival is applied between two updates
         self._viewers: dict[int, _Viewer] = {}
+        # viser runs a client's connect and disconnect callbacks on its pool, in no fixed
+        # order: the viewers that left before they were attached
+        self._gone: set[int] = set()
         self.fast = fast
         self.dark = False
         self.visible = True  # False while the arm mode draws its own scene
         self.offset = 0.0
         self._shown: tuple[Geometry, tuple[str, str]] | None = None  # the session's meshes
-        # the instant on screen: (the session's meshes it is posed on, comparison, index)
-        self._instant: tuple[Geometry, Any, int] | None = None
+        # the instant on screen: (the session's meshes it is posed on, comparison, index,
+        # the runs' design)
+        self._instant: tuple[Geometry, Any, int, Design | None] | None = None
         # the server-wide scene (the arm mode's, the grid of a viewer not yet built) is lit
         # cheaply for every viewer; each viewer's own lighting comes with its view
         server.scene.configure_environment_map(None)
@@ -110,9 +115,12 @@ class ViewerScenes:
             for v in self._viewers.values():
                 v.view.set_visible(visible)
 
-    def show_at(self, geom: Geometry, comparison: Any, index: int) -> None:
+    def show_at(self, geom: Geometry, comparison: Any, index: int,
+                design: Design | None = None) -> None:
         with self._lock:
-            self._instant = (geom, comparison, index)
+            if self._shown is None or geom is not self._shown[0]:
+                return  # an instant of meshes no longer shown (a late request)
+            self._instant = (geom, comparison, index, design)
             for v in self._viewers.values():
                 self._pose(v)
 
@@ -121,19 +129,23 @@ class ViewerScenes:
         """A new viewer: its module pair at once, coarse and cheaply lit; its own page script
         and report question are queued here, before any later call to its page (app/presenter.py's),
         and its report is awaited on a thread."""
+        # the viewer's own copy of the page script, first (in its own ordered stream: the
+        # server-wide copy may reach it after this viewer's messages, the presenter's too)
+        page = TabPage(client)
         with self._lock:
+            if client.client_id in self._gone:  # it left before it was attached
+                self._gone.discard(client.client_id)
+                return
             v = self._viewers[client.client_id] = _Viewer(client)  # (its view lights it)
             v.view.set_visible(self.visible)
             self._build(v)
-        # the viewer's own copy (in its own ordered stream: the server-wide copy of the
-        # script may reach it after this viewer's messages)
-        page = TabPage(client)
         threading.Thread(target=self._greet, args=(client, page), name="scalejam-viewer",
                          daemon=True).start()
 
     def detach(self, client: viser.ClientHandle) -> None:
         with self._lock:
-            self._viewers.pop(client.client_id, None)
+            if self._viewers.pop(client.client_id, None) is None:
+                self._gone.add(client.client_id)
 
     def _greet(self, client: viser.ClientHandle, page: TabPage) -> None:
         hello = page.hello()
@@ -174,6 +186,6 @@ class ViewerScenes:
         session's latest (a new geometry is built before its first instant is shown)."""
         if self._instant is None or self._shown is None or v.built is None:
             return
-        geom, comparison, index = self._instant
+        geom, comparison, index, design = self._instant
         if geom is self._shown[0]:
-            v.view.show_at(v.built, comparison, index)
+            v.view.show_at(v.built, comparison, index, design)

@@ -17,8 +17,9 @@ from scalejam_app import plots
 from scalejam_app.controls import label_of
 from scalejam_app.page import RecordingPage
 from scalejam_app.runner import LatestWins, PublishFailed, failure_note
+from scalejam_app.scene import FAST_MESH
 
-from scalejam_core.geometry import pose_from_result
+from scalejam_core.geometry import build_geometry, pose_from_result
 from scalejam_core.paramfile import dumps
 from scalejam_core.scenario import Scenario
 
@@ -57,6 +58,25 @@ def test_controls_update_plots_metrics_and_scene_to_the_core_output(session):
     np.testing.assert_allclose(session.view.scale_handle.batched_positions,
                                expected.scale_positions, atol=1e-7)
     assert c.geometry.design.spring.d_s == pytest.approx(0.042)
+
+
+def test_the_scales_colours_follow_a_friction_change_on_the_same_meshes(session):
+    """mu_s leaves the meshes as they are (the geometry cache does not key on it), but the
+    scales' colour is their utilisation of Eq. 4's static limit, which it sets."""
+    session.set_render(fast=False)  # poses sent at once (the software path paces them)
+    settle(session)
+    before = session.latest
+    widget(session, "mu_s").value = 0.3
+    settle(session)
+    c = session.latest
+    assert c.geometry is before.geometry  # the same meshes: only moved
+    i = int(c.comparison.jammed.metrics.break_index) // 2  # loading, sticking
+    widget(session, "time").value = i
+    fresh = build_geometry(session.state.design, FAST_MESH)  # built for this friction
+    expected = pose_from_result(fresh, c.comparison.jammed, i).scale_colors
+    assert not np.array_equal(
+        pose_from_result(c.geometry, c.comparison.jammed, i).scale_colors, expected)
+    np.testing.assert_array_equal(session.view.scale_handle.batched_colors, expected)
 
 
 @pytest.mark.parametrize(("name", "bad"), [("d_s", -5.0), ("r_i", 3.9), ("mu_c", 0.25),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -266,3 +267,23 @@ def test_cli_export_mesh(tmp_path, capsys):
                  "peak", "--format", "glb", "--out", str(tmp_path / "a.glb")]) == 0
     assert main(["export-mesh", "--part", "module", "--out", str(tmp_path / "m.stl")]) == 2
     assert "no module" in capsys.readouterr().err
+
+
+def test_a_scales_colour_follows_the_runs_own_friction_on_shared_meshes():
+    """The explorer's mesh cache keys on what the meshes depend on, not friction: a geometry
+    built for mu_s = 0.015 serves a run at 0.06. Passed the run's design, the pose colours
+    the scales by that run's utilisation (Eq. 4 with its own mu_s), as a geometry built for
+    it does; without it, by the mesh's (the explorer's colours were off after a mu_s change,
+    in the shared viewers of presenter mode and in the review's explored states)."""
+    p = get_preset("tension")
+    low = dataclasses.replace(p.design, friction=dataclasses.replace(p.design.friction,
+                                                                      mu_s=0.015))
+    high = dataclasses.replace(p.design, friction=dataclasses.replace(p.design.friction,
+                                                                       mu_s=0.06))
+    res = compare(high, p.protocol).jammed
+    coarse = MeshSettings(angular_per_tooth=2, scale_slices=3)
+    shared, own = build_geometry(low, coarse), build_geometry(high, coarse)
+    i = int(res.metrics.break_index) // 2  # loading, before the first slip: sticking
+    right = pose_from_result(own, res, i).scale_colors
+    assert np.array_equal(pose_from_result(shared, res, i, design=high).scale_colors, right)
+    assert not np.array_equal(pose_from_result(shared, res, i).scale_colors, right)

@@ -203,3 +203,47 @@ def test_each_viewer_draws_the_shared_module_pair_at_its_own_detail():
             if c is not None:
                 c.close()
         ex.stop()
+
+
+def _scales_posed(c: ViserTestClient) -> bool:
+    """``c`` was sent the jammed scales' meshes and then their poses."""
+    built = False
+    for _, m in list(c.received):
+        if m.get("type") == "BatchedMeshesMessage" and m["name"] == "/jammed/scales":
+            built = True
+        elif (built and m.get("type") == "SceneNodeUpdateMessage"
+              and m["name"] == "/jammed/scales" and "batched_positions" in m["updates"]):
+            return True
+    return False
+
+
+def test_a_viewer_that_left_before_it_was_attached_is_not_kept_and_late_poses_do_not_stick():
+    """viser runs a client's connect and disconnect callbacks on its pool in no fixed order;
+    and a pose request read before a new geometry was published may arrive after it. Neither
+    leaves a dead viewer posed forever nor a new one without a pose."""
+    ex = Explorer(host="127.0.0.1", port=0, shared=True)
+    a = b = None
+    try:
+        a = ViserTestClient(ex.port)
+        a.wait_ready(120)
+        assert ex.viewers is not None and ex.shared_session is not None
+        (handle,) = ex.server.get_clients().values()
+        ex.viewers.detach(handle)
+        ex.viewers.detach(handle)  # its disconnect, before ...
+        ex.viewers.attach(handle)  # ... its connect
+        assert handle.client_id not in ex.viewers.meshes()
+        old = ex.shared_session.latest
+        assert old is not None
+        a.set_value(a.find("mean coil diameter d_s [mm]"), 42.0)  # new meshes
+        assert a.wait_for(lambda: ex.shared_session.latest is not None
+                          and ex.shared_session.latest.geometry is not old.geometry
+                          and ex.shared_session.runner.wait_idle(0.0), 60)
+        ex.viewers.show_at(old.geometry, old.comparison, 0)  # late: of the old meshes
+        b = ViserTestClient(ex.port)
+        b.wait_ready(120)
+        assert b.wait_for(lambda: _scales_posed(b), 60)  # a new viewer is built and posed
+    finally:
+        for c in (a, b):
+            if c is not None:
+                c.close()
+        ex.stop()

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parameters import initial_bend
+from ..parameters import Design, initial_bend
 from ..results import ScaleState, SimulationResult
 from .frames import axis_frame, matrix_to_wxyz, rotate_about_x
 from .parts import Geometry, module_vertices, scale_frames, spring_vertices
@@ -134,12 +134,17 @@ def _tip_direction(theta: float) -> np.ndarray:
 
 
 def pose_from_result(geom: Geometry, result: SimulationResult, index: int,
-                     exaggeration: float = 1.0) -> Pose:
-    """Pose at sample ``index`` of ``result`` (a run of ``geom.design``)."""
+                     exaggeration: float = 1.0, *, design: Design | None = None) -> Pose:
+    """Pose at sample ``index`` of ``result``, a run of ``design`` (default ``geom.design``).
+
+    Pass ``design`` when ``geom`` may have been built for another design with the same meshes
+    (a cache keyed on what the meshes depend on): the scales' colours use the run's own
+    friction.
+    """
     n = result.t.size
     if not (isinstance(index, (int, np.integer)) and -n <= index < n):
         raise ValueError(f"index = {index!r} is out of range; valid [0, {n - 1}]")
-    d = geom.design
+    d = geom.design if design is None else design
     f_t = result.wire_tension_N
     state = int(result.state[index])
     util = 0.0
