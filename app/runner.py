@@ -3,9 +3,9 @@
 viser runs ordinary callbacks on a thread pool, so slider events arrive concurrently and out of
 step with the model. A session hands every new state to :meth:`LatestWins.submit`; the worker
 always computes the newest request, and a result is published only if no newer request arrived
-while it was being computed. A failure is reported (``on_error``) only for the newest request;
-a result that could not be published is reported too, as a :class:`PublishFailed` (its
-``__cause__`` the error), and the worker goes on with the next request.
+while it was being computed. A failure is reported (``on_error``) only for the newest request,
+a result that could not be published too, as a :class:`PublishFailed` (its ``__cause__`` the
+error); the worker goes on with the next request.
 """
 
 from __future__ import annotations
@@ -87,9 +87,12 @@ class LatestWins(Generic[Req, Res]):
                 except Exception as e:  # the server's log has the traceback; the user is told
                     traceback.print_exc()
                     self.failed += 1
-                    failure = PublishFailed(f"could not be shown: {e}")
-                    failure.__cause__ = e
-                    self._report(failure)
+                    with self._cv:
+                        latest = version == self._version
+                    if latest:  # (a newer request's result is on its way otherwise)
+                        failure = PublishFailed(f"could not be shown: {e}")
+                        failure.__cause__ = e
+                        self._report(failure)
             finally:
                 with self._cv:
                     self._busy = False

@@ -249,6 +249,21 @@ def test_latest_wins_reports_a_result_it_could_not_publish_and_goes_on():
     assert len(errors) == 1 and isinstance(errors[0], PublishFailed)
     assert isinstance(errors[0].__cause__, ValueError)
     assert failure_note(errors[0])[0] == "Not shown"
+    # a failure while a newer request waits is not reported: that request's result comes
+    errors.clear()
+    shown.clear()
+
+    def show_then_newer(x: int) -> None:
+        if x == 1:
+            lw.submit(2)
+            raise ValueError("the connection closed")
+        shown.append(x)
+
+    lw = LatestWins(lambda x: x, show_then_newer, errors.append)
+    lw.submit(1)
+    assert lw.wait_idle(10)
+    lw.close()
+    assert shown == [2] and errors == []
     # nor does a report that raises stop the worker
     def report(e: BaseException) -> None:
         raise RuntimeError("the tab has gone")
