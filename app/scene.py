@@ -365,8 +365,12 @@ class SceneView:
                 self._nodes[f"{side}/arrow"].points = np.array(
                     [[pose.force_origin, tip]], dtype=np.float32)
 
-    def show_at(self, geom: Geometry, comparison: Any, index: int,
-                design: Design | None = None) -> None:
+    @property
+    def geometry(self) -> Geometry | None:
+        """The meshes this view was last built with (None: not yet)."""
+        return self._geom
+
+    def show_at(self, geom: Geometry, comparison: Any, index: int, design: Design) -> None:
         """Both assemblies at sample ``index`` of ``comparison``'s runs (of ``design``),
         posed on ``geom``, each wire pulled with its run's tension; nothing if this view's
         meshes are not ``geom``'s (a late request: its instant would not fit them)."""

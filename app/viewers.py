@@ -37,11 +37,10 @@ __all__ = ["ViewerScenes"]
 
 
 class _Viewer:
-    """One viewer's module pair: its view, and the meshes it was last built with."""
+    """One viewer's module pair: its view, and whether it reported a GPU."""
 
     def __init__(self, client: viser.ClientHandle) -> None:
         self.view = SceneView(client.scene, client.atomic, fast=True)
-        self.built: Geometry | None = None
         self.gpu = False  # the viewer reported a GPU
 
 
@@ -69,7 +68,7 @@ class ViewerScenes:
         self._shown: tuple[Geometry, tuple[str, str]] | None = None  # the session's meshes
         # the instant on screen: (the session's meshes it is posed on, comparison, index,
         # the runs' design)
-        self._instant: tuple[Geometry, Any, int, Design | None] | None = None
+        self._instant: tuple[Geometry, Any, int, Design] | None = None
         # the server-wide scene (the arm mode's, the grid of a viewer not yet built) is lit
         # cheaply for every viewer; each viewer's own lighting comes with its view
         server.scene.configure_environment_map(None)
@@ -84,7 +83,7 @@ class ViewerScenes:
     def meshes(self) -> dict[int, Geometry | None]:
         """Each viewer's meshes, by client id (None: none built yet)."""
         with self._lock:
-            return {cid: v.built for cid, v in self._viewers.items()}
+            return {cid: v.view.geometry for cid, v in self._viewers.items()}
 
     # --- the SceneView surface the session's Display uses --------------------------------------
     def configure(self, *, fast: bool, dark: bool) -> None:
@@ -115,8 +114,7 @@ class ViewerScenes:
             for v in self._viewers.values():
                 v.view.set_visible(visible)
 
-    def show_at(self, geom: Geometry, comparison: Any, index: int,
-                design: Design | None = None) -> None:
+    def show_at(self, geom: Geometry, comparison: Any, index: int, design: Design) -> None:
         with self._lock:
             if self._shown is None or geom is not self._shown[0]:
                 return  # an instant of meshes no longer shown (a late request)
@@ -174,9 +172,8 @@ class ViewerScenes:
             return
         geom, labels = self._shown
         mine = self._geometry.get(geom.design, fast=v.view.fast)
-        if mine is not v.built:
+        if mine is not v.view.geometry:
             v.view.build(mine, labels)
-            v.built = mine
             self._pose(v)
         else:
             v.view.set_labels(labels)
@@ -184,8 +181,9 @@ class ViewerScenes:
     def _pose(self, v: _Viewer) -> None:
         """``v`` at the instant on screen, unless that instant is of other meshes than the
         session's latest (a new geometry is built before its first instant is shown)."""
-        if self._instant is None or self._shown is None or v.built is None:
+        built = v.view.geometry
+        if self._instant is None or self._shown is None or built is None:
             return
         geom, comparison, index, design = self._instant
         if geom is self._shown[0]:
-            v.view.show_at(v.built, comparison, index, design)
+            v.view.show_at(built, comparison, index, design)

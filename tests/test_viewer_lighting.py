@@ -48,8 +48,7 @@ class ReportingClient(ViserTestClient):
         return float(maps[-1]["environment_intensity"]) if maps else None
 
     def notified(self, title: str) -> bool:
-        return any(m.get("type") == "NotificationShowMessage" and m["props"]["title"] == title
-                   for _, m in list(self.received))
+        return any(n.startswith(f"{title}: ") for n in self.notifications())
 
 
 def lighting(c: ViserTestClient) -> list[tuple[str, Any]]:
@@ -238,7 +237,7 @@ def test_a_viewer_that_left_before_it_was_attached_is_not_kept_and_late_poses_do
         assert a.wait_for(lambda: ex.shared_session.latest is not None
                           and ex.shared_session.latest.geometry is not old.geometry
                           and ex.shared_session.runner.wait_idle(0.0), 60)
-        ex.viewers.show_at(old.geometry, old.comparison, 0)  # late: of the old meshes
+        ex.viewers.show_at(old.geometry, old.comparison, 0, old.state.design)  # late: old meshes
         b = ViserTestClient(ex.port)
         b.wait_ready(120)
         assert b.wait_for(lambda: _scales_posed(b), 60)  # a new viewer is built and posed
