@@ -10,8 +10,13 @@ While the page reports a slider held (:meth:`Display.hold`), the software path s
 batch at all: viser's client applies a batch that touches the scene (or runs a page script)
 only inside a 3D frame, which a software renderer takes 0.1-0.5 s to draw on the page's main
 thread, and every later batch queues behind it. So during a drag the plots follow the slider
-at the speed of a bare plot, and the 3D and the address bar catch up when it is let go. Only
-events order this: the page's report of the release, never a clock.
+at the speed of a bare plot, and the 3D and the address bar catch up when it is let go.
+
+For the same reason a new result's view waits, on the software path, until the page reports
+the result's plots painted (:meth:`Display.painted`): sent right behind the plots, its frame
+ran before their paint, and a typed value's plot (or a drag's last) showed a frame late. Each
+publish is numbered in a GUI-only batch after its plots; the page answers once they are drawn
+and the view follows. Only events order this: the page's reports, never a clock.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from .animation import Animator
 from .compute import Computed
 from .controls import Controls
 from .page import Page
-from .panels import Results, Widgets
+from .panels import PAINT_TOKENS, Results, Widgets
 from .scene import Bounds, SceneView, bounds, framing_poses
 from .studies_panel import StudiesPanel
 from .tables import plain
@@ -61,6 +66,11 @@ class Display:
         self._scene_deferred = False
         self._held = False  # the page reports a slider held (the software path waits for it)
         self._waiting = False  # a view was held back (sent by the next publish)
+        # the software path's view waits for the page to report its plots painted: the last
+        # publish's number, whether the page reports (it has once), a view that waits
+        self._token = 0
+        self._acks = False
+        self._view_due = False
         self._query: str | None = None  # the address bar's query (None: the tab's is unread)
         self._closed = threading.Event()
         self._geom_shown: Geometry | None = None
@@ -84,18 +94,53 @@ class Display:
 
     def publish_view(self, c: Computed, first: bool, query: str | None) -> None:
         """The batch a 3D frame applies: the scene, the address bar's ``query`` (None: not
-        before the tab's own query is read) and the title; held back while a slider is held
-        on the software path, except a tab's first result."""
+        before the tab's own query is read) and the title. On the software path it is held
+        back while a slider is held, and waits for the page to report this publish's plots
+        painted (:meth:`painted`), except a tab's first result."""
         with self.lock:
             self._query = query if query is not None else self._query
             if not first and self.held_back():
                 return
             self._waiting = False
+            if self.fast:
+                self._ask_painted()
+                if self._acks and not first:
+                    self._view_due = True
+                    return
+            self._send_view(c, first)
+
+    def _send_view(self, c: Computed, first: bool) -> None:
+        with self.lock:
+            self._view_due = False
             with self._atomic():
                 self.publish_scene(c, first)
                 if self._query is not None:
                     self.page.call("setQuery", self._query)
                 self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
+
+    def _ask_painted(self) -> None:
+        """Number this publish (a GUI-only batch, after its plots): the page answers -k once
+        the plots before it are painted."""
+        self._token = self._token % PAINT_TOKENS + 1
+        with self._atomic():
+            self.w.painted.value = self._token
+        self._flush()
+
+    def painted(self, value: float) -> None:
+        """The page reports the plots of publish ``-value`` painted: that publish's view is
+        sent now, if it is still the latest (a newer publish waits for its own report). The
+        first report turns the wait on; a page that never reports (a protocol client, an
+        older page script) gets each view with its plots."""
+        k = -int(value)
+        if k <= 0:  # the server's own number (viser calls back on the server's writes too)
+            return
+        with self.lock:
+            self._acks = True
+            if k != self._token or not self._view_due or self.held_back():
+                return  # (held: the release submits the state once more)
+            c = self._latest()
+            if c is not None:
+                self._send_view(c, False)
 
     def held_back(self) -> bool:
         """True while a slider is held on the software path: the caller's view (the scene,

@@ -41,9 +41,9 @@ HELLO_POLL = 5.0
 # trips a second for the tab's whole life
 HELLO_REREAD = 0.25
 # The keys of :meth:`Session.ids` naming hidden numbers the page script itself writes to (its
-# window's width, a held slider, its first plot drawn): app.security.gui lets these take values
-# though hidden.
-REPORT_IDS = ("width", "held", "ready")
+# window's width, a held slider, a publish's plots painted, its first plot drawn):
+# app.security.gui lets these take values though hidden.
+REPORT_IDS = ("width", "held", "painted", "ready")
 MAX_REPORTED_PINS = 200_000  # [chars] of stored pins a tab's report may carry
 
 
@@ -58,20 +58,20 @@ def _uuid(handle: Any) -> str:
     return str(getattr(impl, "uuid", "")) if impl is not None else ""
 
 
-def page_ids(widgets: Iterable[Any], *, undo: Any, redo: Any, map_cell: Any, held: Any
-             ) -> dict[str, Any]:
+def page_ids(widgets: Iterable[Any], *, undo: Any, redo: Any, map_cell: Any, held: Any,
+             painted: Any) -> dict[str, Any]:
     """The ids the page script finds widgets by (``scalejam.ids``): every box a value is
     typed into (a slider's box is "number", a text box "text"), Undo, Redo, the design
-    map's "go to cell" box and the hidden number it reports a held slider to. Never label
-    text: renaming a label breaks nothing."""
+    map's "go to cell" box, and the hidden numbers it reports a held slider and a publish's
+    plots painted to (app.display). Never label text: renaming a label breaks nothing."""
     boxes: dict[str, str] = {}
     for h in widgets:
         kind = ("number" if isinstance(h, viser.GuiSliderHandle | viser.GuiNumberHandle)
                 else "text" if isinstance(h, viser.GuiTextHandle) else "")
-        if kind and _uuid(h) and h is not held:
+        if kind and _uuid(h) and h is not held and h is not painted:
             boxes[_uuid(h)] = kind
     return {"boxes": boxes, "undo": _uuid(undo), "redo": _uuid(redo), "mapCell": _uuid(map_cell),
-            "held": _uuid(held)}
+            "held": _uuid(held), "painted": _uuid(painted)}
 
 
 @dataclass(frozen=True)

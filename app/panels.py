@@ -23,6 +23,7 @@ __all__ = ["EXPORTS", "PIN_NAMES", "Results", "Widgets", "build_panel", "build_r
            "edit_folder", "results_tabs", "show_pins"]
 
 PIN_NAMES = ("A", "B", "C", "D")
+PAINT_TOKENS = 2**31 - 1  # the "plots painted" numbers run 1..this, then start again
 
 EXPORTS = (("csv", "Download curves (CSV)"),
            ("json", "Download parameters and pins (JSON)"),
@@ -62,6 +63,7 @@ class Widgets(_Handles):
     exports: dict[str, Any]  # key of EXPORTS -> its button
     upload: Any
     held: Any  # hidden: the page reports a slider held (1) or let go (0), see app.display
+    painted: Any  # hidden: a publish's number (k > 0); the page answers -k once it painted it
 
 
 @dataclass
@@ -133,13 +135,15 @@ def build_panel(g: Any, busy: Any, undo: Any, redo: Any, *, samples: int, fast: 
                  "where they make every frame about ten times slower.")
         key = g.add_markdown(color_key_markdown())
         held = g.add_number("slider held", 0, min=0, max=1, step=1, visible=False)
+        painted = g.add_number("plots painted", 0, min=-PAINT_TOKENS, max=PAINT_TOKENS, step=1,
+                               visible=False)
     with g.add_folder("Export", expand_by_default=False):
         exports = {k: g.add_button(label) for k, label in EXPORTS}
         upload = g.add_upload_button(
             "Load parameters (JSON)", hint="A file saved by 'Download parameters' or "
             "`scalejam simulate --save-params`; its pins come with it.")
     return Widgets(busy, undo, redo, pin, pin_pick, pin_name, unpin, pin_3d, link, copy, play,
-                   speed, time, dark, quality, key, exports, upload, held)
+                   speed, time, dark, quality, key, exports, upload, held, painted)
 
 
 def results_tabs(g: Any) -> Any:

@@ -127,7 +127,8 @@ class Session:
     def ids(self) -> dict[str, Any]:
         """The widget ids the page script uses (:func:`app.page.page_ids`)."""
         return {**page_ids(self.widgets(), undo=self.w.undo, redo=self.w.redo,
-                           map_cell=self.studies.controls.map_go, held=self.w.held),
+                           map_cell=self.studies.controls.map_go, held=self.w.held,
+                           painted=self.w.painted),
                 "width": self.layout.width_id,
                 "ready": self._lazy.ready._impl.uuid if self._lazy is not None else ""}
 

@@ -61,6 +61,7 @@ def wire(w: Widgets, d: Display, tab: PanelHost) -> None:
         if d.hold(bool(e.target.value)):
             tab.submit()  # let go with the view held back: the latest result's view
 
+    w.painted.on_update(lambda e: d.painted(e.target.value))  # plots painted (app.display)
     for key, button in w.exports.items():
         button.on_click(lambda e, k=key: tab.export(k, e.client))
     w.upload.on_upload(lambda e: tab.load_file(e.target.value, e.client))

@@ -289,8 +289,14 @@ def drag_to_plot(page: Any, thumb: Any, sign: int, prefix: str, unit: str
     """Ten 4-px moves of a slider's thumb, then mouse-up. Seconds from mouse-up until the
     test driver sees the first plot hold the thumb's final value; and, on the page's clock,
     from the mouse-up to the painted frame that shows it (what a person sees: the driver's
-    figure adds its round trips to the page, each of which waits behind a 3D frame)."""
+    figure adds its round trips to the page, each of which waits behind a 3D frame).
+
+    The thumb is found before the drag: the locator's search of the explorer's larger document
+    took 80 ms a read against the bare app's 20 ms (2026-12-24, two jobs beside; an element
+    handle reads in 2-3 ms in either), a cost of the test driver that counted against the
+    explorer inside the timed window."""
     page.evaluate(RECORD)
+    thumb = thumb.element_handle()
     b = thumb.bounding_box()
     assert b is not None
     x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2

@@ -17,7 +17,7 @@ import sys
 import types
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.4.4"  # the one place the version is declared (pyproject.toml reads it)
+__version__ = "0.4.5"  # the one place the version is declared (pyproject.toml reads it)
 
 # name -> the submodule defining it
 _LAZY: dict[str, str] = {

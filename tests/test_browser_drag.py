@@ -13,7 +13,7 @@ import time
 import pytest
 from browser import page_constant
 from scalejam_app.server import Explorer
-from test_browser import WAIT, box, idle, opened, wait_plot
+from test_browser import WAIT, box, idle, opened, typed, wait_plot
 
 
 @pytest.fixture(scope="module")
@@ -96,4 +96,79 @@ def test_the_release_waits_for_the_page_to_go_quiet(explorer):
             else:  # never quiet: let go all the same
                 assert released == {"frames": most, "quiet": 0}, released
             x += 20 * sign
+        assert not problems
+
+
+# In the page: when the plot first painted a trace named ``name`` (its afterplot, then a task
+# after the next animation frame) and when the address bar first held ``query`` (the view's
+# batch sets it, inside a 3D frame), on the page's clock.
+ORDER = """([name, query]) => { const r = window.__order = {painted: null, address: null};
+  const g = document.querySelector('.js-plotly-plot');
+  g.on('plotly_afterplot', () => { if (r.painted !== null) return;
+    if (!(g.data || []).some((t) => t.name === name)) return;
+    requestAnimationFrame(() => { const ch = new MessageChannel();
+      ch.port1.onmessage = () => { if (r.painted === null) r.painted = performance.now(); };
+      ch.port2.postMessage(0); }); });
+  const replace = history.replaceState.bind(history);
+  history.replaceState = (...a) => { replace(...a);
+    if (r.address === null && location.search.includes(query)) r.address = performance.now(); };
+}"""
+
+
+def test_a_typed_values_3d_waits_until_its_plot_is_painted(explorer):
+    """On a software renderer the view batch (scene, address bar) is applied inside a 3D frame,
+    and one sent right behind the plots ran that frame before they were painted. The page
+    reports each publish's plots painted and the view follows (app.display): the plot is on
+    screen before the address bar (and the 3D) change."""
+    with opened(explorer) as (page, s, problems):
+        idle(s)
+        assert s.fast
+        for value in ("12.5", "7.5"):
+            page.evaluate(ORDER, [f"jammed ({value} N)", f"f_t={value}"])
+            typed(page, "wire tension f_t [N]", value)
+            page.wait_for_function("() => window.__order.address !== null", timeout=WAIT)
+            order = page.evaluate("() => window.__order")
+            assert order["painted"] is not None and order["painted"] < order["address"], order
+            assert page.evaluate("() => window.scalejam.painted") > 0  # the page's report
+        deadline = time.monotonic() + 90
+        while s.view._nodes["jammed/label"].text != "jammed (7.5 N)":
+            assert time.monotonic() < deadline, "the 3D of the last value"
+            page.wait_for_timeout(50)
+        assert not problems
+
+
+FRAMES_DRAWN = "() => window.__viserTestpoints.rendererInfo.render.frame"  # three.js's count
+SKIPPED = "() => window.scalejam.idleFrames.skipped"
+
+
+def test_a_held_slider_skips_the_idle_3d_frames_and_draws_asked_ones(explorer):
+    """viser's client draws a frame every second with nothing changed; in SwiftShader it held
+    the page 100-250 ms, and a drag's last plot waited behind it. While a slider is held (the
+    server sends the 3D nothing then) the software path skips such frames: the picture stays,
+    a frame viser asks for is drawn, and once let go every frame is drawn again."""
+    with opened(explorer) as (page, s, problems):
+        idle(s)
+        assert s.fast
+        canvas = page.locator("canvas").last
+        thumb = _thumb(page)
+        b = thumb.bounding_box()
+        assert b is not None
+        page.mouse.move(b["x"] + b["width"] / 2, b["y"] + b["height"] / 2)
+        page.mouse.down()  # held, not moved
+        skipped = page.evaluate(SKIPPED)
+        page.wait_for_function("(n) => window.scalejam.idleFrames.skipped >= n",
+                               arg=skipped + 1, timeout=WAIT)  # one idle frame skipped
+        drawn, picture = page.evaluate(FRAMES_DRAWN), canvas.screenshot()
+        page.wait_for_function("(n) => window.scalejam.idleFrames.skipped >= n",
+                               arg=skipped + 2, timeout=WAIT)  # and the next one
+        assert page.evaluate(FRAMES_DRAWN) == drawn  # nothing drawn between them
+        assert canvas.screenshot() == picture  # and the picture stayed
+        page.evaluate("() => window.__viserMutable.requestRender()")  # a frame asked for
+        page.wait_for_function(f"(n) => ({FRAMES_DRAWN})() > n", arg=drawn, timeout=WAIT)
+        page.mouse.up()
+        page.wait_for_function("() => !!window.scalejam.released", timeout=WAIT)
+        after = page.evaluate(SKIPPED)
+        now = page.evaluate(FRAMES_DRAWN)
+        page.wait_for_function(f"(n) => ({FRAMES_DRAWN})() >= n", arg=now + 2, timeout=WAIT)
+        assert page.evaluate(SKIPPED) == after  # let go: the idle frames are drawn again
         assert not problems

@@ -122,3 +122,96 @@ def test_the_arm_mode_is_held_too(soft):
     settle(s)
     assert s.arm.wait_idle(60)
     assert "f_t1=2.5" in _queries(page)[-1]
+
+
+# --- a new result's view waits for its plots painted (the page's report, app.display) --------
+def _number(s) -> int:
+    """The number of the tab's last publish (the page answers its negative once painted)."""
+    return int(widget(s, "painted").value)
+
+
+def _reporting(soft) -> tuple:
+    """The soft tab once its page has reported a publish painted (the wait is then on)."""
+    s, page = soft
+    first = _number(s)
+    assert first > 0  # the software path numbers each publish
+    widget(s, "painted").value = -first
+    return s, page
+
+
+def test_a_page_that_never_reports_gets_each_view_with_its_plots(soft):
+    """A protocol client (no page script) never answers: its 3D follows every result."""
+    s, _ = soft
+    widget(s, "f_t").value = 12.0
+    settle(s)
+    _until(lambda: _label(s) == "jammed (12 N)", "the 3D without a report")
+
+
+def test_after_a_report_the_view_waits_for_its_publishs_plots_painted(soft):
+    s, page = _reporting(soft)
+    before, queries = _number(s), len(_queries(page))
+    widget(s, "f_t").value = 12.0
+    settle(s)
+    assert "jammed (12 N)" in _names(s)  # the plots at once
+    after = _number(s)
+    assert after > before  # numbered after them
+    assert _label(s) == "jammed (10 N)"  # the 3D waits for the page's report
+    assert len(_queries(page)) == queries  # and the address bar with it
+    widget(s, "painted").value = -before  # an older publish's report sends nothing
+    assert _label(s) == "jammed (10 N)"
+    widget(s, "painted").value = -after
+    _until(lambda: _label(s) == "jammed (12 N)", "the 3D after the report")
+    assert _queries(page)[-1].endswith("f_t=12")
+
+
+def test_a_newer_publish_replaces_a_view_still_waiting(soft):
+    s, _ = _reporting(soft)
+    widget(s, "f_t").value = 12.0
+    settle(s)
+    older = _number(s)
+    widget(s, "f_t").value = 14.0
+    settle(s)
+    newer = _number(s)
+    assert newer > older
+    widget(s, "painted").value = -older  # late: the plots it is about are no longer shown
+    assert _label(s) == "jammed (10 N)"
+    widget(s, "painted").value = -newer
+    _until(lambda: _label(s) == "jammed (14 N)", "the latest view")
+
+
+def test_a_report_during_a_hold_waits_for_the_release(soft):
+    s, _ = _reporting(soft)
+    widget(s, "f_t").value = 12.0
+    settle(s)
+    number = _number(s)
+    widget(s, "held").value = 1  # pressed before the page reported
+    widget(s, "painted").value = -number
+    assert _label(s) == "jammed (10 N)"  # held: still no 3D
+    widget(s, "held").value = 0  # the release submits the state again: a new number
+    settle(s)
+    assert _number(s) > number
+    assert _label(s) == "jammed (10 N)"
+    widget(s, "painted").value = -_number(s)
+    _until(lambda: _label(s) == "jammed (12 N)", "the 3D after the release's report")
+
+
+def test_a_gpu_tab_numbers_nothing(viser_server):
+    s = open_tab(viser_server, fast=False)
+    try:
+        settle(s)
+        widget(s, "f_t").value = 12.0
+        settle(s)
+        assert _number(s) == 0
+        assert _label(s) == "jammed (12 N)"
+    finally:
+        s.close()
+
+
+def test_the_page_finds_the_painted_report_by_its_id_and_it_is_no_box(soft):
+    s, _ = soft
+    ids = s.ids()
+    painted = widget(s, "painted")
+    assert ids["painted"] == painted._impl.uuid
+    assert painted._impl.uuid not in ids["boxes"]
+    assert painted.visible is False
+    assert painted.min < 0 < painted.max  # the page's answers are negative

@@ -11,7 +11,8 @@
 //     its window's width whenever that changes (the server re-fits the panels' layout);
 //   * on viser's one-panel phone layout, puts the results' section before the controls;
 //   * keeps the address bar's query equal to the scenario, so a reload restores it;
-//   * reports a slider held and let go (a software renderer's 3D waits for the release);
+//   * reports a slider held and let go (a software renderer's 3D waits for the release),
+//     and each publish's plots painted (a software renderer's 3D waits for them);
 //   * draws the 3D at a lower resolution on a software renderer, unless asked for quality;
 //   * brings a result tab to the front when the server asks (arm mode: the "Arm" tab);
 //   * greys out the controls another tab presents with (presenter mode: app/presenter.py);
@@ -27,7 +28,7 @@
   // The server names its controls' ids once (``scalejam.ids``); a box is found from its own
   // <label for=id> or the slider's id, never from its label text or a component's class.
   const ids = { boxes: new Map(), undo: "", redo: "", mapCell: "", width: "", held: "",
-                ready: "" }; // boxes: id -> kind
+                painted: "", ready: "" }; // boxes: id -> kind
   const send = Worker.prototype.postMessage;
   let transport = null; // viser's websocket worker (the first worker that sends a message)
   const post = (uuid, value) => {
@@ -79,7 +80,10 @@
     if (m) {
       const first = transport !== this; // a new connection (viser reconnects with a new worker)
       transport = this;
-      if (first) queueMicrotask(reportWidth); // a width the page could not send yet
+      if (first) {
+        this.addEventListener("message", incoming); // (viser's own handler is onmessage)
+        queueMicrotask(reportWidth); // a width the page could not send yet
+      }
     }
     if (m && m.type === "GuiUpdateMessage" && editing && editing.uuid === m.uuid) {
       return undefined; // the box's own keystrokes: its commit sends the value
@@ -414,7 +418,7 @@
     },
     ids(map) { // the server's ids for the page's widgets: {boxes: {id: kind}, undo, redo, ...}
       ids.boxes = new Map(Object.entries(map.boxes || {}));
-      for (const k of ["undo", "redo", "mapCell", "width", "held", "ready"]) {
+      for (const k of ["undo", "redo", "mapCell", "width", "held", "painted", "ready"]) {
         ids[k] = String(map[k] || "");
       }
       sentWidth = -1; // a new page of widgets: its layout follows the window from now on
@@ -440,6 +444,7 @@
       detailed = !fast;
       applyResolution();
     },
+    get idleFrames() { return heldBack; }, // the idle 3D frames a held slider skipped (tests)
     link() { // the shareable link: never the /t/<token>/ part of this tab's address
       return location.origin + location.pathname.replace(/^\/t\/[^/]*\/?/, "/") +
         location.search;
@@ -513,6 +518,7 @@
     if (e.button === 0 && sliderAt(e.target)) {
       presses += 1;
       reportHeld(true);
+      if (renderer().software) idleFramesHeldBack();
     }
   }, true);
   const letGo = () => {
@@ -545,6 +551,106 @@
   window.addEventListener("pointerup", letGo, true);
   window.addEventListener("pointercancel", letGo, true);
   window.addEventListener("blur", () => reportHeld(false), true); // (no frames may follow)
+
+  // --- no idle 3D frames while a slider is held on a software renderer ----------------------
+  // viser's client draws a frame every second even when nothing changed (its "heartbeat", a
+  // safety net for a change that requests no frame: RENDER_HEARTBEAT_MS in its App.tsx). In
+  // SwiftShader that frame holds the page 100-250 ms, and a drag's plots, its last value's
+  // among them, waited behind it. While a slider is held the server sends the 3D nothing
+  // (app/display.py), so there, on the software path, a frame of the scene is drawn only when
+  // viser requested one (that frame and the REQUESTED_FRAMES after it: its requests have
+  // tails), when the canvas's size or the camera changed since the last frame drawn, or when
+  // it renders to a target (a capture). Everything else is drawn as before.
+  const REQUESTED_FRAMES = 3;
+  let requestedFrames = 0; // frames still to draw after viser's last request
+  let drawnKey = ""; // the canvas size and camera of the last frame drawn
+  const frameKey = (r, camera) => {
+    if (camera.matrixWorldAutoUpdate !== false) camera.updateMatrixWorld(); // (render would)
+    return `${r.domElement.width}x${r.domElement.height}|` +
+      `${camera.matrixWorld.elements.join(",")}|${camera.projectionMatrix.elements.join(",")}`;
+  };
+  const heldBack = { skipped: 0 }; // tests read it (window.scalejam.idleFrames)
+  function idleFramesHeldBack() { // hook viser's scene and renderer, once each
+    const m = window.__viserMutable;
+    if (!m || !m.scene || !m.requestRender) return;
+    if (!m.requestRender.scalejam) { // (viser sets its own again when its viewer remounts)
+      const ask = m.requestRender;
+      m.requestRender = function (...a) {
+        requestedFrames = REQUESTED_FRAMES + 1;
+        return ask.apply(this, a);
+      };
+      m.requestRender.scalejam = true;
+    }
+    const scene = m.scene;
+    if (scene.scalejamHooked) return;
+    scene.scalejamHooked = true;
+    const before = scene.onBeforeRender;
+    scene.onBeforeRender = function (r, ...rest) { // three.js passes the renderer drawing it
+      if (!r.scalejamDraw) {
+        const draw = r.render;
+        r.scalejamDraw = draw;
+        r.render = function (target, camera) {
+          const key = target === m.scene ? frameKey(this, camera) : "";
+          if (key && holding && !detailed && requestedFrames === 0 && key === drawnKey &&
+              this.getRenderTarget() === null && m.requestRender.scalejam) {
+            heldBack.skipped += 1;
+            return undefined;
+          }
+          if (key) {
+            drawnKey = key;
+            requestedFrames = Math.max(0, requestedFrames - 1);
+          }
+          return draw.call(this, target, camera);
+        };
+      }
+      return before.call(this, r, ...rest);
+    };
+  }
+
+  // --- a publish's plots painted: on a software renderer a new result's 3D waits for them ----
+  // (app/display.py): its frame would otherwise run before their paint. The server numbers
+  // each publish (k > 0) in a GUI-only batch after its plots; the page answers -k once its
+  // document has been still for PAINT_QUIET_FRAMES animation frames after that number (the
+  // plots redrawn and painted), and the server sends the view. Frames, never a clock; a newer
+  // number replaces one still waiting (the server answers only its latest).
+  const PAINT_QUIET_FRAMES = 2;
+  let paintWanted = 0; // the number awaiting its answer (0: none)
+  let paintChanged = false;
+  let paintQuiet = 0;
+  const paintWatcher = new MutationObserver(() => { paintChanged = true; });
+  const paintFrame = () => {
+    paintQuiet = paintChanged ? 0 : paintQuiet + 1;
+    paintChanged = false;
+    if (paintQuiet < PAINT_QUIET_FRAMES) {
+      requestAnimationFrame(paintFrame);
+      return;
+    }
+    paintWatcher.disconnect();
+    const k = paintWanted;
+    paintWanted = 0;
+    window.scalejam.painted = k; // the last number answered (tests read it)
+    post(ids.painted, -k);
+  };
+  const askedPainted = (k) => {
+    const waiting = paintWanted !== 0;
+    paintWanted = k;
+    paintChanged = true; // the batch itself: its plots redraw after it
+    if (!waiting) {
+      paintWatcher.observe(document.body, { subtree: true, childList: true,
+                                            characterData: true, attributes: true });
+      requestAnimationFrame(paintFrame);
+    }
+  };
+  function incoming(event) { // every batch the server sends (viser's handler applies it)
+    const d = event.data;
+    if (!ids.painted || !d || d.type !== "message_batch" || !Array.isArray(d.messages)) return;
+    for (const m of d.messages) {
+      if (m && m.type === "GuiUpdateMessage" && m.uuid === ids.painted && m.updates &&
+          typeof m.updates.value === "number" && m.updates.value > 0) {
+        askedPainted(m.updates.value);
+      }
+    }
+  }
 
   // --- keyboard: undo / redo ---------------------------------------------------------------
   const clickButton = (uuid) => {
