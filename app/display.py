@@ -56,10 +56,15 @@ class Display:
     def __init__(self, view: SceneView, page: Page, atomic: Callable[[], Any],
                  flush: Callable[[], None], widgets: Widgets, results: Results,
                  controls: Controls, studies: StudiesPanel,
-                 latest: Callable[[], Computed | None], *, fast: bool) -> None:
+                 latest: Callable[[], Computed | None],
+                 address: Callable[[Computed], str | None], *, fast: bool) -> None:
         self.view, self.page, self._atomic, self._flush = view, page, atomic, flush
         self.w, self.results, self.controls, self.studies = widgets, results, controls, studies
         self._latest = latest
+        # the address bar's query for a result, when its view is sent (None: not before the
+        # tab's own query is read); read then, not at its publish: a view may wait (and the
+        # arm mode's keys change meanwhile)
+        self._address = address
         self.lock = threading.RLock()  # one publish or instant update at a time
         self._scene_lock = threading.Lock()
         self._scene_next = 0.0
@@ -71,7 +76,6 @@ class Display:
         self._token = 0
         self._acks = False
         self._view_due = False
-        self._query: str | None = None  # the address bar's query (None: the tab's is unread)
         self._closed = threading.Event()
         self._geom_shown: Geometry | None = None
         self._last_marker = 0.0
@@ -92,13 +96,11 @@ class Display:
                 self.w.time.max = n - 1
             self.w.time.value = self.index
 
-    def publish_view(self, c: Computed, first: bool, query: str | None) -> None:
-        """The batch a 3D frame applies: the scene, the address bar's ``query`` (None: not
-        before the tab's own query is read) and the title. On the software path it is held
-        back while a slider is held, and waits for the page to report this publish's plots
-        painted (:meth:`painted`), except a tab's first result."""
+    def publish_view(self, c: Computed, first: bool) -> None:
+        """The batch a 3D frame applies: the scene, the address bar and the title. On the
+        software path it is held back while a slider is held, and waits for the page to report
+        this publish's plots painted (:meth:`painted`), except a tab's first result."""
         with self.lock:
-            self._query = query if query is not None else self._query
             if not first and self.held_back():
                 return
             self._waiting = False
@@ -114,8 +116,9 @@ class Display:
             self._view_due = False
             with self._atomic():
                 self.publish_scene(c, first)
-                if self._query is not None:
-                    self.page.call("setQuery", self._query)
+                query = self._address(c)
+                if query is not None:
+                    self.page.call("setQuery", query)
                 self.page.call("setTitle", f"scalejam: {c.state.preset} ({c.state.reading})")
 
     def _ask_painted(self) -> None:
@@ -125,6 +128,13 @@ class Display:
         with self._atomic():
             self.w.painted.value = self._token
         self._flush()
+
+    @property
+    def reporting(self) -> bool:
+        """The page has reported a publish's plots painted: the software path's views wait
+        for its reports from now on."""
+        with self.lock:
+            return self._acks
 
     def painted(self, value: float) -> None:
         """The page reports the plots of publish ``-value`` painted: that publish's view is

@@ -148,8 +148,13 @@ class Explorer:
                 allowed=self._may_change, study_slots=TabWork(self.study_slots),
                 view=self.viewers)
             self.guard.free.update(self.shared_session.controls.slider_uuids())
+            # every viewer's page reports a publish's plots painted (app.display): not a
+            # control the presenter holds (a watcher's report refused was answered with a
+            # "Controls locked" note and the number again, for ever)
+            painted = self.shared_session.ids()["painted"]
             shared_controls = {h._impl.uuid for h in self.shared_session.widgets()
-                               if hasattr(h, "_impl")}
+                               if hasattr(h, "_impl") and h._impl.uuid != painted}
+            self.guard.reports.add(painted)
             self.presenter = Presenter(self.server, self.guard, shared_controls)
             # the scenes first: they send each viewer the page script the presenter calls
             for viewers in (self.viewers, self.presenter):

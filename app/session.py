@@ -113,7 +113,7 @@ class Session:
         self.arm.build_tab(g, tabs)
         self.display = Display(self.view, self.page, self._atomic, self._flush, self.w,
                                self.results, self.controls, self.studies, lambda: self.latest,
-                               fast=fast)
+                               self._address, fast=fast)
         wire(self.w, self.display, self)
 
     def widgets(self) -> Iterator[Any]:
@@ -318,7 +318,11 @@ class Session:
                 self._publish_panel(c, query)
             self._flush()
             # 2. The scene and the address bar (never before the tab's own query was read).
-            self.display.publish_view(c, first, query if self._greeted else None)
+            self.display.publish_view(c, first)
+
+    def _address(self, c: Computed) -> str | None:
+        """The address bar's query for a result (None: the tab's own is not read yet)."""
+        return self.arm.query(c.state.to_query()) if self._greeted else None
 
     def _publish_panel(self, c: Computed, query: str) -> None:
         r, w = self.results, self.w

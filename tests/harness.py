@@ -10,15 +10,19 @@ are setting and option names (``app.controls``), the fields of ``app.panels.Widg
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from types import SimpleNamespace
 from typing import Any
 
 import viser._messages as vm
 from scalejam_app.page import Hello, RecordingPage
 from scalejam_app.security.gate import UPLOAD_PART_BYTES
+from scalejam_app.server import Explorer
 from scalejam_app.session import Session
+from viser_client import ViserTestClient
 
-__all__ = ["hysteresis", "open_tab", "send_upload", "settle", "upload", "widget"]
+__all__ = ["hysteresis", "open_tab", "presenting", "send_upload", "settle", "upload", "widget"]
 
 _PLOTS = {"map": ("tabs", "map_plot"), "residuals": ("tabs", "residuals")}
 
@@ -88,3 +92,32 @@ def send_upload(c: Any, data: bytes, transfer: str = "t1", name: str = "p.json",
     for i, chunk in enumerate(chunks):
         c.send(vm.FileTransferPart(source_component_uuid=up, transfer_uuid=transfer,
                                    part_index=i, content=chunk))
+
+
+@contextmanager
+def presenting() -> Iterator[tuple[Explorer, ViserTestClient, ViserTestClient]]:
+    """A presenter-mode explorer (``serve --shared``, on the software path) and two protocol
+    clients: ``a`` presents, ``b`` watches. Stopped, and the clients closed, on exit."""
+    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, shared=True)
+    clients: list[ViserTestClient] = []
+    try:
+        a, b = ViserTestClient(ex.port), ViserTestClient(ex.port)
+        clients += [a, b]
+        a.wait_ready()
+        b.wait_ready()
+
+        def present_button() -> bool:  # (viser adds it on its pool, maybe after the plot)
+            try:
+                return bool(a.find_startswith("Present ("))
+            except KeyError:
+                return False
+
+        assert a.wait_for(present_button, 20)
+        a.set_value(a.find_startswith("Present ("), True)
+        assert a.wait_for(lambda: ex.presenter is not None and ex.presenter.holder is not None,
+                          20)
+        yield ex, a, b
+    finally:
+        for c in clients:
+            c.close()
+        ex.stop()

@@ -127,7 +127,7 @@ def test_a_typed_values_3d_waits_until_its_plot_is_painted(explorer):
             page.evaluate(ORDER, [f"jammed ({value} N)", f"f_t={value}"])
             typed(page, "wire tension f_t [N]", value)
             page.wait_for_function("() => window.__order.address !== null", timeout=WAIT)
-            order = page.evaluate("() => window.__order")
+            order = page.evaluate("() => ({...window.__order, wait: window.scalejam.paintWait})")
             assert order["painted"] is not None and order["painted"] < order["address"], order
             assert page.evaluate("() => window.scalejam.painted") > 0  # the page's report
         deadline = time.monotonic() + 90
@@ -150,6 +150,8 @@ def test_a_held_slider_skips_the_idle_3d_frames_and_draws_asked_ones(explorer):
         idle(s)
         assert s.fast
         canvas = page.locator("canvas").last
+        # (the picture alone: a notification sliding over the canvas is no frame of it)
+        page.add_style_tag(content="[class*=Notification]{display:none!important}")
         thumb = _thumb(page)
         b = thumb.bounding_box()
         assert b is not None
@@ -158,11 +160,11 @@ def test_a_held_slider_skips_the_idle_3d_frames_and_draws_asked_ones(explorer):
         skipped = page.evaluate(SKIPPED)
         page.wait_for_function("(n) => window.scalejam.idleFrames.skipped >= n",
                                arg=skipped + 1, timeout=WAIT)  # one idle frame skipped
-        drawn, picture = page.evaluate(FRAMES_DRAWN), canvas.screenshot()
+        drawn, picture = page.evaluate(FRAMES_DRAWN), canvas.screenshot(animations="disabled")
         page.wait_for_function("(n) => window.scalejam.idleFrames.skipped >= n",
                                arg=skipped + 2, timeout=WAIT)  # and the next one
         assert page.evaluate(FRAMES_DRAWN) == drawn  # nothing drawn between them
-        assert canvas.screenshot() == picture  # and the picture stayed
+        assert canvas.screenshot(animations="disabled") == picture  # and the picture stayed
         page.evaluate("() => window.__viserMutable.requestRender()")  # a frame asked for
         page.wait_for_function(f"(n) => ({FRAMES_DRAWN})() > n", arg=drawn, timeout=WAIT)
         page.mouse.up()

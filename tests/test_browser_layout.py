@@ -65,6 +65,25 @@ ROWS_SEEN = """() => {
 NEED = {"3d": 0.45, "plot": 0.95, "metrics": 0.95}
 PHONE_3D = 0.3
 DOCKED_RIGHT = "() => !!document.querySelector('[data-dock-region=right]')"
+# The screen box [CSS px] (left, top, right, bottom) of each assembly's spring and base, from
+# their meshes' bounding boxes, and the top of the phone layout's sheet (its fixed frame).
+PARTS = ("jammed/spring", "jammed/base", "unjammed/spring", "unjammed/base")
+ASSEMBLIES = """(parts) => { const m = window.__viserMutable; const cam = m.camera;
+  const r = m.canvas.getBoundingClientRect(); const out = {};
+  for (const part of parts) { const box = [Infinity, Infinity, -Infinity, -Infinity];
+    m.nodeRefFromName['/' + part].traverse((o) => { if (!o.isMesh) return;
+      if (!o.geometry.boundingBox) o.geometry.computeBoundingBox();
+      const b = o.geometry.boundingBox;
+      for (const x of [b.min.x, b.max.x]) for (const y of [b.min.y, b.max.y])
+        for (const z of [b.min.z, b.max.z]) {
+          const v = cam.position.clone().set(x, y, z).applyMatrix4(o.matrixWorld).project(cam);
+          const sx = r.left + (v.x + 1) / 2 * r.width, sy = r.top + (1 - v.y) / 2 * r.height;
+          box[0] = Math.min(box[0], sx); box[1] = Math.min(box[1], sy);
+          box[2] = Math.max(box[2], sx); box[3] = Math.max(box[3], sy); } });
+    out[part] = box; }
+  let a = document.querySelector('[data-scalejam-sheet]');
+  while (a && getComputedStyle(a).position !== 'fixed') a = a.parentElement;
+  out.sheet = a ? a.getBoundingClientRect().top : null; out.width = r.width; return out; }"""
 REMOUNT = "_redrawFromAutoMarginCount"
 
 
@@ -120,6 +139,15 @@ def test_on_a_phone_the_results_come_first_and_the_3d_shows_above_them(explorer)
           return [document.querySelector('.js-plotly-plot').getBoundingClientRect().top,
                   undo.getBoundingClientRect().top]; }""")
         assert top[0] < top[1], top
+        # both assemblies stand above the sheet, whole: its middle is the 3D's (the unjammed
+        # one was behind the sheet, framed for the whole canvas)
+        page.wait_for_function(f"(p) => {{ const a = ({ASSEMBLIES})(p); "
+                               "return a['unjammed/base'][3] < a.sheet; }", arg=PARTS,
+                               timeout=WAIT)
+        at = page.evaluate(ASSEMBLIES, PARTS)
+        for part in PARTS:
+            left, top, right, bottom = at[part]
+            assert 0 < left < right < at["width"] and 0 < top < bottom < at["sheet"], (part, at)
         # a tap on the sheet's handle (its title) folds the sheet away: the whole 3D shows
         title = page.get_by_text("scalejam", exact=True).first
         title.scroll_into_view_if_needed()

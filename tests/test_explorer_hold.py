@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 
 import pytest
-from harness import hysteresis, open_tab, settle, widget
+from harness import hysteresis, open_tab, presenting, settle, widget
 from scalejam_app.page import RecordingPage
 
 
@@ -99,13 +99,15 @@ def test_a_gpu_tab_is_not_held(viser_server):
         s.close()
 
 
-def test_the_page_finds_the_held_report_by_its_id_and_it_is_no_box(soft):
+@pytest.mark.parametrize("report", ["held", "painted"])
+def test_the_page_finds_its_reports_by_their_ids_and_they_are_no_boxes(soft, report):
     s, _ = soft
     ids = s.ids()
-    held = widget(s, "held")
-    assert ids["held"] == held._impl.uuid
-    assert held._impl.uuid not in ids["boxes"]  # never treated as a box the user types in
-    assert held.visible is False
+    handle = widget(s, report)
+    assert ids[report] == handle._impl.uuid
+    assert handle._impl.uuid not in ids["boxes"]  # never treated as a box the user types in
+    assert handle.visible is False
+    assert handle.min < 0 < handle.max if report == "painted" else True  # answers are -k
 
 
 def test_the_arm_mode_is_held_too(soft):
@@ -131,12 +133,15 @@ def _number(s) -> int:
 
 
 def _reporting(soft) -> tuple:
-    """The soft tab once its page has reported a publish painted (the wait is then on)."""
+    """The soft tab once its page has reported a publish painted (the wait is then on), and
+    that publish's number."""
     s, page = soft
     first = _number(s)
     assert first > 0  # the software path numbers each publish
+    assert not s.display.reporting
     widget(s, "painted").value = -first
-    return s, page
+    assert s.display.reporting
+    return s, page, first
 
 
 def test_a_page_that_never_reports_gets_each_view_with_its_plots(soft):
@@ -148,8 +153,8 @@ def test_a_page_that_never_reports_gets_each_view_with_its_plots(soft):
 
 
 def test_after_a_report_the_view_waits_for_its_publishs_plots_painted(soft):
-    s, page = _reporting(soft)
-    before, queries = _number(s), len(_queries(page))
+    s, page, before = _reporting(soft)
+    queries = len(_queries(page))
     widget(s, "f_t").value = 12.0
     settle(s)
     assert "jammed (12 N)" in _names(s)  # the plots at once
@@ -165,7 +170,8 @@ def test_after_a_report_the_view_waits_for_its_publishs_plots_painted(soft):
 
 
 def test_a_newer_publish_replaces_a_view_still_waiting(soft):
-    s, _ = _reporting(soft)
+    s, page, _ = _reporting(soft)
+    queries = len(_queries(page))
     widget(s, "f_t").value = 12.0
     settle(s)
     older = _number(s)
@@ -175,12 +181,14 @@ def test_a_newer_publish_replaces_a_view_still_waiting(soft):
     assert newer > older
     widget(s, "painted").value = -older  # late: the plots it is about are no longer shown
     assert _label(s) == "jammed (10 N)"
+    assert len(_queries(page)) == queries  # no view at all (the 3D's pacing aside)
     widget(s, "painted").value = -newer
     _until(lambda: _label(s) == "jammed (14 N)", "the latest view")
+    assert _queries(page)[-1].endswith("f_t=14") and len(_queries(page)) == queries + 1
 
 
 def test_a_report_during_a_hold_waits_for_the_release(soft):
-    s, _ = _reporting(soft)
+    s, _, _ = _reporting(soft)
     widget(s, "f_t").value = 12.0
     settle(s)
     number = _number(s)
@@ -207,11 +215,30 @@ def test_a_gpu_tab_numbers_nothing(viser_server):
         s.close()
 
 
-def test_the_page_finds_the_painted_report_by_its_id_and_it_is_no_box(soft):
-    s, _ = soft
-    ids = s.ids()
-    painted = widget(s, "painted")
-    assert ids["painted"] == painted._impl.uuid
-    assert painted._impl.uuid not in ids["boxes"]
-    assert painted.visible is False
-    assert painted.min < 0 < painted.max  # the page's answers are negative
+def test_a_waiting_view_carries_the_address_the_tab_has_when_it_is_sent(soft):
+    """The arm mode's keys changed while a view waited: the address bar got the query of the
+    view's publish, without them (the link box had them)."""
+    s, page, _ = _reporting(soft)
+    s.arm.set_mode(True)
+    assert s.arm.wait_idle(120)
+    widget(s, "f_t").value = 12.0
+    settle(s)
+    s.arm.change(lambda a: a.with_tension(1, 2.5))  # while the module pair's view waits
+    assert s.arm.wait_idle(60)
+    assert "f_t1=2.5" in _queries(page)[-1]
+    widget(s, "painted").value = -_number(s)
+    assert "f_t=12" in _queries(page)[-1] and "f_t1=2.5" in _queries(page)[-1]
+
+
+def test_in_presenter_mode_a_watchers_report_is_taken_not_locked():
+    """Every viewer's page reports a publish's plots painted to the shared session: a watcher's
+    report refused by the presenter's lock was answered with "Controls locked" and the number
+    again, for ever."""
+    with presenting() as (ex, _, b):
+        s = ex.shared_session
+        assert s is not None and s.fast
+        settle(s)
+        b.set_value(s.w.painted._impl.uuid, -_number(s))  # b watches, and reports
+        assert b.wait_for(lambda: s.display.reporting, 30)
+        assert not any(m.get("type") == "NotificationShowMessage"
+                       and m["props"]["title"] == "Controls locked" for _, m in b.received)

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import viser
 import viser._messages as vm
-from harness import hysteresis, open_tab, send_upload, settle, upload, widget
+from harness import hysteresis, open_tab, presenting, send_upload, settle, upload, widget
 from scalejam_app import compute as compute_module
 from scalejam_app.compute import MapSpec, Request, RobustSpec, Stopped, compute
 from scalejam_app.page import Hello, RecordingPage, SharedPage
@@ -122,25 +122,12 @@ def test_a_measurement_file_name_is_escaped(viser_server):
 
 
 def test_a_viewer_who_does_not_present_cannot_upload_a_parameter_file():
-    ex = Explorer(host="127.0.0.1", port=0, fast_render=True, shared=True)
-    a = b = None
-    try:
-        a, b = ViserTestClient(ex.port), ViserTestClient(ex.port)
-        a.wait_ready()
-        b.wait_ready()
-        a.set_value(a.find_startswith("Present ("), True)
-        assert a.wait_for(lambda: ex.presenter is not None and ex.presenter.holder is not None,
-                          20)
+    with presenting() as (ex, _, b):
         send_upload(b, _hostile_file())  # b watches: refused, told so
         assert b.wait_for(lambda: any(m.get("type") == "NotificationShowMessage"
                                       and m["props"]["title"] == "Controls locked"
                                       for _, m in b.received), 30)
         assert ex.shared_session is not None and ex.shared_session.pins == []
-    finally:
-        for c in (a, b):
-            if c is not None:
-                c.close()
-        ex.stop()
 
 
 # --- 18.5: embedded JSON escapes every < ----------------------------------------------------

@@ -9,7 +9,8 @@
 //   * finds widgets by the ids the server sends (``scalejam.ids``), never by label text;
 //   * reports the tab's link query, its WebGL renderer and a per-tab id to the server, and
 //     its window's width whenever that changes (the server re-fits the panels' layout);
-//   * on viser's one-panel phone layout, puts the results' section before the controls;
+//   * on viser's one-panel phone layout, puts the results' section before the controls and
+//     the 3D's middle above the sheet;
 //   * keeps the address bar's query equal to the scenario, so a reload restores it;
 //   * reports a slider held and let go (a software renderer's 3D waits for the release),
 //     and each publish's plots painted (a software renderer's 3D waits for them);
@@ -423,6 +424,7 @@
       }
       sentWidth = -1; // a new page of widgets: its layout follows the window from now on
       reportWidth();
+      idsCame();
       enhance();
     },
     refused(uuid, text) { // a committed value was refused and the value in force is back
@@ -611,46 +613,79 @@
   // (app/display.py): its frame would otherwise run before their paint. The server numbers
   // each publish (k > 0) in a GUI-only batch after its plots; the page answers -k once its
   // document has been still for PAINT_QUIET_FRAMES animation frames after that number (the
-  // plots redrawn and painted), and the server sends the view. Frames, never a clock; a newer
-  // number replaces one still waiting (the server answers only its latest).
+  // plots redrawn and painted), or after MAX_PAINT_FRAMES frames (playback changes the page
+  // all the time), or at once in a hidden tab (it paints nothing, and draws no frames). Frames,
+  // never a clock. A newer number replaces one still waiting (the server answers only its
+  // latest), and a number is answered once (in presenter mode every viewer's page answers).
   const PAINT_QUIET_FRAMES = 2;
+  const MAX_PAINT_FRAMES = 30;
   let paintWanted = 0; // the number awaiting its answer (0: none)
+  let paintAnswered = 0;
   let paintChanged = false;
   let paintQuiet = 0;
+  let paintFrames = 0;
   const paintWatcher = new MutationObserver(() => { paintChanged = true; });
-  const paintFrame = () => {
-    paintQuiet = paintChanged ? 0 : paintQuiet + 1;
-    paintChanged = false;
-    if (paintQuiet < PAINT_QUIET_FRAMES) {
-      requestAnimationFrame(paintFrame);
-      return;
-    }
+  const answerPainted = () => {
     paintWatcher.disconnect();
     const k = paintWanted;
     paintWanted = 0;
-    window.scalejam.painted = k; // the last number answered (tests read it)
+    if (k === 0 || k === paintAnswered) return;
+    paintAnswered = k;
+    window.scalejam.painted = k; // the last number answered, and its wait (tests read them)
+    window.scalejam.paintWait = { frames: paintFrames, quiet: paintQuiet,
+                                  hidden: document.hidden };
     post(ids.painted, -k);
+  };
+  let paintLoop = 0; // the frames' loop in force (an older one, left by a hidden tab, ends)
+  const paintFrame = (loop) => {
+    if (loop !== paintLoop || paintWanted === 0) return;
+    paintFrames += 1;
+    paintQuiet = paintChanged ? 0 : paintQuiet + 1;
+    paintChanged = false;
+    if (paintQuiet < PAINT_QUIET_FRAMES && paintFrames < MAX_PAINT_FRAMES) {
+      requestAnimationFrame(() => paintFrame(loop));
+      return;
+    }
+    answerPainted();
   };
   const askedPainted = (k) => {
     const waiting = paintWanted !== 0;
     paintWanted = k;
     paintChanged = true; // the batch itself: its plots redraw after it
-    if (!waiting) {
+    paintFrames = 0;
+    if (document.hidden) {
+      answerPainted();
+    } else if (!waiting) {
       paintWatcher.observe(document.body, { subtree: true, childList: true,
                                             characterData: true, attributes: true });
-      requestAnimationFrame(paintFrame);
+      const loop = ++paintLoop;
+      requestAnimationFrame(() => paintFrame(loop));
     }
   };
+  document.addEventListener("visibilitychange", () => {
+    if (document.hidden && paintWanted !== 0) answerPainted();
+  });
+  // Numbers that came before the server's ids (their call runs inside a 3D frame, a batch
+  // applied at once may overtake it): each control's last, until the ids come.
+  let early = new Map();
   function incoming(event) { // every batch the server sends (viser's handler applies it)
     const d = event.data;
-    if (!ids.painted || !d || d.type !== "message_batch" || !Array.isArray(d.messages)) return;
+    if (!d || d.type !== "message_batch" || !Array.isArray(d.messages)) return;
     for (const m of d.messages) {
-      if (m && m.type === "GuiUpdateMessage" && m.uuid === ids.painted && m.updates &&
-          typeof m.updates.value === "number" && m.updates.value > 0) {
-        askedPainted(m.updates.value);
+      if (!m || m.type !== "GuiUpdateMessage" || !m.updates ||
+          typeof m.updates.value !== "number" || !(m.updates.value > 0)) continue;
+      if (ids.painted) {
+        if (m.uuid === ids.painted) askedPainted(m.updates.value);
+      } else if (early !== null && (early.has(m.uuid) || early.size < 1000)) {
+        early.set(m.uuid, m.updates.value);
       }
     }
   }
+  const idsCame = () => { // a number that came before them is answered now
+    const k = early !== null && ids.painted ? early.get(ids.painted) : undefined;
+    early = null;
+    if (k !== undefined) askedPainted(k);
+  };
 
   // --- keyboard: undo / redo ---------------------------------------------------------------
   const clickButton = (uuid) => {
@@ -793,6 +828,7 @@
       });
     }
     sheetFirst();
+    aboveSheet();
     showWantedTab();
     for (const el of document.querySelectorAll("[role=alert] div, [role=alert] p")) {
       // viser's upload button says "success" before the server has read the file.
@@ -825,6 +861,45 @@
       item = body;
     }
   };
+  // On the phone layout the sheet covers the 3D's lower part (at 390x844 from y = 338 down,
+  // and the unjammed assembly was behind it): the picture's middle is moved up to the middle
+  // of the canvas above the sheet, through the camera's view offset (three.js: the picture is
+  // drawn as the lower part of a taller one), so the framing, the orbit and the picking all
+  // keep to it. Measured again whenever the page changes or resizes (the sheet folded away
+  // gives the whole canvas back).
+  let sheetBox = null; // the sheet's fixed-position frame (viser's Paper)
+  const sheetTop = () => {
+    if (!sheetBox || !sheetBox.isConnected) {
+      sheetBox = null;
+      for (let a = document.querySelector("[data-scalejam-sheet]"); a && a !== document.body;
+        a = a.parentElement) {
+        if (getComputedStyle(a).position === "fixed") {
+          sheetBox = a;
+          new ResizeObserver(() => requestAnimationFrame(aboveSheet)).observe(a); // folded
+          break;
+        }
+      }
+    }
+    return sheetBox ? sheetBox.getBoundingClientRect().top : null;
+  };
+  let bandShift = 0; // [CSS px] the picture moved up by
+  const aboveSheet = () => {
+    const m = window.__viserMutable;
+    const cam = m && m.camera;
+    const canvas = m && m.canvas;
+    if (!cam || !canvas || typeof cam.setViewOffset !== "function") return;
+    const r = canvas.getBoundingClientRect();
+    const top = phone.matches ? sheetTop() : null;
+    const shift = top !== null && top > r.top && top < r.bottom ? Math.round((r.bottom - top) / 2)
+      : 0;
+    if (shift === bandShift && (shift === 0 || (cam.view && cam.view.fullHeight === r.height &&
+                                                cam.view.fullWidth === r.width))) return;
+    bandShift = shift;
+    if (shift === 0) cam.clearViewOffset();
+    else cam.setViewOffset(r.width, r.height, 0, shift, r.width, r.height);
+    if (m.requestRender) m.requestRender();
+  };
+  window.addEventListener("resize", () => requestAnimationFrame(aboveSheet));
   const goToCell = (text) => {
     const input = ids.mapCell ? inputOf(ids.mapCell) : null;
     if (input) show(input, text); // not focused: sent at once
