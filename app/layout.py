@@ -6,8 +6,9 @@ the results are stacked below the controls in one column (a third of the width) 
 has the rest. Below viser's own breakpoint (36em, 576 px) its client shows one bottom sheet
 instead: the controls, then each panel as a section that starts collapsed; the results
 section is opened (``expand``) and the page script puts it first, so the plot and the metrics
-are there without scrolling past every control; the 3D shows above the sheet (all of it once
-a tap on the sheet's handle folds the sheet away).
+are there without scrolling past every control; the 3D shows above the sheet, its middle
+moved there by the page script (all of it once a tap on the sheet's handle folds the sheet
+away).
 
 The tab reports its width twice: once in its first report (:mod:`app.startup`), and then on
 every resize (the page script sends it, coalesced to one per animation frame, to a hidden
