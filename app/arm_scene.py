@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -39,7 +39,7 @@ from .scene import (
     pose_wire,
 )
 
-__all__ = ["ArmScene", "arm_bounds", "module_frames"]
+__all__ = ["ArmPicture", "ArmScene", "arm_bounds", "module_frames"]
 
 ROOT = "/arm"
 _BASE_COLOR = (120, 120, 120)  # the clamp every arm stands on
@@ -72,6 +72,18 @@ def arm_bounds(geoms: Sequence[Geometry]) -> Bounds:
     radius = max(0.5 * g.design.spring.d_s + g.design.scales.r_o for g in geoms)
     height = sum(g.design.spring.l_s0 for g in geoms) + radius + 0.02
     return Bounds(2.0 * (radius + 0.4 * height), height, 0.5 * height - 0.005, 0.0, radius)
+
+
+class ArmPicture(Protocol):
+    """What the arm mode draws its arm on: one scene (:class:`ArmScene`), or in presenter mode
+    every viewer's own, each at its own detail (:class:`app.viewers.ViewerArms`)."""
+
+    visible: bool
+
+    def show(self, geoms: Sequence[Geometry], r: ArmResult, index: int, *, fast: bool
+             ) -> bool: ...
+
+    def set_visible(self, visible: bool) -> None: ...
 
 
 class ArmScene:
@@ -135,6 +147,11 @@ class ArmScene:
         frame.wxyz = _wxyz(turn)
         pose_parts(self._nodes, str(k), pose)
         pose_wire(self._nodes, str(k), pose, f_t)
+
+    @property
+    def geoms(self) -> tuple[Geometry, ...]:
+        """The meshes the arm is built with (none yet: empty)."""
+        return self._built[0] if self._built is not None else ()
 
     def set_visible(self, visible: bool) -> None:
         self.visible = visible

@@ -37,7 +37,7 @@ from .arm_model import (
     parse_arm_query,
 )
 from .arm_panel import CUSTOM_PATTERN, build_arm_controls, build_arm_tab
-from .arm_scene import ArmScene, arm_bounds
+from .arm_scene import ArmPicture, ArmScene, arm_bounds
 from .arm_tables import (
     arm_figure,
     arm_metrics_markdown,
@@ -100,7 +100,8 @@ class ArmView:
     """The arm mode of one tab."""
 
     def __init__(self, host: ArmHost, scene: Any, atomic: Callable[[], Any],
-                 flush: Callable[[], None], geometry: GeometryCache) -> None:
+                 flush: Callable[[], None], geometry: GeometryCache,
+                 picture: ArmPicture | None = None) -> None:
         self.host, self._atomic, self._flush, self._geometry = host, atomic, flush, geometry
         self._lock = threading.RLock()
         self.on = False
@@ -109,7 +110,8 @@ class ArmView:
         self._pin_cache: dict[Any, ArmComputed] = {}  # their runs (the runner's thread only)
         self.latest: ArmShown | None = None
         self.greeted = False  # the address bar follows the arm once the tab's link was read
-        self.scene = ArmScene(scene, atomic)
+        # the arm's 3D (presenter mode: each viewer's own, app.viewers.ViewerArms)
+        self.scene: ArmPicture = picture if picture is not None else ArmScene(scene, atomic)
         self.runner: LatestWins[_Request, ArmShown] = LatestWins(
             self._compute, self._publish, self._failed)
         self._poser: LatestWins[int, int] = LatestWins(int, self._pose, self._failed)

@@ -146,7 +146,7 @@ class Explorer:
                 fast_render=fast_render,
                 max_samples=max_samples, budget=tab_budget, geometry=self.geometry,
                 allowed=self._may_change, study_slots=TabWork(self.study_slots),
-                view=self.viewers)
+                view=self.viewers, arm_picture=self.viewers.arm)
             self.guard.free.update(self.shared_session.controls.slider_uuids())
             # every viewer's page reports a publish's plots painted (app.display): not a
             # control the presenter holds (a watcher's report refused was answered with a

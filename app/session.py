@@ -22,6 +22,7 @@ from scalejam_core.paramfile import dumps as dump_parameter_file
 from scalejam_core.scenario import Scenario
 
 from . import explore, layout
+from .arm_scene import ArmPicture
 from .arm_view import ArmView
 from .compute import Computed, Request, Stopped, check_budget, compute
 from .controls import Controls
@@ -61,7 +62,8 @@ class Session:
                  max_samples: int = DEFAULT_MAX_SAMPLES, budget: int = DEFAULT_TAB_BUDGET,
                  geometry: GeometryCache | None = None,
                  allowed: Callable[[Any], bool] | None = None,
-                 study_slots: Any = None, lazy: bool = False, view: Any = None) -> None:
+                 study_slots: Any = None, lazy: bool = False, view: Any = None,
+                 arm_picture: ArmPicture | None = None) -> None:
         self._gui = gui
         self.page = page
         self._atomic = atomic
@@ -84,7 +86,8 @@ class Session:
         self.latest: Computed | None = None
         # the module pair's 3D (presenter mode: each viewer's own, app.viewers.ViewerScenes)
         self.view = view if view is not None else SceneView(scene, atomic, fast=fast_render)
-        self.arm = ArmView(self, scene, atomic, self._flush, self._geometry)  # the arm mode
+        self.arm = ArmView(self, scene, atomic, self._flush, self._geometry,  # the arm mode
+                           arm_picture)
         with atomic():  # one batch: the client mounts the panel once, not widget by widget
             # a tab's collapsed folders mount their controls after its first plot (app.lazy)
             self._lazy = LazyGui(gui, atomic) if lazy else None

@@ -16,31 +16,35 @@ environment map, no shadows) when it connects, which a software viewer, or one t
 reports, keeps. A viewer that reports a GPU is rebuilt at the detail and lit with the
 lighting the shared session asks for (high quality unless its "High-quality rendering" is
 off). Every viewer's poses come from the same result and instant, each on its own meshes.
-No viewer's report changes what another one sees.
+No viewer's report changes what another one sees. The arm mode's arm is drawn the same way
+(:class:`ViewerArms`): on each viewer's own scene, at that viewer's detail.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import viser
 
 from scalejam_core import Design
+from scalejam_core.arm import ArmResult
 from scalejam_core.geometry import Geometry
 
+from .arm_scene import ArmScene
 from .page import Hello, TabPage
 from .scene import GeometryCache, SceneView, pair_offset
 
-__all__ = ["ViewerScenes"]
+__all__ = ["ViewerArms", "ViewerScenes"]
 
 
 class _Viewer:
-    """One viewer's module pair: its view, and whether it reported a GPU."""
+    """One viewer's module pair and arm, and whether it reported a GPU."""
 
     def __init__(self, client: viser.ClientHandle) -> None:
         self.view = SceneView(client.scene, client.atomic, fast=True)
+        self.arm = ArmScene(client.scene, client.atomic)
         self.gpu = False  # the viewer reported a GPU
 
 
@@ -69,6 +73,7 @@ class ViewerScenes:
         # the instant on screen: (the session's meshes it is posed on, comparison, index,
         # the runs' design)
         self._instant: tuple[Geometry, Any, int, Design] | None = None
+        self.arm = ViewerArms(self)  # the arm mode's arm, on every viewer's scene too
         # the server-wide scene (the arm mode's, the grid of a viewer not yet built) is lit
         # cheaply for every viewer; each viewer's own lighting comes with its view
         server.scene.configure_environment_map(None)
@@ -136,7 +141,9 @@ class ViewerScenes:
                 return
             v = self._viewers[client.client_id] = _Viewer(client)  # (its view lights it)
             v.view.set_visible(self.visible)
+            v.arm.set_visible(self.arm.visible)
             self._build(v)
+            self._pose_arm(v)
         threading.Thread(target=self._greet, args=(client, page), name="scalejam-viewer",
                          daemon=True).start()
 
@@ -166,6 +173,7 @@ class ViewerScenes:
         built and posed as every other viewer is."""
         v.view.configure(fast=self.fast or not v.gpu, dark=self.dark)
         self._build(v)
+        self._pose_arm(v)
 
     def _build(self, v: _Viewer) -> None:
         if self._shown is None:
@@ -187,3 +195,48 @@ class ViewerScenes:
         geom, comparison, index, design = self._instant
         if geom is self._shown[0]:
             v.view.show_at(built, comparison, index, design)
+
+    def _pose_arm(self, v: _Viewer) -> None:
+        """``v``'s arm at the arm mode's instant, on meshes of ``v``'s own detail (built anew
+        when the detail or the arm changed)."""
+        if self.arm.instant is None:
+            return
+        geoms, r, index = self.arm.instant
+        fast = v.view.fast
+        v.arm.show([self._geometry.get(g.design, fast=fast) for g in geoms], r, index,
+                   fast=fast)
+
+
+class ViewerArms:
+    """The shared session's arm (stands in for its :class:`~app.arm_scene.ArmScene`, as
+    :class:`ViewerScenes` does for the module pair): on every viewer's own scene, at that
+    viewer's detail. A software viewer drew the arm at the shared session's full detail."""
+
+    def __init__(self, scenes: ViewerScenes) -> None:
+        self._scenes = scenes
+        self.visible = False
+        self.instant: tuple[tuple[Geometry, ...], ArmResult, int] | None = None
+        self._arm: tuple[tuple[Design, ...], tuple[bool, ...]] | None = None  # the arm shown
+
+    def show(self, geoms: Sequence[Geometry], r: ArmResult, index: int, *, fast: bool
+             ) -> bool:
+        """Every viewer's arm at sample ``index`` of ``r`` (``fast``, the session's detail, is
+        each viewer's own here); True for a new arm (the camera frames it)."""
+        arm = (tuple(g.design for g in geoms), tuple(m.f_t_N > 0.0 for m in r.modules))
+        with self._scenes._lock:
+            new, self._arm = arm != self._arm, arm
+            self.instant = (tuple(geoms), r, index)
+            for v in self._scenes._viewers.values():
+                self._scenes._pose_arm(v)
+        return new
+
+    def set_visible(self, visible: bool) -> None:
+        with self._scenes._lock:
+            self.visible = visible
+            for v in self._scenes._viewers.values():
+                v.arm.set_visible(visible)
+
+    def meshes(self) -> dict[int, list[Geometry]]:
+        """Each viewer's arm meshes, by client id (empty: none built yet; tests read them)."""
+        with self._scenes._lock:
+            return {cid: list(v.arm.geoms) for cid, v in self._scenes._viewers.items()}

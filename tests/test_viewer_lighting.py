@@ -246,3 +246,46 @@ def test_a_viewer_that_left_before_it_was_attached_is_not_kept_and_late_poses_do
             if c is not None:
                 c.close()
         ex.stop()
+
+
+def _arm_scale_builds(c: ViserTestClient) -> int:
+    """How many arm modules' scale meshes ``c`` was sent (/arm/m<k>/scales)."""
+    return sum(1 for _, m in list(c.received) if m.get("type") == "BatchedMeshesMessage"
+               and m["name"].startswith("/arm/m") and m["name"].endswith("/scales"))
+
+
+def test_the_arm_mode_draws_every_viewers_arm_at_its_own_detail():
+    """The arm mode's arm was one server-wide scene at the shared session's detail: a
+    software viewer drew every module in full. Now each viewer's arm is on its own scene, at
+    its own detail, and the server-wide scene holds none."""
+    ex = Explorer(host="127.0.0.1", port=0, shared=True)  # high quality: the GPU path
+    sw = gpu = None
+    try:
+        sw = ReportingClient(ex.port, software=True)
+        gpu = ReportingClient(ex.port, software=False)
+        sw.wait_ready(120), gpu.wait_ready(120)
+        assert ex.viewers is not None and ex.shared_session is not None
+        assert gpu.wait_for(lambda: len(ex.viewers.gpu) == 1, 60)
+        gpu.set_value(gpu.find("arm mode"), True)
+        arms = ex.viewers.arm
+        assert gpu.wait_for(lambda: all(len(g) == 3 for g in arms.meshes().values()), 60)
+        for cid, geoms in arms.meshes().items():
+            want = FULL if cid in ex.viewers.gpu else COARSE
+            assert all(_triangles(g) == _triangles(want) for g in geoms)
+        assert _arm_scale_builds(sw) == 3  # its three modules once: never the full detail
+        assert gpu.wait_for(lambda: _arm_scale_builds(gpu) >= 3, 60)
+        assert not ex.server.scene._handle_from_node_name.get("/arm"), "a server-wide arm"
+        # a viewer that comes now gets the arm at once (coarse: it has not reported)
+        late = ViserTestClient(ex.port)
+        try:
+            late.wait_ready(120)
+            assert late.wait_for(lambda: _arm_scale_builds(late) == 3, 60)
+            assert all(_triangles(g) == _triangles(COARSE) for g in arms.meshes()[
+                max(arms.meshes())])  # (the newest viewer: the highest client id)
+        finally:
+            late.close()
+    finally:
+        for c in (sw, gpu):
+            if c is not None:
+                c.close()
+        ex.stop()
