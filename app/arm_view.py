@@ -110,6 +110,7 @@ class ArmView:
         self._pin_cache: dict[Any, ArmComputed] = {}  # their runs (the runner's thread only)
         self.latest: ArmShown | None = None
         self.greeted = False  # the address bar follows the arm once the tab's link was read
+        self._reframe = False  # the next pose frames the arm (the mode was turned on again)
         # the arm's 3D (presenter mode: each viewer's own, app.viewers.ViewerArms)
         self.scene: ArmPicture = picture if picture is not None else ArmScene(scene, atomic)
         self.runner: LatestWins[_Request, ArmShown] = LatestWins(
@@ -173,6 +174,9 @@ class ArmView:
             if on != self.on and self.tab.tab_id:  # on: the arm's results, not the module's;
                 # off: no tab asked for (a viewer joining a shared tab replays the latest ask)
                 self.host.page.call("showTab", self.tab.tab_id if on else "")
+            # on again: the camera frames the arm (it was the module pair's), whether or not
+            # the arm's nodes are built anew
+            self._reframe = on and not self.on
             self.on = on
             self.scene.set_visible(on)
             self.host.view.set_visible(not on)
@@ -402,9 +406,10 @@ class ArmView:
                 return
             built = self.scene.show(shown.geoms, shown.computed.result, index,
                                     fast=self.host.fast)
+            frame, self._reframe = built or self._reframe, False
             with self._atomic():
                 self._plot(shown, index)
-        if built:
+        if frame:
             self.host.page.frame(arm_bounds(shown.geoms))
 
     def for_review(self) -> ArmComputed | None:

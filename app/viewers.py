@@ -74,8 +74,8 @@ class ViewerScenes:
         # the runs' design)
         self._instant: tuple[Geometry, Any, int, Design] | None = None
         self.arm = ViewerArms(self)  # the arm mode's arm, on every viewer's scene too
-        # the server-wide scene (the arm mode's, the grid of a viewer not yet built) is lit
-        # cheaply for every viewer; each viewer's own lighting comes with its view
+        # the server-wide scene (the grid, the axes) is lit cheaply for every viewer; each
+        # viewer's own lighting comes with its view (its module pair and arm are its own)
         server.scene.configure_environment_map(None)
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
 

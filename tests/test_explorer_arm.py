@@ -246,6 +246,9 @@ def test_a_link_opens_the_arm_and_the_address_follows_its_edits(server):
         assert "arm=" not in last and s.view.visible and not s.arm.scene.visible
         pair = s.display.framed(s.latest)  # and the camera the module pair again
         assert page.cameras[-1] == frame_camera(pair, 1.6, 1.0)
+        s.arm.controls.mode.value = True  # on again, the same arm: the camera frames it again
+        assert s.arm.wait_idle(60)
+        assert page.cameras[-1] == frame_camera(arm_bounds(geoms), 1.6, 1.0)
     finally:
         s.close()
 

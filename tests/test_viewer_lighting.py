@@ -272,7 +272,7 @@ def test_the_arm_mode_draws_every_viewers_arm_at_its_own_detail():
         for cid, geoms in arms.meshes().items():
             want = FULL if cid in ex.viewers.gpu else COARSE
             assert all(_triangles(g) == _triangles(want) for g in geoms)
-        assert _arm_scale_builds(sw) == 3  # its three modules once: never the full detail
+        assert sw.wait_for(lambda: _arm_scale_builds(sw) >= 3, 60)
         assert gpu.wait_for(lambda: _arm_scale_builds(gpu) >= 3, 60)
         assert not ex.server.scene._handle_from_node_name.get("/arm"), "a server-wide arm"
         # a viewer that comes now gets the arm at once (coarse: it has not reported)
@@ -282,6 +282,8 @@ def test_the_arm_mode_draws_every_viewers_arm_at_its_own_detail():
             assert late.wait_for(lambda: _arm_scale_builds(late) == 3, 60)
             assert all(_triangles(g) == _triangles(COARSE) for g in arms.meshes()[
                 max(arms.meshes())])  # (the newest viewer: the highest client id)
+            # and the software viewer's three modules came once: never at the full detail
+            assert _arm_scale_builds(sw) == 3
         finally:
             late.close()
     finally:

@@ -868,6 +868,7 @@
   // keep to it. Measured again whenever the page changes or resizes (the sheet folded away
   // gives the whole canvas back).
   let sheetBox = null; // the sheet's fixed-position frame (viser's Paper)
+  let sheetSized = null; // its size followed (folded, unfolded): one observer, of the latest
   const sheetTop = () => {
     if (!sheetBox || !sheetBox.isConnected) {
       sheetBox = null;
@@ -875,7 +876,11 @@
         a = a.parentElement) {
         if (getComputedStyle(a).position === "fixed") {
           sheetBox = a;
-          new ResizeObserver(() => requestAnimationFrame(aboveSheet)).observe(a); // folded
+          if (sheetSized === null) {
+            sheetSized = new ResizeObserver(() => requestAnimationFrame(aboveSheet));
+          }
+          sheetSized.disconnect();
+          sheetSized.observe(a);
           break;
         }
       }
