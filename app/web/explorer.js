@@ -501,6 +501,34 @@
   // page all the time). Frames, never a clock: the wait keeps the page's own pace, and the
   // view the server sends on release is its latest result's, whenever the release comes. A
   // new press in between keeps the hold.
+  // Calls done({frames, quiet}) once the document has gone ``quiet`` animation frames in a row
+  // without a change, or after ``most`` frames, whichever comes first; never once cancelled()
+  // is true. ``changed``: the first frame counts as changed (a batch just applied redraws in
+  // it). Frames, never a clock.
+  const whenStill = (quiet, most, cancelled, done, changed = false) => {
+    let frames = 0;
+    let still = 0;
+    let dirty = changed;
+    const watcher = new MutationObserver(() => { dirty = true; });
+    watcher.observe(document.body, { subtree: true, childList: true, characterData: true,
+                                     attributes: true });
+    const frame = () => {
+      if (cancelled()) {
+        watcher.disconnect();
+        return;
+      }
+      frames += 1;
+      still = dirty ? 0 : still + 1;
+      dirty = false;
+      if (still < quiet && frames < most) {
+        requestAnimationFrame(frame);
+        return;
+      }
+      watcher.disconnect();
+      done({ frames, quiet: still });
+    };
+    requestAnimationFrame(frame);
+  };
   const QUIET_FRAMES = 4;
   const MAX_RELEASE_FRAMES = 30;
   let holding = false;
@@ -525,30 +553,11 @@
   }, true);
   const letGo = () => {
     if (!holding) return;
-    const press = presses;
-    let frames = 0;
-    let quiet = 0;
-    let changed = false;
-    const watcher = new MutationObserver(() => { changed = true; });
-    watcher.observe(document.body, { subtree: true, childList: true, characterData: true,
-                                     attributes: true });
-    const frame = () => {
-      if (press !== presses || !holding) { // pressed again (still held), or already let go
-        watcher.disconnect();
-        return;
-      }
-      frames += 1;
-      quiet = changed ? 0 : quiet + 1;
-      changed = false;
-      if (quiet < QUIET_FRAMES && frames < MAX_RELEASE_FRAMES) {
-        requestAnimationFrame(frame);
-        return;
-      }
-      watcher.disconnect();
-      window.scalejam.released = { frames, quiet }; // the last release's wait (tests read it)
+    const press = presses; // pressed again meanwhile (still held), or already let go: no wait
+    whenStill(QUIET_FRAMES, MAX_RELEASE_FRAMES, () => press !== presses || !holding, (wait) => {
+      window.scalejam.released = wait; // the last release's wait (tests read it)
       reportHeld(false);
-    };
-    requestAnimationFrame(frame);
+    });
   };
   window.addEventListener("pointerup", letGo, true);
   window.addEventListener("pointercancel", letGo, true);
@@ -621,49 +630,29 @@
   const MAX_PAINT_FRAMES = 30;
   let paintWanted = 0; // the number awaiting its answer (0: none)
   let paintAnswered = 0;
-  let paintChanged = false;
-  let paintQuiet = 0;
-  let paintFrames = 0;
-  const paintWatcher = new MutationObserver(() => { paintChanged = true; });
-  const answerPainted = () => {
-    paintWatcher.disconnect();
+  let paintLoop = 0; // the wait in force (a newer number's, or the tab hidden, ends an older)
+  const answerPainted = (wait) => {
     const k = paintWanted;
     paintWanted = 0;
+    paintLoop += 1;
     if (k === 0 || k === paintAnswered) return;
     paintAnswered = k;
     window.scalejam.painted = k; // the last number answered, and its wait (tests read them)
-    window.scalejam.paintWait = { frames: paintFrames, quiet: paintQuiet,
-                                  hidden: document.hidden };
+    window.scalejam.paintWait = { ...wait, hidden: document.hidden };
     post(ids.painted, -k);
   };
-  let paintLoop = 0; // the frames' loop in force (an older one, left by a hidden tab, ends)
-  const paintFrame = (loop) => {
-    if (loop !== paintLoop || paintWanted === 0) return;
-    paintFrames += 1;
-    paintQuiet = paintChanged ? 0 : paintQuiet + 1;
-    paintChanged = false;
-    if (paintQuiet < PAINT_QUIET_FRAMES && paintFrames < MAX_PAINT_FRAMES) {
-      requestAnimationFrame(() => paintFrame(loop));
+  const askedPainted = (k) => {
+    paintWanted = k;
+    if (document.hidden) {
+      answerPainted({ frames: 0, quiet: 0 });
       return;
     }
-    answerPainted();
-  };
-  const askedPainted = (k) => {
-    const waiting = paintWanted !== 0;
-    paintWanted = k;
-    paintChanged = true; // the batch itself: its plots redraw after it
-    paintFrames = 0;
-    if (document.hidden) {
-      answerPainted();
-    } else if (!waiting) {
-      paintWatcher.observe(document.body, { subtree: true, childList: true,
-                                            characterData: true, attributes: true });
-      const loop = ++paintLoop;
-      requestAnimationFrame(() => paintFrame(loop));
-    }
+    const loop = ++paintLoop;
+    whenStill(PAINT_QUIET_FRAMES, MAX_PAINT_FRAMES, () => loop !== paintLoop, answerPainted,
+              true); // (the batch itself: its plots redraw after it)
   };
   document.addEventListener("visibilitychange", () => {
-    if (document.hidden && paintWanted !== 0) answerPainted();
+    if (document.hidden && paintWanted !== 0) answerPainted({ frames: 0, quiet: 0 });
   });
   // Numbers that came before the server's ids (their call runs inside a 3D frame, a batch
   // applied at once may overtake it): each control's last, until the ids come.
