@@ -39,7 +39,7 @@ from .scene import (
     pose_wire,
 )
 
-__all__ = ["ArmPicture", "ArmScene", "arm_bounds", "module_frames"]
+__all__ = ["ArmPicture", "ArmScene", "arm_bounds", "jammed_modules", "module_frames"]
 
 ROOT = "/arm"
 _BASE_COLOR = (120, 120, 120)  # the clamp every arm stands on
@@ -65,6 +65,11 @@ def module_frames(angles: Sequence[float], lengths: Sequence[float]
 def _wxyz(turn: float) -> tuple[float, float, float, float]:
     """The rotation about +y by ``turn`` (it takes +z to (sin, 0, cos))."""
     return (math.cos(0.5 * turn), 0.0, math.sin(0.5 * turn), 0.0)
+
+
+def jammed_modules(r: ArmResult) -> tuple[bool, ...]:
+    """Which of the arm's modules are jammed (a wire tension on: its spring's colour)."""
+    return tuple(m.f_t_N > 0.0 for m in r.modules)
 
 
 def arm_bounds(geoms: Sequence[Geometry]) -> Bounds:
@@ -123,7 +128,7 @@ class ArmScene:
         """Pose the arm of ``geoms`` (one per module) at sample ``index`` of ``r``; True if
         its nodes were (re)built (a new arm: the camera should frame it)."""
         geoms = tuple(geoms)
-        jammed = tuple(m.f_t_N > 0.0 for m in r.modules)
+        jammed = jammed_modules(r)
         i = min(max(int(index), 0), r.t.size - 1)
         angles = [float(m.angle[i]) for m in r.modules]
         poses = [pose_at(g, theta=th, state=int(m.state[i]))

@@ -32,7 +32,7 @@ from scalejam_core import Design
 from scalejam_core.arm import ArmResult
 from scalejam_core.geometry import Geometry
 
-from .arm_scene import ArmScene
+from .arm_scene import ArmScene, jammed_modules
 from .page import Hello, TabPage
 from .scene import GeometryCache, SceneView, pair_offset
 
@@ -222,7 +222,7 @@ class ViewerArms:
              ) -> bool:
         """Every viewer's arm at sample ``index`` of ``r`` (``fast``, the session's detail, is
         each viewer's own here); True for a new arm (the camera frames it)."""
-        arm = (tuple(g.design for g in geoms), tuple(m.f_t_N > 0.0 for m in r.modules))
+        arm = (tuple(g.design for g in geoms), jammed_modules(r))
         with self._scenes._lock:
             new, self._arm = arm != self._arm, arm
             self.instant = (tuple(geoms), r, index)
