@@ -29,6 +29,13 @@ def _thumb(page):
         "xpath=ancestor::div[.//*[@role='slider']][1]").locator("[role=slider]").first
 
 
+def _centre(thumb) -> tuple[float, float]:
+    """Where a person grabs the thumb: its middle [CSS px]."""
+    b = thumb.bounding_box()
+    assert b is not None
+    return b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+
+
 def test_a_drag_is_held_then_let_go_and_everything_shows_its_last_value(explorer):
     with opened(explorer) as (page, s, problems):
         idle(s)
@@ -37,9 +44,7 @@ def test_a_drag_is_held_then_let_go_and_everything_shows_its_last_value(explorer
         hold = s.display.hold
         s.display.hold = lambda held: (holds.append(held), hold(held))[1]  # type: ignore[method-assign]
         thumb = _thumb(page)
-        b = thumb.bounding_box()
-        assert b is not None
-        x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+        x, y = _centre(thumb)
         page.mouse.move(x, y)
         page.mouse.down()
         for k in range(10):  # a person's drag: a move every frame or two
@@ -79,9 +84,7 @@ def test_the_release_waits_for_the_page_to_go_quiet(explorer):
     with opened(explorer) as (page, s, problems):
         idle(s)
         thumb = _thumb(page)
-        b = thumb.bounding_box()
-        assert b is not None
-        x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+        x, y = _centre(thumb)
         for n, sign in ((12, 1), (-1, -1)):
             page.evaluate(CHANGING, n)
             page.mouse.move(x, y)
@@ -153,9 +156,7 @@ def test_a_held_slider_skips_the_idle_3d_frames_and_draws_asked_ones(explorer):
         # (the picture alone: a notification sliding over the canvas is no frame of it)
         page.add_style_tag(content="[class*=Notification]{display:none!important}")
         thumb = _thumb(page)
-        b = thumb.bounding_box()
-        assert b is not None
-        page.mouse.move(b["x"] + b["width"] / 2, b["y"] + b["height"] / 2)
+        page.mouse.move(*_centre(thumb))
         page.mouse.down()  # held, not moved
         skipped = page.evaluate(SKIPPED)
         page.wait_for_function("(n) => window.scalejam.idleFrames.skipped >= n",
